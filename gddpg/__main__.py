@@ -1,0 +1,5 @@
+import sys
+
+from gddpg.cli import main
+
+sys.exit(main())

@@ -1,0 +1,31 @@
+"""``python -m gddpg bench NAME``: scripts that print figures (never timed tests).
+
+Each benchmark is a module ``gddpg.benchmarks.NAME`` with ``add_arguments``
+and ``run``; its last line is the headline figure (for example
+``overhead_ratio 1.23``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+BENCHMARKS = {
+    "env": "control and physics steps/s of lego-2x2, overhead against raw mj_step",
+    "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
+    "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
+    "viz": "cost of the live meshcat viewer per control step, on and off",
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", choices=sorted(BENCHMARKS), help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()))
+    parser.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark (see `gddpg bench NAME -- --help`)")
+
+
+def run(args: argparse.Namespace) -> int:
+    module = importlib.import_module(f"gddpg.benchmarks.{args.name}")
+    sub = argparse.ArgumentParser(prog=f"gddpg bench {args.name}", description=BENCHMARKS[args.name])
+    module.add_arguments(sub)
+    rest = [a for a in args.rest if a != "--"]
+    return int(module.run(sub.parse_args(rest)) or 0)

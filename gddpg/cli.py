@@ -1,0 +1,33 @@
+"""Command line: ``python -m gddpg COMMAND ...`` (also installed as ``gddpg``).
+
+Each command lives in its own module, imported only when it runs (so
+``bench env`` does not pay for importing torch). A command module provides
+``add_arguments(parser)`` and ``run(args) -> int``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# command name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("gddpg.demo", "scripted insertion on lego-2x2 (later: a short guided-DDPG training), with a report"),
+    "bench": ("gddpg.benchmarks", "benchmarks that print figures: env, rl, gps, viz"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    top = argparse.ArgumentParser(prog="gddpg", description="guided-DDPG for high-precision assembly")
+    top.add_argument("command", choices=sorted(COMMANDS), help="; ".join(f"{k}: {v[1]}" for k, v in sorted(COMMANDS.items())))
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
+        top.parse_args(argv[:1] or ["--help"])  # prints help or the error naming the choices
+        return 2
+    name = argv[0]
+    module = importlib.import_module(COMMANDS[name][0])
+    parser = argparse.ArgumentParser(prog=f"gddpg {name}", description=COMMANDS[name][1])
+    module.add_arguments(parser)
+    args = parser.parse_args(argv[1:])
+    return int(module.run(args) or 0)

@@ -1,0 +1,294 @@
+"""The assembly environment: a UR5 inserting a held part into a fixture.
+
+Layouts (all documented in README's "Observations" table):
+
+observation (float64, 30) — what the policy sees, each block divided by a
+typical magnitude so every entry is of order one:
+  [0:3]   part position in the *estimated* hole frame        / 0.01 m
+  [3:6]   part orientation error (rotation vector)           / 0.1 rad
+  [6:9]   part linear velocity (world)                       / 0.05 m/s
+  [9:12]  part angular velocity (world)                      / 0.5 rad/s
+  [12:15] wrist force (sensor frame)                         / 10 N
+  [15:18] wrist torque (sensor frame)                        / 1 N m
+  [18:24] joint positions                                    / pi rad
+  [24:30] joint velocities                                   / 1 rad/s
+
+state (float64, 27) — a Markov state for trajectory optimization, SI units:
+  [0:6] joint positions, [6:12] joint velocities, [12:21] the three cost
+  points of the part minus their seated targets (true hole), [21:27] the
+  wrist force/torque (the paper keeps F/T in the state).
+
+action (float32 in [-1, 1]):
+  torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
+    28) N m, on top of gravity compensation;
+  cartesian mode (3): part translational velocity command, times
+    ``max_velocity``, tracked by :class:`gddpg.control.CartesianController`
+    running every ``lowlevel_dt``.
+
+Cost (paper, Section IV-A): l(s, a) = 1e-4 ||a||_2 + sum_p ||FK_p(s) - p_tgt||_2
+over the three cost points; reward = -l.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from gddpg.control import CartesianController, orientation_error, site_jacobian
+from gddpg.cost import ACTION_WEIGHT, assembly_cost
+from gddpg.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
+
+OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
+ACTION_MODES = ("torque", "cartesian")
+SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
+# A pose with the tool pointing down above the nominal hole; IK starts here.
+HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
+
+
+def _check_range(name: str, value: Any, lo: float, hi: float, unit: str = "") -> float:
+    if not isinstance(value, (int, float, np.floating, np.integer)) or not (lo <= value <= hi) or isinstance(value, bool):
+        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}]{unit}; got {value!r}")
+    return float(value)
+
+
+class AssemblyEnv(gym.Env):
+    """Gymnasium env of one assembly task (see the module docstring for layouts).
+
+    Args:
+        task: one of :data:`gddpg.tasks.TASKS`.
+        clearance: hole width minus part width, m, in [0, 2e-3] (paper: 1e-4).
+        hole_offset: the true hole is moved from its nominal position by a
+            uniform random vector in a disc of this radius (m, at most the
+            hole's half-width); the policy observes only the nominal hole.
+        action_mode: "torque" (paper's simulation) or "cartesian" (paper's robot).
+        horizon: control steps per episode (truncation), >= 1.
+        control_dt: seconds per control step (a multiple of ``timestep``).
+        timestep: physics timestep, s.
+        start_radius: the part starts above the nominal hole, laterally within
+            a disc of this radius (m).
+        start_height: height of the part's leading face above the opening (m).
+        gravity_compensation: compensate gravity inside MuJoCo (default on).
+        terminate_on_success: end the episode (terminated) once seated.
+        max_velocity: cartesian mode's speed for an action of 1, m/s.
+        lowlevel_dt: cartesian mode's low-level control period, s.
+        substep_diagnostics: step physics one timestep at a time and report
+            ``max_penetration`` over every substep (slow; for tests).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        task: str = "lego-2x2",
+        clearance: float = 1e-4,
+        hole_offset: float = 0.0,
+        action_mode: str = "torque",
+        horizon: int = 100,
+        control_dt: float = 0.04,
+        timestep: float = 0.001,
+        start_radius: float = 0.002,
+        start_height: float = 0.004,
+        gravity_compensation: bool = True,
+        terminate_on_success: bool = False,
+        max_velocity: float = 0.02,
+        lowlevel_dt: float = 0.004,
+        substep_diagnostics: bool = False,
+        contact: ContactParams | None = None,
+    ):
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {', '.join(ACTION_MODES)}; got {action_mode!r}")
+        self.geometry = task_geometry(task, clearance)
+        self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
+        self.hole_offset = _check_range("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, " m (the hole's half-width)")
+        if not isinstance(horizon, (int, np.integer)) or isinstance(horizon, bool) or horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1; got {horizon!r}")
+        self.horizon = int(horizon)
+        self.timestep = _check_range("timestep", timestep, 1e-5, 0.01, " s")
+        self.control_dt = _check_range("control_dt", control_dt, self.timestep, 1.0, " s")
+        self.n_substeps = round(self.control_dt / self.timestep)
+        if abs(self.n_substeps * self.timestep - self.control_dt) > 1e-9:
+            raise ValueError(f"control_dt must be a multiple of timestep ({self.timestep:g} s); got {control_dt!r}")
+        self.start_radius = _check_range("start_radius", start_radius, 0.0, 0.02, " m")
+        self.start_height = _check_range("start_height", start_height, 0.0, 0.05, " m")
+        self.max_velocity = _check_range("max_velocity", max_velocity, 1e-4, 0.5, " m/s")
+        self.lowlevel_dt = _check_range("lowlevel_dt", lowlevel_dt, self.timestep, self.control_dt, " s")
+        self.lowlevel_substeps = max(1, round(self.lowlevel_dt / self.timestep))
+        if self.n_substeps % self.lowlevel_substeps:
+            raise ValueError(f"lowlevel_dt must divide control_dt ({self.control_dt:g} s); got {lowlevel_dt!r}")
+        self.terminate_on_success = bool(terminate_on_success)
+        self.substep_diagnostics = bool(substep_diagnostics)
+
+        self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
+        if not gravity_compensation:
+            self.model.body_gravcomp[:] = 0.0
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.part_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "part")
+        self.point_sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"point{i}") for i in range(len(self.geometry.target_points))]
+        self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ft_site")
+        self.part_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "part")
+        self.nominal_hole = np.array(NOMINAL_HOLE_POS)
+        self.true_hole = self.nominal_hole.copy()
+        self.controller = CartesianController(m, self.part_site)
+        self._home = self._solve_ik(HOME_QPOS, self.nominal_hole + np.array([0.0, 0.0, self.start_height]))
+
+        n_act = m.nu if action_mode == "torque" else 3
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SCALE.size,), np.float64)
+        self.state_dim = 12 + 3 * len(self.point_sites) + 6
+        self._t = 0
+        self._last_action = np.zeros(n_act)
+
+    # ----- kinematics helpers -------------------------------------------------
+    def _solve_ik(self, q0: np.ndarray, pos: np.ndarray, iters: int = 100) -> np.ndarray:
+        """Joint angles that put the part frame at ``pos`` with the seated orientation."""
+        m, d = self.model, self.data
+        d.qpos[:] = q0
+        for _ in range(iters):
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            err = np.concatenate([pos - d.site_xpos[self.part_site], -orientation_error(d, self.part_site)])
+            if np.max(np.abs(err)) < 1e-12:
+                break
+            jac = site_jacobian(m, d, self.part_site)
+            d.qpos[:] += jac.T @ np.linalg.solve(jac @ jac.T + 1e-10 * np.eye(6), err)
+        if np.max(np.abs(err)) > 1e-8:
+            raise RuntimeError(f"inverse kinematics did not converge (error {np.max(np.abs(err)):.2e})")
+        return d.qpos.copy()
+
+    def targets(self) -> np.ndarray:
+        """World positions (P, 3) of the cost points when seated in the true hole."""
+        return self.true_hole + np.array([0.0, 0.0, -self.geometry.depth]) + self.geometry.target_points
+
+    # ----- gymnasium API ------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        rng = self.np_random
+        self.true_hole = self.nominal_hole + np.append(_disc(rng, self.hole_offset), 0.0)
+        d.mocap_pos[0] = self.true_hole
+        start = self.nominal_hole + np.append(_disc(rng, self.start_radius), self.start_height)
+        d.qpos[:] = self._solve_ik(self._home, start, iters=30)
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        self.controller.reset(d)
+        self._t = 0
+        self._last_action = np.zeros(self.action_space.shape)
+        return self._observation(), self._info(0.0)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}; got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError("action must be finite")
+        action = np.clip(action, -1.0, 1.0)
+        self._last_action = action
+        m, d = self.model, self.data
+        max_pen = 0.0
+        if self.action_mode == "torque":
+            d.ctrl[:] = action
+            if self.substep_diagnostics:
+                for _ in range(self.n_substeps):
+                    mujoco.mj_step(m, d)
+                    max_pen = max(max_pen, self._penetration())
+            else:
+                mujoco.mj_step(m, d, nstep=self.n_substeps)
+        else:
+            velocity = action * self.max_velocity
+            for _ in range(self.n_substeps // self.lowlevel_substeps):
+                d.ctrl[:] = self.controller.ctrl(d, velocity, self.lowlevel_dt)
+                if self.substep_diagnostics:
+                    for _ in range(self.lowlevel_substeps):
+                        mujoco.mj_step(m, d)
+                        max_pen = max(max_pen, self._penetration())
+                else:
+                    mujoco.mj_step(m, d, nstep=self.lowlevel_substeps)
+        self._t += 1
+        errors = self._point_errors()
+        reward = -assembly_cost(errors, action)
+        info = self._info(max(max_pen, self._penetration()))
+        terminated = bool(self.terminate_on_success and info["success"])
+        truncated = self._t >= self.horizon and not terminated
+        return self._observation(), float(reward), terminated, truncated, info
+
+    # ----- readouts -----------------------------------------------------------
+    def _point_errors(self) -> np.ndarray:
+        return self.data.site_xpos[self.point_sites] - self.targets()
+
+    def _penetration(self) -> float:
+        ncon = self.data.ncon
+        return max(0.0, -float(np.min(self.data.contact.dist[:ncon]))) if ncon else 0.0
+
+    def wrist_wrench(self) -> np.ndarray:
+        """The F/T sensor reading [force (N); torque (N m)] in the sensor frame."""
+        return self.data.sensordata[:6].copy()
+
+    def contact_force(self) -> np.ndarray:
+        """Total contact force on the tool and part, world frame (N)."""
+        d, total, f6 = self.data, np.zeros(3), np.zeros(6)
+        for i in range(d.ncon):
+            mujoco.mj_contactForce(self.model, d, i, f6)
+            frame = d.contact.frame[i].reshape(3, 3)
+            # The force acts on geom 1 of the pair; the part is always geom 1 or 2.
+            sign = 1.0 if self.model.geom_bodyid[d.contact.geom[i, 0]] != self.part_body and self.model.geom_contype[d.contact.geom[i, 0]] == 2 else -1.0
+            total += sign * frame.T @ f6[:3]
+        return total
+
+    def insertion_depth(self) -> float:
+        """How far the part's leading face is below the true opening (m)."""
+        return float(self.true_hole[2] - self.data.site_xpos[self.part_site, 2])
+
+    def lateral_error(self) -> float:
+        return float(np.linalg.norm(self.data.site_xpos[self.part_site, :2] - self.true_hole[:2]))
+
+    def get_state(self) -> np.ndarray:
+        """The Markov state vector (see the module docstring)."""
+        d = self.data
+        return np.concatenate([d.qpos, d.qvel, self._point_errors().ravel(), d.sensordata[:6]])
+
+    def _observation(self) -> np.ndarray:
+        d = self.data
+        vel = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
+        raw = np.concatenate([
+            d.site_xpos[self.part_site] - self.nominal_hole,
+            orientation_error(d, self.part_site),
+            vel[3:], vel[:3], d.sensordata[:6], d.qpos, d.qvel,
+        ])
+        return raw / OBS_SCALE
+
+    def _info(self, max_penetration: float) -> dict:
+        depth = self.insertion_depth()
+        success = depth >= self.geometry.depth - SUCCESS_TOLERANCE and self.lateral_error() < self.geometry.hole_half_width
+        return {
+            "success": bool(success),
+            "insertion_depth": depth,
+            "max_penetration": max_penetration,
+            "contact_force": float(np.linalg.norm(self.contact_force())),
+            "lateral_error": self.lateral_error(),
+            "hole_offset": self.true_hole[:2] - self.nominal_hole[:2],
+            "warnings": int(sum(w.number for w in self.data.warning)),
+        }
+
+
+def _disc(rng: np.random.Generator, radius: float) -> np.ndarray:
+    """A uniform random point in a disc of ``radius``."""
+    if radius <= 0.0:
+        return np.zeros(2)
+    r, a = radius * math.sqrt(rng.uniform()), rng.uniform(0.0, 2 * math.pi)
+    return np.array([r * math.cos(a), r * math.sin(a)])
+
+
+def make_env(task: str = "lego-2x2", **options) -> gym.Env:
+    """An assembly env by task name (:data:`TASKS`), or any registered Gymnasium id."""
+    if task in TASKS:
+        return AssemblyEnv(task, **options)
+    if task in gym.registry:
+        return gym.make(task, **options)
+    raise ValueError(f"task must be one of {', '.join(TASKS)} or a registered Gymnasium id; got {task!r}")
