@@ -66,8 +66,8 @@ class CartesianGains:
     bounded), ``kv`` is the velocity feedback of :func:`twist_to_ctrl`.
     """
 
-    kp: float = 8.0
-    ko: float = 8.0
+    kp: float = 20.0
+    ko: float = 60.0
     max_lag: float = 0.002
     kv: float = 0.5
 
@@ -84,8 +84,8 @@ class CartesianController:
     def reset(self, data: mujoco.MjData) -> None:
         self.reference = data.site_xpos[self.site_id].copy()
 
-    def ctrl(self, data: mujoco.MjData, velocity: np.ndarray, dt: float) -> np.ndarray:
-        """Advance the reference by ``velocity * dt`` and return motor commands."""
+    def twist(self, data: mujoco.MjData, velocity: np.ndarray, dt: float) -> np.ndarray:
+        """Advance the reference by ``velocity * dt``; the part twist [v; w] that tracks it."""
         g = self.gains
         pos = data.site_xpos[self.site_id]
         self.reference = self.reference + velocity * dt
@@ -94,5 +94,8 @@ class CartesianController:
         if norm > g.max_lag:
             self.reference = pos + lag * (g.max_lag / norm)
             lag = self.reference - pos
-        twist = np.concatenate([velocity + g.kp * lag, -g.ko * orientation_error(data, self.site_id, self.target_quat)])
-        return twist_to_ctrl(self.model, data, self.site_id, twist, g.kv)
+        return np.concatenate([velocity + g.kp * lag, -g.ko * orientation_error(data, self.site_id, self.target_quat)])
+
+    def ctrl(self, data: mujoco.MjData, velocity: np.ndarray, dt: float) -> np.ndarray:
+        """Normalized motor commands that track ``velocity`` over the next ``dt`` seconds."""
+        return twist_to_ctrl(self.model, data, self.site_id, self.twist(data, velocity, dt), self.gains.kv)

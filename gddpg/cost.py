@@ -18,7 +18,8 @@ SMOOTHING = 1e-8  # m^2: the norm is smoothed below about 0.1 mm
 
 def assembly_cost(point_errors: np.ndarray, action: np.ndarray) -> float:
     """l(s, a) of the paper: ``point_errors`` (P, 3) = FK_p(s) - p_tgt, ``action`` normalized."""
-    return float(ACTION_WEIGHT * np.linalg.norm(action) + np.linalg.norm(point_errors, axis=-1).sum())
+    a = np.asarray(action, dtype=float)
+    return float(ACTION_WEIGHT * np.sqrt(a @ a) + np.sqrt((point_errors * point_errors).sum(axis=-1)).sum())
 
 
 def smooth_cost(point_errors: np.ndarray, action: np.ndarray, alpha: float = SMOOTHING) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from gddpg.control import CartesianController, orientation_error, site_jacobian
-from gddpg.cost import ACTION_WEIGHT, assembly_cost
+from gddpg.cost import assembly_cost
 from gddpg.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
 
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
@@ -87,7 +87,7 @@ class AssemblyEnv(gym.Env):
         clearance: float = 1e-4,
         hole_offset: float = 0.0,
         action_mode: str = "torque",
-        horizon: int = 100,
+        horizon: int = 150,
         control_dt: float = 0.04,
         timestep: float = 0.001,
         start_radius: float = 0.002,
@@ -131,6 +131,7 @@ class AssemblyEnv(gym.Env):
         self.point_sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"point{i}") for i in range(len(self.geometry.target_points))]
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ft_site")
         self.part_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "part")
+        self._part_bodies = (self.part_body, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool"))
         self.nominal_hole = np.array(NOMINAL_HOLE_POS)
         self.true_hole = self.nominal_hole.copy()
         self.controller = CartesianController(m, self.part_site)
@@ -234,10 +235,9 @@ class AssemblyEnv(gym.Env):
         d, total, f6 = self.data, np.zeros(3), np.zeros(6)
         for i in range(d.ncon):
             mujoco.mj_contactForce(self.model, d, i, f6)
-            frame = d.contact.frame[i].reshape(3, 3)
-            # The force acts on geom 1 of the pair; the part is always geom 1 or 2.
-            sign = 1.0 if self.model.geom_bodyid[d.contact.geom[i, 0]] != self.part_body and self.model.geom_contype[d.contact.geom[i, 0]] == 2 else -1.0
-            total += sign * frame.T @ f6[:3]
+            # f6 is geom 0's push on geom 1 in the contact frame (normal = frame row 0).
+            on_geom1 = d.contact.frame[i].reshape(3, 3).T @ f6[:3]
+            total += -on_geom1 if self.model.geom_bodyid[d.contact.geom[i, 0]] in self._part_bodies else on_geom1
         return total
 
     def insertion_depth(self) -> float:
@@ -256,11 +256,17 @@ class AssemblyEnv(gym.Env):
         d = self.data
         vel = np.empty(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
-        raw = np.concatenate([
-            d.site_xpos[self.part_site] - self.nominal_hole,
-            orientation_error(d, self.part_site),
-            vel[3:], vel[:3], d.sensordata[:6], d.qpos, d.qvel,
-        ])
+        raw = np.concatenate(
+            [
+                d.site_xpos[self.part_site] - self.nominal_hole,
+                orientation_error(d, self.part_site),
+                vel[3:],
+                vel[:3],
+                d.sensordata[:6],
+                d.qpos,
+                d.qvel,
+            ]
+        )
         return raw / OBS_SCALE
 
     def _info(self, max_penetration: float) -> dict:
@@ -273,7 +279,7 @@ class AssemblyEnv(gym.Env):
             "contact_force": float(np.linalg.norm(self.contact_force())),
             "lateral_error": self.lateral_error(),
             "hole_offset": self.true_hole[:2] - self.nominal_hole[:2],
-            "warnings": int(sum(w.number for w in self.data.warning)),
+            "warnings": int(self.data.warning.number.sum()),
         }
 
 

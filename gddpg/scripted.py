@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gddpg.control import orientation_error, twist_to_ctrl
+from gddpg.control import CartesianController, CartesianGains
 from gddpg.env import AssemblyEnv
 
 
@@ -25,19 +25,36 @@ class ScriptedInsertion:
         lateral_error: (x, y) offset in m added to the aim point.
         hover: height above the opening where alignment happens (m).
         align_tolerance: lateral error (m) below which descent starts.
-        descend_speed: m/s.
-        kp, ko: position and orientation gains (1/s).
+        descend_speed: m/s, from 1.5 mm above the opening on.
+        approach_speed: m/s, above that.
+        kp: gain (1/s) from the aim-point error to the velocity command.
+        gains: torque mode only: the gains of the low-level law that turns the
+            velocity command into torques at the control rate (the env's
+            cartesian mode runs the same law at ``lowlevel_dt``).
     """
 
-    def __init__(self, env: AssemblyEnv, lateral_error=(0.0, 0.0), hover: float = 0.002, align_tolerance: float = 2e-5, descend_speed: float = 0.01, kp: float = 6.0, ko: float = 6.0):
+    def __init__(
+        self,
+        env: AssemblyEnv,
+        lateral_error=(0.0, 0.0),
+        hover: float = 0.003,
+        align_tolerance: float = 1e-6,
+        descend_speed: float = 0.002,
+        approach_speed: float = 0.005,
+        kp: float = 6.0,
+        gains: CartesianGains | None = None,
+    ):
         self.env = env
         self.lateral_error = np.asarray(lateral_error, dtype=float)
-        self.hover, self.align_tolerance, self.descend_speed = hover, align_tolerance, descend_speed
-        self.kp, self.ko = kp, ko
+        self.hover, self.align_tolerance = hover, align_tolerance
+        self.descend_speed, self.approach_speed = descend_speed, approach_speed
+        self.kp = kp
         self.descending = False
+        self.lowlevel = CartesianController(env.model, env.part_site, gains or CartesianGains(kp=6.0, ko=12.0))
 
     def reset(self) -> None:
         self.descending = False
+        self.lowlevel.reset(self.env.data)
 
     def velocity(self) -> np.ndarray:
         env = self.env
@@ -47,7 +64,9 @@ class ScriptedInsertion:
         z_err = env.true_hole[2] + self.hover - pos[2]
         if not self.descending and np.linalg.norm(xy_err) < self.align_tolerance and abs(z_err) < 2e-4:
             self.descending = True
-        vz = -self.descend_speed if self.descending else self.kp * z_err
+        height = pos[2] - env.true_hole[2]
+        speed = self.descend_speed if height < 1.5e-3 else self.approach_speed
+        vz = -speed if self.descending else self.kp * z_err
         v = np.array([*(self.kp * xy_err), vz])
         speed = np.linalg.norm(v)
         limit = env.max_velocity
@@ -58,8 +77,7 @@ class ScriptedInsertion:
         v = self.velocity()
         if env.action_mode == "cartesian":
             return np.clip(v / env.max_velocity, -1.0, 1.0).astype(np.float32)
-        twist = np.concatenate([v, -self.ko * orientation_error(env.data, env.part_site)])
-        return twist_to_ctrl(env.model, env.data, env.part_site, twist).astype(np.float32)
+        return self.lowlevel.ctrl(env.data, v, env.control_dt).astype(np.float32)
 
 
 @dataclass

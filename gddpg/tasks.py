@@ -125,15 +125,39 @@ def _brick(hx: float, hy: float, nx: int, ny: int) -> list[Prim]:
     return prims
 
 
-def lego(nx: int, ny: int, clearance: float, incomplete: bool = False, depth: float = 0.006, wall: float = 0.012) -> TaskGeometry:
+def chamfered_rect_hole(gx: float, gy: float, wall: float, depth: float, chamfer: float, extra_pockets: list | None = None) -> list[Prim]:
+    """Walls around a rectangular opening of half-widths (gx, gy), with a 45-degree edge break.
+
+    The top ``chamfer`` metres of each inner edge are cut at 45 degrees (an
+    edge break, as on a moulded part). In cross-section the wall is a lower
+    block up to z = -chamfer, an upper block set back by ``chamfer``, and a
+    square rotated 45 degrees centred on the set-back corner, whose only
+    volume outside the two blocks is exactly the chamfer's triangle.
+    """
+    outer = _rect(gx + wall, gy + wall)
+    extra = list(extra_pockets or [])
+    if chamfer <= 0.0:
+        return plate_with_pockets(outer, [_rect(gx, gy), *extra], 0.0, depth)
+    c = chamfer
+    prims = plate_with_pockets(outer, [_rect(gx, gy), *extra], -c, depth - c)
+    prims += plate_with_pockets(outer, [_rect(gx + c, gy + c), *extra], 0.0, c)
+    s = c / math.sqrt(2.0)  # half side of the rotated square
+    q = math.cos(math.pi / 8), math.sin(math.pi / 8)  # 45 degrees
+    for sign in (-1.0, 1.0):
+        # edges along y (at x = +-gx): rotate about y; edges along x (at y = +-gy): rotate about x
+        prims.append(Prim("box", (s, gy + c, s), (sign * (gx + c), 0.0, -c), True, (q[0], 0.0, q[1], 0.0)))
+        prims.append(Prim("box", (gx + c, s, s), (0.0, sign * (gy + c), -c), True, (q[0], q[1], 0.0, 0.0)))
+    return prims
+
+
+def lego(nx: int, ny: int, clearance: float, incomplete: bool = False, depth: float = 0.006, wall: float = 0.012, chamfer: float = 2e-5) -> TaskGeometry:
     """A Lego brick of nx x ny studs and a rectangular hole ``clearance`` wider than it."""
     hx = (LEGO_WIDTH_4 if nx == 4 else LEGO_WIDTH_2) / 2
     hy = (LEGO_WIDTH_4 if ny == 4 else LEGO_WIDTH_2) / 2
     gx, gy = hx + clearance / 2, hy + clearance / 2
-    pockets = [_rect(gx, gy)]
-    if incomplete:  # the +y wall is missing over its +x half
-        pockets.append((0.0, gx + wall, gy, gy + wall))
-    fixture = plate_with_pockets(_rect(gx + wall, gy + wall), pockets, 0.0, depth)
+    # incomplete: the +y wall is missing over its +x half
+    notch = [(0.0, gx + wall, gy, gy + wall)] if incomplete else []
+    fixture = chamfered_rect_hole(gx, gy, wall, depth, chamfer, notch)
     fixture.append(box((gx + wall, gy + wall, 0.005), (0, 0, -depth - 0.005)))  # floor
     name = f"lego-{nx}x{ny}" + ("-incomplete" if incomplete else "")
     mass = LEGO_MASS_2X2 * nx * ny / 4
@@ -206,13 +230,18 @@ def task_geometry(task: str, clearance: float) -> TaskGeometry:
 class ContactParams:
     """Contact parameters of part/fixture contacts (see the platform notes).
 
-    ``solref`` time constant 2x the physics timestep (the smallest MuJoCo
-    allows) and a solimp width of 10 micrometres keep the contact far stiffer
-    than the clearance; elliptic cones with a large impratio limit slip.
+    ``solref``: time constant 2x the physics timestep (the smallest MuJoCo
+    allows), critically damped. ``solimp``: the impedance starts at 0.3 at
+    first touch and reaches 0.99 within 20 micrometres, i.e. a surface that
+    yields by a few micrometres (as moulded ABS does) and then is rigid.
+    Measured (tests/test_physics.py): penetration stays near 10 micrometres
+    while seating at any clearance, and a brick at zero clearance still goes
+    in instead of wedging on micro-radian tilts, which a rigid-from-contact
+    surface (solimp 0.99 at touch) made it do. Friction 0.4: ABS on ABS.
     """
 
     solref: tuple[float, float] = (0.002, 1.0)
-    solimp: tuple[float, float, float] = (0.99, 0.999, 1e-5)
+    solimp: tuple[float, float, float] = (0.3, 0.99, 2e-5)
     friction: tuple[float, float, float] = (0.4, 0.005, 0.0001)
 
 
@@ -233,18 +262,26 @@ def build_model(geometry: TaskGeometry, timestep: float = 0.001, contact: Contac
     """Compile the UR5 with ``geometry``'s part on its tool and its fixture on the table."""
     root = ET.parse(ASSETS / "ur5.xml").getroot()
     root.set("model", f"ur5-{geometry.name}")
-    option = ET.SubElement(root, "option", {"timestep": f"{timestep:.9g}", "integrator": "implicitfast", "cone": "elliptic", "impratio": "10", "solver": "Newton", "tolerance": "1e-10", "iterations": "50"})
+    option = ET.SubElement(
+        root, "option", {"timestep": f"{timestep:.9g}", "integrator": "implicitfast", "cone": "elliptic", "impratio": "10", "solver": "Newton", "tolerance": "1e-10", "iterations": "50"}
+    )
     option.append(ET.Element("flag", {"warmstart": "enable"}))
     default = root.find("default")
     part_cls = ET.SubElement(default, "default", {"class": "part"})
-    ET.SubElement(part_cls, "geom", {"contype": "1", "conaffinity": "2", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"})
+    ET.SubElement(
+        part_cls, "geom", {"contype": "1", "conaffinity": "2", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"}
+    )
     fix_cls = ET.SubElement(default, "default", {"class": "fixture"})
-    ET.SubElement(fix_cls, "geom", {"contype": "2", "conaffinity": "1", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"})
+    ET.SubElement(
+        fix_cls, "geom", {"contype": "2", "conaffinity": "1", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"}
+    )
     vis_cls = ET.SubElement(default, "default", {"class": "visual"})
     ET.SubElement(vis_cls, "geom", {"contype": "0", "conaffinity": "0", "group": "1"})
 
     tool = root.find(".//body[@name='tool']")
-    ET.SubElement(tool, "geom", {"type": "cylinder", "size": _fmt((STICK_RADIUS, STICK_LENGTH / 2)), "pos": _fmt((0, 0, STICK_LENGTH / 2)), "class": "part", "mass": f"{STICK_MASS}", "rgba": "0.9 0.9 0.85 1"})
+    ET.SubElement(
+        tool, "geom", {"type": "cylinder", "size": _fmt((STICK_RADIUS, STICK_LENGTH / 2)), "pos": _fmt((0, 0, STICK_LENGTH / 2)), "class": "part", "mass": f"{STICK_MASS}", "rgba": "0.9 0.9 0.85 1"}
+    )
     # The part hangs below the stick, flipped: part frame z (into the part) = tool -z.
     part = ET.SubElement(tool, "body", {"name": "part", "pos": _fmt((0, 0, STICK_LENGTH + geometry.part_height)), "quat": "0 1 0 0", "gravcomp": "1"})
     mass_each = geometry.part_mass / max(1, sum(p.collide for p in geometry.part))
