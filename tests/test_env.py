@@ -1,0 +1,167 @@
+"""The Gymnasium interface of the assembly tasks: API, layouts, seeding, errors."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import gddpg
+from gddpg import TASKS, make_env
+from gddpg.cost import SMOOTHING, assembly_cost, smooth_cost
+from gddpg.env import OBS_SCALE
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("mode", ["torque", "cartesian"])
+def test_envs_pass_gymnasium_checker(task, mode):
+    env = make_env(task, action_mode=mode, horizon=5)
+    check_env(env, skip_render_check=True)
+    assert env.action_space.shape == ((6,) if mode == "torque" else (3,))
+
+
+def test_registered_ids():
+    lego = gym.make("gddpg/LegoInsertion-v0")
+    ujoint = gym.make("gddpg/UJoint-v0")
+    assert lego.unwrapped.task == "lego-2x2" and ujoint.unwrapped.task == "ujoint"
+    assert isinstance(make_env("Pendulum-v1").unwrapped, gym.Env)
+
+
+def test_same_seed_and_actions_give_identical_episodes():
+    def rollout():
+        env = make_env("lego-2x2", hole_offset=0.002, horizon=20)
+        obs, _ = env.reset(seed=7)
+        rng = np.random.default_rng(1)
+        out = [obs]
+        for _ in range(20):
+            obs, *_ = env.step(rng.uniform(-0.2, 0.2, 6))
+            out.append(obs)
+        return np.array(out), env.true_hole.copy()
+
+    a, hole_a = rollout()
+    b, hole_b = rollout()
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(hole_a, hole_b)
+
+
+def test_different_seeds_move_the_start_and_the_hole():
+    env = make_env("lego-2x2", hole_offset=0.002)
+    env.reset(seed=0)
+    start0, hole0 = env.data.site_xpos[env.part_site].copy(), env.true_hole.copy()
+    env.reset(seed=1)
+    assert not np.allclose(start0, env.data.site_xpos[env.part_site])
+    assert not np.allclose(hole0, env.true_hole)
+    assert np.linalg.norm(env.true_hole[:2] - env.nominal_hole[:2]) <= 0.002
+
+
+def test_start_region_and_observation_layout():
+    env = make_env("lego-2x2", start_radius=0.003, start_height=0.004)
+    for seed in range(10):
+        obs, info = env.reset(seed=seed)
+        raw = obs * OBS_SCALE
+        lateral = np.linalg.norm(raw[:2])
+        assert lateral <= 0.003 + 1e-9  # [0:3] part position in the nominal hole frame
+        assert raw[2] == pytest.approx(0.004, abs=1e-9)
+        assert np.linalg.norm(raw[3:6]) < 1e-8  # starts with the seated orientation
+        np.testing.assert_allclose(raw[18:24], env.data.qpos)  # joint positions
+        assert not info["success"]
+
+
+def test_observation_uses_nominal_hole_and_state_uses_true_hole():
+    env = make_env("lego-2x2", hole_offset=0.004)
+    obs, info = env.reset(seed=3)
+    offset = info["hole_offset"]
+    assert np.linalg.norm(offset) > 0
+    raw = obs * OBS_SCALE
+    np.testing.assert_allclose(raw[:3], env.data.site_xpos[env.part_site] - env.nominal_hole, atol=1e-12)
+    state = env.get_state()
+    assert state.shape == (env.state_dim,) == (27,)
+    # state [12:15]: the leading-face centre point minus its target in the *true* hole
+    expected = env.data.site_xpos[env.part_site] - (env.true_hole - [0, 0, env.geometry.depth])
+    np.testing.assert_allclose(state[12:15], expected, atol=1e-12)
+
+
+def test_reward_is_minus_the_paper_cost():
+    env = make_env("lego-2x2")
+    env.reset(seed=0)
+    action = np.full(6, 0.1)
+    _, reward, *_ = env.step(action)
+    errors = env.get_state()[12:21].reshape(3, 3)
+    expected = 1e-4 * np.linalg.norm(action) + sum(np.linalg.norm(e) for e in errors)
+    assert reward == pytest.approx(-expected, rel=1e-12)
+    assert assembly_cost(errors, action) == pytest.approx(expected, rel=1e-12)
+
+
+def test_smooth_cost_derivatives_match_finite_differences():
+    rng = np.random.default_rng(0)
+    d, u = rng.normal(scale=1e-3, size=(3, 3)), rng.normal(size=6)
+    l0, l_d, l_dd, l_u, l_uu = smooth_cost(d, u)
+    # sqrt(|d|^2 + alpha) exceeds |d| by at most sqrt(alpha), for each of the 3 points and the action
+    assert 0.0 < l0 - assembly_cost(d, u) <= (3 + 1e-4) * np.sqrt(SMOOTHING)
+    eps = 1e-8  # central differences: the curvature is ~1/|d| ~ 1e3
+
+    def at_point(i, h):
+        dp = d.copy().ravel()
+        dp[i] += h
+        return smooth_cost(dp.reshape(3, 3), u)
+
+    def at_action(i, h):
+        up = u.copy()
+        up[i] += h
+        return smooth_cost(d, up)
+
+    for i in range(9):
+        (lp, gp, *_), (lm, gm, *_) = at_point(i, eps), at_point(i, -eps)
+        assert (lp - lm) / (2 * eps) == pytest.approx(l_d[i], rel=1e-5, abs=1e-8)
+        np.testing.assert_allclose((gp - gm) / (2 * eps), l_dd[i], rtol=1e-4, atol=1e-3)
+    for i in range(6):
+        (lp, _, _, gp, _), (lm, _, _, gm, _) = at_action(i, 1e-5), at_action(i, -1e-5)
+        assert (lp - lm) / 2e-5 == pytest.approx(l_u[i], rel=1e-5, abs=1e-12)
+        np.testing.assert_allclose((gp - gm) / 2e-5, l_uu[i], rtol=1e-4, atol=1e-10)
+
+
+def test_truncation_at_horizon_and_termination_on_success():
+    env = make_env("lego-2x2", horizon=3)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(6))[2:4] for _ in range(3)]
+    assert flags == [(False, False), (False, False), (False, True)]
+
+    from gddpg.scripted import ScriptedInsertion
+
+    env = make_env("lego-2x2", horizon=250, terminate_on_success=True)
+    policy = ScriptedInsertion(env)
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    steps = 0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+    assert terminated and not truncated and info["success"] and steps < 250
+
+
+@pytest.mark.parametrize(
+    ("options", "name"),
+    [
+        ({"task": "lego-3x3"}, "task"),
+        ({"clearance": -1e-4}, "clearance"),
+        ({"hole_offset": 0.02}, "hole_offset"),
+        ({"action_mode": "velocity"}, "action_mode"),
+        ({"horizon": 0}, "horizon"),
+        ({"control_dt": 0.0425}, "control_dt"),
+        ({"start_radius": -1.0}, "start_radius"),
+    ],
+)
+def test_bad_options_name_themselves(options, name):
+    with pytest.raises(ValueError, match=name):
+        make_env(**options)
+
+
+def test_bad_action_shape():
+    env = make_env("lego-2x2")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.zeros(3))
+
+
+def test_package_exports():
+    assert set(gddpg.TASKS) == {"lego-2x2", "lego-4x2", "lego-4x2-incomplete", "lego-cylinder", "ujoint"}
