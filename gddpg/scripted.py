@@ -91,6 +91,37 @@ class EpisodeSummary:
     warnings: int
 
 
+def record_episode(env: AssemblyEnv, policy, seed: int | None = None) -> dict[str, np.ndarray]:
+    """Run one episode and keep a trace of it, one row per control step.
+
+    Returns arrays ``time`` (s), ``depth`` (m), ``lateral`` (m), ``wrench``
+    (F/T reading, sensor frame), ``contact`` (contact force on the part, world
+    frame, N), ``success`` (bool), ``reward`` and ``action``.
+    """
+    obs, info = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    rows: dict[str, list] = {k: [] for k in ("time", "depth", "lateral", "wrench", "contact", "success", "reward", "action")}
+    done, t = False, 0
+    while not done:
+        action = policy(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        t += 1
+        done = terminated or truncated
+        for key, value in (
+            ("time", t * env.control_dt),
+            ("depth", info["insertion_depth"]),
+            ("lateral", info["lateral_error"]),
+            ("wrench", env.wrist_wrench()),
+            ("contact", env.contact_force()),
+            ("success", info["success"]),
+            ("reward", reward),
+            ("action", action),
+        ):
+            rows[key].append(value)
+    return {k: np.asarray(v) for k, v in rows.items()}
+
+
 def run_episode(env: AssemblyEnv, policy, seed: int | None = None) -> EpisodeSummary:
     """Run one episode of ``policy`` (a callable obs -> action, with optional ``reset()``)."""
     obs, info = env.reset(seed=seed)
