@@ -72,6 +72,9 @@ class AssemblyEnv(gym.Env):
             a disc of this radius (m).
         start_height: height of the part's leading face above the opening (m).
         gravity_compensation: compensate gravity inside MuJoCo (default on).
+        torque_scale: torque mode: an action of +-1 commands this fraction of
+            the joint torque limits, in (0, 1] (default 1, the full limits;
+            learning on the insertion wants finer resolution near zero).
         terminate_on_success: end the episode (terminated) once seated.
         max_velocity: cartesian mode's speed for an action of 1, m/s.
         lowlevel_dt: cartesian mode's low-level control period, s.
@@ -93,6 +96,7 @@ class AssemblyEnv(gym.Env):
         start_radius: float = 0.002,
         start_height: float = 0.004,
         gravity_compensation: bool = True,
+        torque_scale: float = 1.0,
         terminate_on_success: bool = False,
         max_velocity: float = 0.02,
         lowlevel_dt: float = 0.004,
@@ -122,7 +126,9 @@ class AssemblyEnv(gym.Env):
         self.terminate_on_success = bool(terminate_on_success)
         self.substep_diagnostics = bool(substep_diagnostics)
 
+        self.torque_scale = _check_range("torque_scale", torque_scale, 1e-4, 1.0)
         self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
+        self.model.actuator_gear[:, 0] *= self.torque_scale  # gravity compensation keeps the full limits
         if not gravity_compensation:
             self.model.body_gravcomp[:] = 0.0
         self.data = mujoco.MjData(self.model)

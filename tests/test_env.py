@@ -149,6 +149,7 @@ def test_truncation_at_horizon_and_termination_on_success():
         ({"horizon": 0}, "horizon"),
         ({"control_dt": 0.0425}, "control_dt"),
         ({"start_radius": -1.0}, "start_radius"),
+        ({"torque_scale": 0.0}, "torque_scale"),
     ],
 )
 def test_bad_options_name_themselves(options, name):
@@ -165,3 +166,14 @@ def test_bad_action_shape():
 
 def test_package_exports():
     assert set(gddpg.TASKS) == {"lego-2x2", "lego-4x2", "lego-4x2-incomplete", "lego-cylinder", "ujoint"}
+
+
+def test_torque_scale_scales_the_motor_torque():
+    full, scaled = make_env("lego-2x2"), make_env("lego-2x2", torque_scale=0.1)
+    for env in (full, scaled):
+        env.reset(seed=0)
+        env.step(np.full(6, 0.5))
+    # joint torque of a motor = its scalar force (the normalized command) times its gear
+    torque = {id(env): env.data.actuator_force * env.model.actuator_gear[:, 0] for env in (full, scaled)}
+    np.testing.assert_allclose(torque[id(full)], 0.5 * np.array([150, 150, 150, 28, 28, 28]), rtol=1e-12)
+    np.testing.assert_allclose(torque[id(scaled)], 0.1 * torque[id(full)], rtol=1e-12)
