@@ -15,6 +15,8 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("gddpg.demo", "scripted insertion on lego-2x2 (later: a short guided-DDPG training), with a report"),
     "bench": ("gddpg.benchmarks", "benchmarks that print figures: env, rl, gps, viz"),
+    "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac) on a task or Gymnasium id, with CSV log and checkpoints"),
+    "evaluate": ("gddpg.evaluate_cli", "mean return and success rate of a checkpoint's deterministic policy"),
 }
 
 

@@ -1,0 +1,259 @@
+"""The iLQG trajectory-optimization loop on a Gymnasium env (the semi-supervisor of paper Sec. III, Alg. 1 lines 5-10).
+
+One iteration: sample N rollouts from the current controller
+(``sample_data``), fit linear-Gaussian dynamics (``fit_dynamics``, with a
+GMM prior that persists across iterations), expand the cost around the
+samples, adapt the trust region from the previous update's predicted and
+actual improvement, and solve eq. (13) by the dual of eq. (14)
+(``constrained_update``) with the previous controller as p_hat. Used alone
+this is the "GPS-style model-based" baseline; guided-DDPG (issue 6) calls
+the same pieces with the linearized actor as p_hat at the first sub-iteration.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from gddpg.gps._checks import check_int, check_positive
+from gddpg.gps.cost import AssemblyCost, QuadraticCost
+from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
+from gddpg.gps.lqr import TrustRegion, constrained_update, expected_cost, improvement
+from gddpg.gps.policy import LinearGaussianPolicy
+
+log = logging.getLogger(__name__)
+
+
+class Controller(Protocol):
+    """Anything :func:`sample_data` can run: ``act(t, state, observation, rng) -> action``."""
+
+    def act(self, t: int, x: np.ndarray, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
+
+
+@dataclass
+class Samples:
+    """N fixed-length rollouts.
+
+    Attributes:
+        X: (N, T+1, dX) Markov states (``env.get_state()``), x_0 after reset.
+        U: (N, T, dU) actions as applied (clipped to the action space).
+        obs: (N, T+1, dO) observations (what an actor sees at each x_t).
+        R: (N, T) rewards (r_t = -cost of (u_t, x_{t+1})).
+        success: (N,) the env's ``info["success"]`` at the last step.
+    """
+
+    X: np.ndarray
+    U: np.ndarray
+    obs: np.ndarray
+    R: np.ndarray
+    success: np.ndarray
+
+    @property
+    def returns(self) -> np.ndarray:
+        """Undiscounted return of each rollout, (N,)."""
+        return self.R.sum(axis=1)
+
+
+def _default_state(env: Any) -> np.ndarray:
+    return env.unwrapped.get_state()
+
+
+def sample_data(
+    env: Any,
+    controller: Controller,
+    n: int,
+    rng: np.random.Generator,
+    reset_seed: int | None = None,
+    state_fn: Callable[[Any], np.ndarray] = _default_state,
+) -> Samples:
+    """Roll ``controller`` out ``n`` times for the env's full horizon (paper Alg. 1 line 6, ``sample_data``).
+
+    Args:
+        env: a Gymnasium env with fixed-length episodes (the assembly env:
+            ``terminate_on_success=False``, truncation at ``horizon``).
+        controller: a :class:`Controller`, e.g. a :class:`~gddpg.gps.policy.LinearGaussianPolicy`
+            (acts on the state) or an :class:`~gddpg.gps.policy.ActorController` (acts on the observation).
+        n: number of rollouts, >= 1.
+        rng: the controller's noise; when ``reset_seed`` is None it also
+            draws each rollout's reset seed (random initial states).
+        reset_seed: reset every rollout with this seed (one fixed initial
+            condition, as GPS's "conditions").
+        state_fn: reads the Markov state from the env (default ``env.unwrapped.get_state()``).
+    """
+    n = check_int("n", n, 1)
+    X, U, OBS, R, S = [], [], [], [], []
+    low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
+    for _ in range(n):
+        seed = int(rng.integers(2**31 - 1)) if reset_seed is None else int(reset_seed)
+        obs, _ = env.reset(seed=seed)
+        xs, us, os_, rs = [state_fn(env)], [], [obs], []
+        done, t, info = False, 0, {}
+        while not done:
+            u = np.clip(np.asarray(controller.act(t, xs[-1], obs, rng), float), low, high)
+            obs, r, terminated, truncated, info = env.step(u)
+            xs.append(state_fn(env))
+            us.append(u)
+            os_.append(obs)
+            rs.append(r)
+            done = terminated or truncated
+            t += 1
+        if terminated:
+            raise ValueError("the env terminated before its horizon: trajectory optimization needs fixed-length episodes (make the env with terminate_on_success=False)")
+        X.append(xs), U.append(us), OBS.append(os_), R.append(rs), S.append(bool(info.get("success", False)))
+    lengths = {len(u) for u in U}
+    if len(lengths) != 1:
+        raise ValueError(f"rollouts have different lengths {sorted(lengths)}: trajectory optimization needs fixed-length episodes")
+    return Samples(np.array(X), np.array(U), np.array(OBS), np.array(R, dtype=float), np.array(S))
+
+
+@dataclass
+class IterationLog:
+    """One iteration of :class:`TrajectoryOptimizer`.
+
+    Attributes:
+        iteration: 0-based index.
+        sample_cost: mean over the rollouts of sum_t cost_t = -(return) (the env's cost, unsmoothed).
+        success_rate: fraction of rollouts seated at the end.
+        laplace_cost: Laplace estimate of the expected cost of the sampled controller under the fitted dynamics.
+        predicted_improvement, actual_improvement: of the previous update (None at iteration 0).
+        step_mult: trust-region multiplier after adaptation.
+        kl_target, kl, eta, converged: of this iteration's constrained update.
+    """
+
+    iteration: int
+    sample_cost: float
+    success_rate: float
+    laplace_cost: float
+    predicted_improvement: float | None
+    actual_improvement: float | None
+    step_mult: float
+    kl_target: float
+    kl: float
+    eta: float
+    converged: bool
+
+    def __str__(self) -> str:
+        pred = "" if self.predicted_improvement is None else f" predicted {self.predicted_improvement:+.4f} actual {self.actual_improvement:+.4f}"
+        return (
+            f"iter {self.iteration:2d}: cost {self.sample_cost:.4f} success {self.success_rate:.2f} laplace {self.laplace_cost:.4f}{pred}"
+            f" step_mult {self.step_mult:.3f} KL {self.kl:.3f}/{self.kl_target:.3f} eta {self.eta:.3e}{'' if self.converged else ' (not converged)'}"
+        )
+
+
+@dataclass
+class TrajectoryOptimizer:
+    """iLQG with fitted dynamics and a KL trust region on a fixed-horizon env.
+
+    Args:
+        env: the env (e.g. ``gddpg.make_env("lego-2x2", horizon=50)``).
+        policy: the initial controller; default N(0, init_var I) at every step.
+        init_var: variance of the default initial controller (normalized action units^2).
+        n_samples: rollouts per iteration (N), >= 2.
+        cost_model: expands the cost around samples (default :class:`~gddpg.gps.cost.AssemblyCost`).
+        trust_region: the adaptive epsilon (default :class:`~gddpg.gps.lqr.TrustRegion`).
+        use_prior: fit the dynamics with the GMM prior (:class:`~gddpg.gps.dynamics.DynamicsPrior`).
+        prior: a prior to use (and keep updating); default a fresh one when ``use_prior``.
+        reset_seed: one fixed initial condition (see :func:`sample_data`), or None for random starts.
+        seed: seeds the controller noise and the reset seeds.
+        eta: the starting dual variable (carried over between iterations).
+        state_fn: reads the state from the env (see :func:`sample_data`), e.g.
+            ``lambda env: env.unwrapped.get_state()[:21]`` to leave out the wrist wrench.
+    """
+
+    env: Any
+    policy: LinearGaussianPolicy | None = None
+    init_var: float = 1e-4
+    n_samples: int = 5
+    cost_model: AssemblyCost = field(default_factory=AssemblyCost)
+    trust_region: TrustRegion = field(default_factory=TrustRegion)
+    use_prior: bool = True
+    prior: DynamicsPrior | None = None
+    reset_seed: int | None = None
+    seed: int = 0
+    eta: float = 1.0
+    state_fn: Callable[[Any], np.ndarray] = _default_state
+    history: list[IterationLog] = field(default_factory=list)
+    samples: Samples | None = None
+
+    def __post_init__(self) -> None:
+        self.n_samples = check_int("n_samples", self.n_samples, 2)
+        check_positive("init_var", self.init_var, 0.0)
+        self.rng = np.random.default_rng(self.seed)
+        self.T = int(self.env.unwrapped.horizon)
+        self.dU = int(np.prod(self.env.action_space.shape))
+        if self.policy is None:
+            self.env.reset(seed=self.seed)
+            dX = np.asarray(self.state_fn(self.env)).size
+            self.policy = LinearGaussianPolicy.constant(self.T, dX, self.dU, self.init_var)
+        if self.use_prior and self.prior is None:
+            self.prior = DynamicsPrior()
+        self._prev: tuple[LinearGaussianPolicy, LinearGaussianDynamics, QuadraticCost] | None = None
+        self.dynamics: LinearGaussianDynamics | None = None  # fitted to the last samples
+        self.cost: QuadraticCost | None = None  # expanded at the last samples
+        self.sampled_policy: LinearGaussianPolicy | None = None  # the controller that produced the last samples
+
+    def update(self, samples: Samples, reference: LinearGaussianPolicy | None = None, adapt: bool = True) -> IterationLog:
+        """Fit, adapt and update from ``samples`` (Alg. 1 lines 7-9).
+
+        Args:
+            samples: rollouts of ``reference``.
+            reference: p_hat of eq. (13), the linear-Gaussian controller that
+                produced ``samples``: the linearized actor
+                (:func:`~gddpg.gps.policy.linearize_policy`) at guided-DDPG's
+                first sub-iteration; default :attr:`policy` (the previous update's result).
+            adapt: adapt the trust region from the previous update's predicted
+                and actual improvement. That comparison assumes ``samples`` came
+                from the controller the previous update returned; pass False
+                when they did not (e.g. the first sub-iteration of a new
+                guided-DDPG epoch, whose samples come from the actor).
+        """
+        sampled = self.policy if reference is None else reference
+        if self.prior is not None:
+            self.prior.update(samples.X, samples.U)
+        dyn = fit_dynamics(samples.X, samples.U, self.prior)
+        cost = self.cost_model.expand(samples.X, samples.U)
+        predicted = actual = None
+        if adapt and self._prev is not None:
+            prev_policy, prev_dyn, prev_cost = self._prev
+            predicted, actual = improvement(prev_policy, sampled, prev_dyn, prev_cost, dyn, cost)
+            self.trust_region.adapt(predicted, actual)
+        res = constrained_update(dyn, cost, sampled, self.trust_region.kl_target(self.T), eta=self.eta)
+        entry = IterationLog(
+            iteration=len(self.history),
+            sample_cost=float(-samples.returns.mean()),
+            success_rate=float(samples.success.mean()),
+            laplace_cost=expected_cost(sampled, dyn, cost),
+            predicted_improvement=predicted,
+            actual_improvement=actual,
+            step_mult=self.trust_region.step_mult,
+            kl_target=res.kl_target,
+            kl=res.kl,
+            eta=res.eta,
+            converged=res.converged,
+        )
+        self._prev = (sampled, dyn, cost)
+        self.dynamics, self.cost, self.samples, self.sampled_policy = dyn, cost, samples, sampled
+        self.policy, self.eta = res.policy, res.eta
+        self.history.append(entry)
+        log.info("%s", entry)
+        return entry
+
+    def iterate(self) -> IterationLog:
+        """Sample :attr:`n_samples` rollouts of the current controller and :meth:`update` from them."""
+        return self.update(sample_data(self.env, self.policy, self.n_samples, self.rng, self.reset_seed, self.state_fn))
+
+    def run(self, iterations: int, verbose: bool = False) -> list[IterationLog]:
+        """Run ``iterations`` iterations; returns their logs (also in :attr:`history`)."""
+        for _ in range(check_int("iterations", iterations, 1)):
+            entry = self.iterate()
+            if verbose:
+                print(entry, flush=True)
+        return self.history[-iterations:]
+
+    def evaluate(self, n: int = 5) -> Samples:
+        """Rollouts of the current controller (without updating)."""
+        return sample_data(self.env, self.policy, n, self.rng, self.reset_seed, self.state_fn)

@@ -1,0 +1,132 @@
+"""What every agent provides, and the algorithm registry the ``train`` command reads.
+
+An agent works in normalized units (see :mod:`gddpg.rl.scaling`); the
+trainer owns the env, the replay buffer and the bookkeeping. A new algorithm
+(for example guided-DDPG) subclasses :class:`Agent` (or an existing agent)
+and registers itself with :func:`register`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+
+from gddpg.rl.buffer import Batch
+from gddpg.rl.config import AgentConfig
+
+ALGORITHMS: dict[str, type[Agent]] = {}
+# Modules imported by :func:`load_algorithms`; each registers its agents with :func:`register`.
+ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac"]
+
+
+def register(name: str):
+    """Class decorator: make an :class:`Agent` subclass available as ``--algo name``."""
+
+    def deco(cls: type[Agent]) -> type[Agent]:
+        cls.name = name
+        ALGORITHMS[name] = cls
+        return cls
+
+    return deco
+
+
+def load_algorithms() -> dict[str, type[Agent]]:
+    """Import every module of ``ALGORITHM_MODULES`` and return the registry (name -> agent class)."""
+    import importlib
+
+    for m in ALGORITHM_MODULES:
+        importlib.import_module(m)
+    return ALGORITHMS
+
+
+def get_algorithm(name: str) -> type[Agent]:
+    """The agent class registered under ``name`` (ValueError naming the choices otherwise)."""
+    load_algorithms()
+    if name not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {', '.join(sorted(ALGORITHMS))}; got {name!r}")
+    return ALGORITHMS[name]
+
+
+class Agent:
+    """Base class of an off-policy actor-critic agent.
+
+    Args:
+        obs_dim: observation size.
+        act_dim: action size.
+        config: the algorithm's config (an instance of ``config_cls``).
+        seed: seeds the agent's own generators (exploration noise).
+
+    Subclasses set ``config_cls`` and ``loss_names``, build their networks and
+    optimizers in ``__init__`` and list them in ``self.nets`` and
+    ``self.optimizers`` (name → object), which is all that checkpoints need;
+    other tensors (for example SAC's log α) go in ``self.extra_tensors``.
+    """
+
+    name: ClassVar[str] = "agent"
+    config_cls: ClassVar[type[AgentConfig]] = AgentConfig
+    loss_names: ClassVar[tuple[str, ...]] = ()
+    # A Trainer subclass this algorithm needs (e.g. guided-DDPG's supervisor phases); None: the plain loop.
+    trainer_cls: ClassVar[type | None] = None
+
+    def __init__(self, obs_dim: int, act_dim: int, config: AgentConfig, seed: int = 0):
+        if not isinstance(config, self.config_cls):
+            raise ValueError(f"config must be a {self.config_cls.__name__}; got {type(config).__name__}")
+        config.validate()
+        self.obs_dim, self.act_dim, self.config, self.seed = int(obs_dim), int(act_dim), config, int(seed)
+        self.nets: dict[str, nn.Module] = {}
+        self.optimizers: dict[str, torch.optim.Optimizer] = {}
+        self.extra_tensors: dict[str, torch.Tensor] = {}
+        self.updates = 0
+
+    # ----- acting -------------------------------------------------------------
+    def reset(self) -> None:
+        """Called at the start of every training rollout (restart temporally correlated noise)."""
+
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """Action in [-1, 1]^act_dim for one normalized observation; exploration unless ``deterministic``."""
+        raise NotImplementedError
+
+    # ----- learning -----------------------------------------------------------
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """One gradient update on ``batch``; returns detached scalar losses, keys from ``loss_names`` (a key may be absent on updates that skip it)."""
+        raise NotImplementedError
+
+    # ----- state ----------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "nets": {k: m.state_dict() for k, m in self.nets.items()},
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
+            "extra_tensors": {k: t.detach().clone() for k, t in self.extra_tensors.items()},
+            "updates": self.updates,
+            "noise": self.noise_state(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for k, m in self.nets.items():
+            m.load_state_dict(state["nets"][k])
+        for k, o in self.optimizers.items():
+            o.load_state_dict(state["optimizers"][k])
+        with torch.no_grad():
+            for k, t in self.extra_tensors.items():
+                t.copy_(state["extra_tensors"][k])
+        self.updates = int(state["updates"])
+        self.load_noise_state(state["noise"])
+
+    def noise_state(self) -> Any:
+        return None
+
+    def load_noise_state(self, state: Any) -> None:
+        pass
+
+    def all_finite(self) -> bool:
+        """Whether every parameter and extra tensor is finite (the trainer's NaN/Inf guard)."""
+        tensors = [p for m in self.nets.values() for p in m.parameters()] + list(self.extra_tensors.values())
+        return bool(all(torch.isfinite(t).all() for t in tensors))
+
+
+def make_adam(params, lr: float) -> torch.optim.Adam:
+    """Adam with the fused kernel on CPU (one kernel per step instead of one per tensor)."""
+    return torch.optim.Adam(params, lr=lr, fused=True)

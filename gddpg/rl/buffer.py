@@ -1,0 +1,100 @@
+"""Replay buffer (the paper's R_2) that bootstraps through time limits but not through termination.
+
+A transition stores ``done = terminated`` only. An episode that ends because
+the time limit ran out (``truncated``) is not a terminal state of the MDP:
+its last transition keeps ``done = 0`` so the critic target (eq. 2)
+y = r + γ (1 - done) Q'(s', u'(s')) still bootstraps from the true final
+observation s' (Pardo et al., "Time Limits in Reinforcement Learning", 2018).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from gddpg.rl.config import check_number
+
+
+class Batch(NamedTuple):
+    """A minibatch of transitions (float32 tensors; ``rew`` and ``done`` have shape (batch,))."""
+
+    obs: torch.Tensor
+    act: torch.Tensor
+    rew: torch.Tensor
+    next_obs: torch.Tensor
+    done: torch.Tensor
+
+
+class ReplayBuffer:
+    """Fixed-capacity FIFO of transitions (s, a, r, s', done), sampled uniformly with replacement.
+
+    Args:
+        obs_dim: observation size (normalized observations are stored).
+        act_dim: action size (normalized actions in [-1, 1] are stored).
+        capacity: maximum number of transitions; the oldest is overwritten first.
+
+    Sampling draws indices with torch's global generator, which the trainer
+    seeds and saves in checkpoints.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int):
+        check_number("buffer_size", capacity, 1, 1 << 31, integer=True)
+        self.obs_dim, self.act_dim, self.capacity = int(obs_dim), int(act_dim), int(capacity)
+        # torch.empty does not touch the pages, so a 1e6 buffer costs memory only as it fills.
+        self.obs = torch.empty((capacity, obs_dim), dtype=torch.float32)
+        self.next_obs = torch.empty((capacity, obs_dim), dtype=torch.float32)
+        self.act = torch.empty((capacity, act_dim), dtype=torch.float32)
+        self.rew = torch.empty(capacity, dtype=torch.float32)
+        self.done = torch.empty(capacity, dtype=torch.float32)
+        self.pos, self.size = 0, 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: np.ndarray, act: np.ndarray, rew: float, next_obs: np.ndarray, terminated: bool, truncated: bool = False) -> None:
+        """Store one transition.
+
+        Args:
+            obs: observation s_t.
+            act: action a_t actually applied (normalized, noise included).
+            rew: reward r_t.
+            next_obs: observation s_{t+1} returned by ``step`` (the true last one on truncation).
+            terminated: the MDP reached a terminal state: the target does not bootstrap.
+            truncated: the episode was cut by a time limit: ignored for the target,
+                which still bootstraps (accepted so callers can pass ``step``'s flags as they are).
+        """
+        i = self.pos
+        self.obs[i] = torch.from_numpy(np.asarray(obs, dtype=np.float32))
+        self.act[i] = torch.from_numpy(np.asarray(act, dtype=np.float32))
+        self.rew[i] = float(rew)
+        self.next_obs[i] = torch.from_numpy(np.asarray(next_obs, dtype=np.float32))
+        self.done[i] = 1.0 if terminated else 0.0
+        self.pos = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int) -> Batch:
+        """``batch_size`` transitions drawn uniformly with replacement."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        idx = torch.randint(0, self.size, (batch_size,))
+        return Batch(self.obs[idx], self.act[idx], self.rew[idx], self.next_obs[idx], self.done[idx])
+
+    def state_dict(self) -> dict[str, Any]:
+        """The filled part only (a checkpoint of a small run stays small)."""
+        n = self.size
+        return {
+            "capacity": self.capacity,
+            "pos": self.pos,
+            "size": n,
+            **{k: getattr(self, k)[:n].clone() for k in ("obs", "act", "rew", "next_obs", "done")},
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state["capacity"] != self.capacity:
+            raise ValueError(f"buffer_size must match the checkpoint's ({state['capacity']}); got {self.capacity}")
+        n = state["size"]
+        for k in ("obs", "act", "rew", "next_obs", "done"):
+            getattr(self, k)[:n] = state[k]
+        self.pos, self.size = int(state["pos"]), int(n)

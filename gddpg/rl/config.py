@@ -1,0 +1,132 @@
+"""Typed hyperparameter configs shared by every algorithm, with validation.
+
+Each algorithm declares one dataclass (``DDPGConfig``, ``TD3Config``,
+``SACConfig``) that inherits the fields below; every field has its default
+and its source documented where it is declared. ``TrainConfig`` holds the
+training loop's settings (budget, evaluation, checkpoints), which are not
+hyperparameters of the learner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+
+def check_number(name: str, value: Any, lo: float, hi: float, *, integer: bool = False, lo_open: bool = False) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is a number in [lo, hi] ((lo, hi] if ``lo_open``)."""
+    kinds = (int,) if integer else (int, float)
+    ok = isinstance(value, kinds) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
+    if not ok:
+        kind = "an integer" if integer else "a number"
+        lb = "(" if lo_open else "["
+        raise ValueError(f"{name} must be {kind} in {lb}{lo:g}, {hi:g}]; got {value!r}")
+
+
+@dataclass
+class AgentConfig:
+    """Fields every off-policy actor-critic here shares.
+
+    Args:
+        hidden_sizes: widths of the hidden layers of actor and critic MLPs.
+        gamma: discount of future reward (eq. 2's γ).
+        tau: soft target update rate (eq. 5's δ; the paper's Sec. IV-A calls it γ).
+        batch_size: transitions per gradient update (eq. 2's N_dd).
+        buffer_size: replay buffer capacity in transitions (the paper's R_2).
+        actor_lr: Adam learning rate of the actor (eq. 4's α).
+        critic_lr: Adam learning rate of the critic(s).
+        learning_starts: env steps of uniform random actions before learning starts.
+        updates_per_step: gradient updates per env step once learning has started.
+    """
+
+    hidden_sizes: tuple[int, ...] = (256, 256)
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    actor_lr: float = 3e-4
+    critic_lr: float = 3e-4
+    learning_starts: int = 1000
+    updates_per_step: int = 1
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first field outside its allowed range."""
+        if not isinstance(self.hidden_sizes, tuple) or not self.hidden_sizes or not all(isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 65536 for h in self.hidden_sizes):
+            raise ValueError(f"hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got {self.hidden_sizes!r}")
+        check_number("gamma", self.gamma, 0.0, 1.0)
+        check_number("tau", self.tau, 0.0, 1.0, lo_open=True)
+        check_number("batch_size", self.batch_size, 1, 1 << 20, integer=True)
+        check_number("buffer_size", self.buffer_size, 1, 1 << 31, integer=True)
+        check_number("actor_lr", self.actor_lr, 0.0, 1.0, lo_open=True)
+        check_number("critic_lr", self.critic_lr, 0.0, 1.0, lo_open=True)
+        check_number("learning_starts", self.learning_starts, 0, 1 << 40, integer=True)
+        check_number("updates_per_step", self.updates_per_step, 0, 1000, integer=True)
+
+    def replace(self, **changes: Any):
+        """A validated copy with ``changes`` applied (unknown names raise ``ValueError``)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ValueError(f"{type(self).__name__} has no option {', '.join(unknown)}; options are {', '.join(sorted(names))}")
+        new = dataclasses.replace(self, **changes)
+        new.validate()
+        return new
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        kw = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        cfg = cls(**kw)
+        cfg.validate()
+        return cfg
+
+
+@dataclass
+class TrainConfig:
+    """Settings of the training loop (:class:`gddpg.rl.trainer.Trainer`).
+
+    Args:
+        rollouts: stop after this many training episodes (the paper counts rollouts).
+        max_env_steps: also stop once this many env steps were taken (0: no limit).
+        seed: seeds networks, replay sampling, exploration and every episode's reset.
+        eval_every: run a deterministic evaluation every this many rollouts (0: only at the end).
+        eval_episodes: episodes per evaluation (each reset from a fixed seed, the same every time).
+        checkpoint_every: save ``checkpoint.pt`` every this many rollouts (0: only at the end).
+        keep_checkpoints: also keep ``checkpoint_NNNNNN.pt`` for each save.
+        progress: show a tqdm progress bar.
+        threads: torch CPU threads (``torch.set_num_threads``); 0 leaves torch's choice.
+    """
+
+    rollouts: int = 100
+    max_env_steps: int = 0
+    seed: int = 0
+    eval_every: int = 10
+    eval_episodes: int = 5
+    checkpoint_every: int = 10
+    keep_checkpoints: bool = False
+    progress: bool = True
+    threads: int = 1
+
+    def validate(self) -> None:
+        check_number("rollouts", self.rollouts, 0, 1 << 40, integer=True)
+        check_number("max_env_steps", self.max_env_steps, 0, 1 << 40, integer=True)
+        check_number("seed", self.seed, 0, 2**32 - 1, integer=True)
+        check_number("eval_every", self.eval_every, 0, 1 << 40, integer=True)
+        check_number("eval_episodes", self.eval_episodes, 1, 1 << 20, integer=True)
+        check_number("checkpoint_every", self.checkpoint_every, 0, 1 << 40, integer=True)
+        check_number("threads", self.threads, 0, 1024, integer=True)
+
+
+def field_types(cls: type) -> dict[str, Any]:
+    """Resolved type hints of a config dataclass's fields (for building CLI flags)."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+
+
+__all__ = ["AgentConfig", "TrainConfig", "check_number", "field", "field_types"]

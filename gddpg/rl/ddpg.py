@@ -1,0 +1,173 @@
+"""DDPG as in the paper's Section II-A, eqs. (2)-(5) (Lillicrap et al. 2016).
+
+The loss pieces are small functions so guided-DDPG (eqs. 15-16) can add its
+supervision terms to :meth:`DDPG.critic_loss` and :meth:`DDPG.actor_loss`.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from gddpg.rl.base import Agent, make_adam, register
+from gddpg.rl.buffer import Batch
+from gddpg.rl.config import AgentConfig, check_number
+from gddpg.rl.networks import DeterministicActor, QCritic, freeze, soft_update_
+from gddpg.rl.noise import make_noise
+
+
+@dataclass
+class DDPGConfig(AgentConfig):
+    """DDPG hyperparameters. Paper's list (Sec. IV-A) where it gives one, else Lillicrap et al. (2016).
+
+    Args:
+        hidden_sizes: actor and critic hidden widths (Lillicrap et al.: 400, 300).
+        gamma: discount γ of eq. (2) (not in the paper's list; Lillicrap et al.: 0.99).
+        tau: soft target update rate δ of eq. (5). The paper's Sec. IV-A sets it
+            to 0.001 and calls it γ there; Sec. II-A suggests δ ≈ 0.01. We take 0.001.
+        batch_size: N_dd = 64 (paper, Sec. IV-A).
+        buffer_size: size of R_2 = 1e6 (paper, Sec. IV-A).
+        actor_lr: α of eq. (4) (Lillicrap et al.: 1e-4).
+        critic_lr: critic Adam learning rate (Lillicrap et al.: 1e-3).
+        learning_starts: uniform random env steps before learning (rlkit: 1000).
+        updates_per_step: gradient updates per env step (Alg. 1: one per step).
+        noise: exploration noise, "ou" (Lillicrap et al.), "gaussian" or "none".
+        noise_sigma: its σ in normalized action units (OU: 0.2, Lillicrap et al.).
+        ou_theta: OU mean reversion θ (Lillicrap et al.: 0.15).
+        final_init: uniform init range of the output layers (Lillicrap et al.: 3e-3).
+        actor_uses_target_critic: eq. (3) as printed ascends the *target*
+            critic Q_φ̂; eq. (4) and Lillicrap et al. use the online critic
+            Q_φ (default False).
+    """
+
+    hidden_sizes: tuple[int, ...] = (400, 300)
+    gamma: float = 0.99
+    tau: float = 0.001
+    batch_size: int = 64
+    buffer_size: int = 1_000_000
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    learning_starts: int = 1000
+    updates_per_step: int = 1
+    noise: str = "ou"
+    noise_sigma: float = 0.2
+    ou_theta: float = 0.15
+    final_init: float = 3e-3
+    actor_uses_target_critic: bool = False
+
+    def validate(self) -> None:
+        super().validate()
+        if self.noise not in ("ou", "gaussian", "none"):
+            raise ValueError(f"noise must be one of ou, gaussian, none; got {self.noise!r}")
+        check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
+        check_number("ou_theta", self.ou_theta, 0.0, 100.0)
+        check_number("final_init", self.final_init, 0.0, 10.0)
+
+
+# ----- the loss pieces, eqs. (2)-(3) ------------------------------------------------
+def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float) -> torch.Tensor:
+    """Eq. (2): y_j = r_j + γ (1 - done_j) Q_φ̂(s_{j+1}, u_θ̂(s_{j+1})); done_j = 1 only on termination.
+
+    Args:
+        rew: rewards r_j, shape (N,).
+        done: 1.0 where s_{j+1} is terminal, 0.0 otherwise (time-limit truncation included).
+        next_q: target critic value at the next state and target action, shape (N,).
+        gamma: discount γ.
+    """
+    return rew + gamma * (1.0 - done) * next_q
+
+
+def critic_regression_loss(q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Eq. (2): (1/N) Σ_j (y_j - Q_φ(s_j, a_j))²."""
+    return F.mse_loss(q, y)
+
+
+def actor_ascent_loss(q_pi: torch.Tensor) -> torch.Tensor:
+    """Eq. (3) as a loss to minimize: -(1/N) Σ_j Q(s_j, u_θ(s_j)); its gradient is eq. (4)."""
+    return -q_pi.mean()
+
+
+@register("ddpg")
+class DDPG(Agent):
+    """Deep deterministic policy gradient, eqs. (2)-(5).
+
+    Args:
+        obs_dim: observation size.
+        act_dim: action size.
+        config: a :class:`DDPGConfig`.
+        seed: seed of the exploration noise (networks draw from torch's global generator).
+    """
+
+    config_cls = DDPGConfig
+    loss_names = ("critic_loss", "actor_loss", "q_target")
+
+    def __init__(self, obs_dim: int, act_dim: int, config: DDPGConfig | None = None, seed: int = 0):
+        config = DDPGConfig() if config is None else config
+        super().__init__(obs_dim, act_dim, config, seed)
+        c = self.config
+        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, c.final_init or None)
+        self.critic = QCritic(obs_dim, act_dim, c.hidden_sizes, c.final_init or None)
+        self.actor_target = freeze(copy.deepcopy(self.actor))  # Alg. 1 line 2: θ̂ ← θ, φ̂ ← φ
+        self.critic_target = freeze(copy.deepcopy(self.critic))
+        self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
+        self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
+        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
+        self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
+        self.noise = make_noise(c.noise, act_dim, c.noise_sigma, seed, theta=c.ou_theta)
+        self._actor_params = list(self.actor.parameters())
+        self._online = self._actor_params + list(self.critic.parameters())
+        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+
+    def reset(self) -> None:
+        if self.noise is not None:
+            self.noise.reset()
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """u_θ(s) + N_ex(t), clipped to [-1, 1] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
+        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
+        if not deterministic and self.noise is not None:
+            a = np.clip(a + self.noise(), -1.0, 1.0)
+        return a
+
+    # Overridable loss terms (guided-DDPG adds w_to-weighted supervision, eqs. 15-16).
+    def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
+        """Eq. (2)'s regression of Q_φ(s_j, a_j) onto the fixed target y_j."""
+        return critic_regression_loss(self.critic(batch.obs, batch.act), y)
+
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        """Eq. (3): ascend Q(s_j, u_θ(s_j)) (online critic unless ``actor_uses_target_critic``)."""
+        q = self.critic_target if self.config.actor_uses_target_critic else self.critic
+        return actor_ascent_loss(q(batch.obs, self.actor(batch.obs)))
+
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """One DDPG step: critic by eq. (2), actor by eqs. (3)-(4), targets by eq. (5)."""
+        c = self.config
+        with torch.no_grad():  # eq. (2): y_j from the target networks
+            next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+        critic_loss = self.critic_loss(batch, y)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        actor_loss = self.actor_loss(batch)  # eqs. (3)-(4): gradient through Q only into θ
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward(inputs=self._actor_params)
+        self.actor_opt.step()
+
+        soft_update_(self._targets, self._online, c.tau)  # eq. (5)
+        self.updates += 1
+        return {"critic_loss": critic_loss.detach(), "actor_loss": actor_loss.detach(), "q_target": y.mean()}
+
+    def noise_state(self) -> Any:
+        return None if self.noise is None else self.noise.state_dict()
+
+    def load_noise_state(self, state: Any) -> None:
+        if self.noise is not None:
+            self.noise.load_state_dict(state)

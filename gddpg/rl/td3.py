@@ -1,0 +1,141 @@
+"""TD3 (Fujimoto et al. 2018): DDPG plus clipped double Q, target policy smoothing and delayed actor updates.
+
+Defaults are rlkit's (``rlkit/torch/td3``), which the paper used for its TD3 baseline (Sec. IV-B.3).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from gddpg.rl.base import Agent, make_adam, register
+from gddpg.rl.buffer import Batch
+from gddpg.rl.config import AgentConfig, check_number
+from gddpg.rl.ddpg import actor_ascent_loss, critic_regression_loss, critic_target
+from gddpg.rl.networks import DeterministicActor, TwinQCritic, freeze, soft_update_
+from gddpg.rl.noise import make_noise
+
+
+@dataclass
+class TD3Config(AgentConfig):
+    """TD3 hyperparameters (rlkit defaults).
+
+    Args:
+        hidden_sizes: actor and critic hidden widths (rlkit: 400, 300).
+        gamma: discount (0.99).
+        tau: soft target update rate (0.005).
+        batch_size: minibatch size (rlkit example: 256).
+        buffer_size: replay capacity (1e6).
+        actor_lr: actor Adam learning rate (1e-3).
+        critic_lr: critics' Adam learning rate (1e-3).
+        learning_starts: uniform random env steps before learning (1000).
+        updates_per_step: gradient updates per env step (1).
+        policy_delay: actor and target updates every this many critic updates (2).
+        target_noise: σ of the target policy smoothing noise (0.2).
+        target_noise_clip: that noise is clipped to ±this (0.5).
+        noise: exploration noise kind, "gaussian" (rlkit), "ou" or "none".
+        noise_sigma: exploration σ in normalized action units (0.1).
+    """
+
+    hidden_sizes: tuple[int, ...] = (400, 300)
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    learning_starts: int = 1000
+    updates_per_step: int = 1
+    policy_delay: int = 2
+    target_noise: float = 0.2
+    target_noise_clip: float = 0.5
+    noise: str = "gaussian"
+    noise_sigma: float = 0.1
+
+    def validate(self) -> None:
+        super().validate()
+        check_number("policy_delay", self.policy_delay, 1, 1000, integer=True)
+        check_number("target_noise", self.target_noise, 0.0, 10.0)
+        check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
+        if self.noise not in ("ou", "gaussian", "none"):
+            raise ValueError(f"noise must be one of ou, gaussian, none; got {self.noise!r}")
+        check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
+
+
+@register("td3")
+class TD3(Agent):
+    """Twin delayed DDPG.
+
+    Args:
+        obs_dim: observation size.
+        act_dim: action size.
+        config: a :class:`TD3Config`.
+        seed: seed of the exploration noise.
+    """
+
+    config_cls = TD3Config
+    loss_names = ("critic_loss", "actor_loss", "q_target")
+
+    def __init__(self, obs_dim: int, act_dim: int, config: TD3Config | None = None, seed: int = 0):
+        config = TD3Config() if config is None else config
+        super().__init__(obs_dim, act_dim, config, seed)
+        c = self.config
+        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes)
+        self.critic = TwinQCritic(obs_dim, act_dim, c.hidden_sizes)
+        self.actor_target = freeze(copy.deepcopy(self.actor))
+        self.critic_target = freeze(copy.deepcopy(self.critic))
+        self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
+        self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
+        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
+        self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
+        self.noise = make_noise(c.noise, act_dim, c.noise_sigma, seed)
+        self._actor_params = list(self.actor.parameters())
+        self._online = self._actor_params + list(self.critic.parameters())
+        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+
+    def reset(self) -> None:
+        if self.noise is not None:
+            self.noise.reset()
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
+        if not deterministic and self.noise is not None:
+            a = np.clip(a + self.noise(), -1.0, 1.0)
+        return a
+
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """Critics on the clipped double-Q target every step; actor and targets every ``policy_delay`` steps."""
+        c = self.config
+        with torch.no_grad():  # target policy smoothing + clipped double Q
+            eps = (torch.randn_like(batch.act) * c.target_noise).clamp(-c.target_noise_clip, c.target_noise_clip)
+            next_act = (self.actor_target(batch.next_obs) + eps).clamp(-1.0, 1.0)
+            next_q = torch.minimum(*self.critic_target(batch.next_obs, next_act))
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+        q1, q2 = self.critic(batch.obs, batch.act)
+        critic_loss = critic_regression_loss(q1, y) + critic_regression_loss(q2, y)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        self.updates += 1
+        out = {"critic_loss": critic_loss.detach(), "q_target": y.mean()}
+        if self.updates % c.policy_delay == 0:  # delayed actor (ascends Q_1) and target updates
+            actor_loss = actor_ascent_loss(self.critic.q1(batch.obs, self.actor(batch.obs)))
+            self.actor_opt.zero_grad(set_to_none=True)
+            actor_loss.backward(inputs=self._actor_params)
+            self.actor_opt.step()
+            soft_update_(self._targets, self._online, c.tau)
+            out["actor_loss"] = actor_loss.detach()
+        return out
+
+    def noise_state(self) -> Any:
+        return None if self.noise is None else self.noise.state_dict()
+
+    def load_noise_state(self, state: Any) -> None:
+        if self.noise is not None:
+            self.noise.load_state_dict(state)

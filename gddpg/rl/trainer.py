@@ -1,0 +1,341 @@
+"""The one training loop of every agent: rollouts, replay, updates, evaluation, CSV log, checkpoints.
+
+Per rollout (episode, as the paper counts them) the loop writes one row of
+``OUT/progress.csv``; every ``eval_every`` rollouts it also runs a
+deterministic evaluation (the policy's mean action, no noise) on the same
+fixed set of episode seeds and fills ``eval_return`` / ``eval_success``. A
+checkpoint (``OUT/checkpoint.pt``) holds everything that determines the rest
+of the run: networks, targets, optimizers, noise, the replay buffer, the
+random generators and the counters, so resuming from it continues exactly
+as the uninterrupted run would (bitwise, on CPU with the same thread count).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from gddpg.rl.base import Agent, get_algorithm
+from gddpg.rl.buffer import ReplayBuffer
+from gddpg.rl.config import AgentConfig, TrainConfig
+from gddpg.rl.scaling import Scaling
+
+CHECKPOINT_FORMAT = 1
+BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success", "wall_time", "eval_return", "eval_success")
+
+
+class NonFiniteError(RuntimeError):
+    """Training produced a NaN or Inf; the last good checkpoint on disk was left untouched."""
+
+
+def episode_seed(seed: int, stream: int, index: int) -> int:
+    """Reset seed of episode ``index`` of ``stream`` (0: training, 1: evaluation) of a run seeded ``seed``."""
+    return int(np.random.SeedSequence([seed, stream, index]).generate_state(1)[0])
+
+
+def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int, seed: int = 0) -> tuple[float, float | None]:
+    """Mean return and success rate of the deterministic policy over ``episodes`` seeded episodes.
+
+    Args:
+        agent: the agent (its ``act(obs, deterministic=True)`` is used).
+        env: the env to run (reset with seeds ``episode_seed(seed, 1, i)``).
+        scaling: the agent's observation/action scaling.
+        episodes: number of episodes, >= 1.
+        seed: the run's seed.
+
+    Returns:
+        (mean return, fraction of episodes whose last step reports
+        ``info["success"]``, or None when the env does not report success).
+    """
+    returns, successes = [], []
+    for i in range(episodes):
+        obs, info = env.reset(seed=episode_seed(seed, 1, i))
+        ret, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(scaling.action(agent.act(scaling.obs(obs), deterministic=True)))
+            ret += float(r)
+            done = term or trunc
+        returns.append(ret)
+        if "success" in info:
+            successes.append(bool(info["success"]))
+    return float(np.mean(returns)), (float(np.mean(successes)) if successes else None)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def make_trainer(
+    algo: str, task: str, config: AgentConfig | None = None, train: TrainConfig | None = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None
+) -> Trainer:
+    """The trainer ``algo`` runs with (its agent's ``trainer_cls`` if it names one, else :class:`Trainer`); same arguments."""
+    cls = get_algorithm(algo).trainer_cls or Trainer
+    return cls(algo, task, config, train, env_options, out_dir)
+
+
+class Trainer:
+    """Trains one agent on one task, logging to and checkpointing under ``out_dir``.
+
+    A rollout counts as a success when the env's ``info["success"]`` is true
+    at its last step (the part is seated when the rollout ends); envs that do
+    not report success leave the success columns blank.
+
+    Args:
+        algo: registered algorithm name (``ddpg``, ``td3``, ``sac``, ...).
+        task: a gddpg task name (e.g. ``lego-2x2``) or any Gymnasium id (e.g. ``Pendulum-v1``).
+        config: the algorithm's config; None for its defaults.
+        train: loop settings; None for :class:`TrainConfig` defaults.
+        env_options: keyword arguments of ``gddpg.make_env(task, ...)`` (e.g. ``action_mode``).
+        out_dir: where ``progress.csv`` and checkpoints go; None keeps nothing on disk.
+    """
+
+    def __init__(self, algo: str, task: str, config: AgentConfig | None = None, train: TrainConfig | None = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None):
+        from gddpg import make_env
+
+        agent_cls = get_algorithm(algo)
+        self.config = agent_cls.config_cls() if config is None else config
+        if not isinstance(self.config, agent_cls.config_cls):
+            raise ValueError(f"config must be a {agent_cls.config_cls.__name__} for algo {algo!r}; got {type(self.config).__name__}")
+        self.config.validate()
+        self.train_config = TrainConfig() if train is None else train
+        self.train_config.validate()
+        self.algo, self.task, self.env_options = algo, task, dict(env_options or {})
+        self.env = make_env(task, **self.env_options)
+        self.eval_env = make_env(task, **self.env_options)
+        self.scaling = Scaling(self.env.observation_space, self.env.action_space)
+        seed = self.train_config.seed
+        if self.train_config.threads:
+            torch.set_num_threads(self.train_config.threads)
+        torch.manual_seed(seed)
+        self.agent = agent_cls(self.scaling.obs_dim, self.scaling.act_dim, self.config, seed=seed)
+        self.buffer = ReplayBuffer(self.scaling.obs_dim, self.scaling.act_dim, self.config.buffer_size)
+        self.rng = np.random.default_rng([seed, 7])  # uniform actions before learning starts
+        self.rollout, self.env_steps, self.wall_time = 0, 0, 0.0
+        self.out_dir = None if out_dir is None else Path(out_dir)
+        self.columns = list(BASE_COLUMNS) + list(agent_cls.loss_names)
+        self.rows: list[dict[str, Any]] = []
+        self._new_log = True  # a fresh run replaces an old progress.csv in out_dir; a resumed one appends
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+
+    # ----- one rollout ----------------------------------------------------------
+    def run_rollout(self) -> dict[str, Any]:
+        """Collect one training episode, updating the agent after every env step once learning has started."""
+        c, env, agent, sc = self.config, self.env, self.agent, self.scaling
+        obs, info = env.reset(seed=episode_seed(self.train_config.seed, 0, self.rollout))
+        agent.reset()
+        o = sc.obs(obs)
+        ret, length, done = 0.0, 0, False
+        sums: dict[str, torch.Tensor] = {}
+        counts: dict[str, int] = {}
+        while not done:
+            if self.env_steps < c.learning_starts:
+                a = self.rng.uniform(-1.0, 1.0, sc.act_dim)
+            else:
+                a = agent.act(o)
+            next_obs, r, term, trunc, info = env.step(sc.action(a))
+            if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
+                raise NonFiniteError(f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}, env step {self.env_steps + 1}; {self._last_good()}")
+            o2 = sc.obs(next_obs)
+            self.buffer.add(o, a, r, o2, term, trunc)
+            self.env_steps += 1
+            ret += float(r)
+            length += 1
+            done = term or trunc
+            o = o2
+            if self.env_steps >= c.learning_starts:
+                for _ in range(c.updates_per_step):
+                    for k, v in agent.update(self.buffer.sample(c.batch_size)).items():
+                        sums[k] = sums[k] + v if k in sums else v
+                        counts[k] = counts.get(k, 0) + 1
+        row: dict[str, Any] = {k: (sums[k] / counts[k]).item() for k in sums}
+        bad = [k for k, v in row.items() if not math.isfinite(v)]
+        if bad or not agent.all_finite():
+            what = f"non-finite {', '.join(bad)}" if bad else "non-finite network parameters"
+            raise NonFiniteError(f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}")
+        row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success") if "success" in info else None)
+        row["return"] = ret
+        return row
+
+    def _last_good(self) -> str:
+        if self.out_dir is None:
+            return "no checkpoint is kept (out_dir is None)"
+        path = self.out_dir / "checkpoint.pt"
+        return f"the last good checkpoint is {path}" if path.exists() else "no checkpoint was saved yet"
+
+    def evaluate(self, episodes: int | None = None) -> tuple[float, float | None]:
+        """Deterministic evaluation (see :func:`evaluate_policy`) on this run's eval env and seeds."""
+        return evaluate_policy(self.agent, self.eval_env, self.scaling, episodes or self.train_config.eval_episodes, self.train_config.seed)
+
+    # ----- the loop -------------------------------------------------------------
+    def train(self) -> list[dict[str, Any]]:
+        """Run until ``train.rollouts`` rollouts (or ``max_env_steps``); returns this call's CSV rows.
+
+        Raises :class:`NonFiniteError` on NaN/Inf (no checkpoint is written
+        then). On KeyboardInterrupt a checkpoint of the current state is saved
+        (the interrupted rollout is not counted; resuming starts a new one)
+        and the interrupt is re-raised.
+        """
+        tc = self.train_config
+        start_rows = len(self.rows)
+        bar = tqdm(total=tc.rollouts, initial=self.rollout, disable=not tc.progress, desc=f"{self.algo} {self.task}", unit="rollout")
+        try:
+            while self.rollout < tc.rollouts and not (tc.max_env_steps and self.env_steps >= tc.max_env_steps):
+                t0 = time.perf_counter()
+                row = self.run_rollout()
+                self.rollout += 1
+                last = self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
+                if last or (tc.eval_every and self.rollout % tc.eval_every == 0):
+                    row["eval_return"], row["eval_success"] = self.evaluate()
+                self.wall_time += time.perf_counter() - t0
+                row["wall_time"] = self.wall_time
+                self._log(row)
+                if self.out_dir is not None and (last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)):
+                    self.save()
+                bar.set_postfix({"return": f"{row['return']:.3g}", **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {})}, refresh=False)
+                bar.update(1)
+        except KeyboardInterrupt:
+            if self.out_dir is not None and self.agent.all_finite():
+                self.save(interrupted=True)
+                print(f"\ninterrupted: checkpoint saved to {self.out_dir / 'checkpoint.pt'} after {self.rollout} rollouts")
+            raise
+        finally:
+            bar.close()
+        return self.rows[start_rows:]
+
+    def _log(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
+        if self.out_dir is None:
+            return
+        path = self.out_dir / "progress.csv"
+        new = self._new_log or not path.exists()
+        self._new_log = False
+        with open(path, "w" if new else "a", newline="") as f:
+            w = csv.writer(f)
+            if new:
+                w.writerow(self.columns)
+            w.writerow([_fmt(row.get(k)) for k in self.columns])
+
+    # ----- checkpoints ----------------------------------------------------------
+    def state_dict(self, interrupted: bool = False) -> dict[str, Any]:
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "algo": self.algo,
+            "task": self.task,
+            "env_options": self.env_options,
+            "config": self.config.to_dict(),
+            "train_config": dataclasses.asdict(self.train_config),
+            "obs_dim": self.scaling.obs_dim,
+            "act_dim": self.scaling.act_dim,
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
+            "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time},
+            "interrupted": interrupted,
+        }
+
+    def save(self, path: str | os.PathLike | None = None, interrupted: bool = False) -> Path:
+        """Write a checkpoint atomically (``OUT/checkpoint.pt`` by default; also a numbered copy if ``keep_checkpoints``)."""
+        if path is None and self.out_dir is None:
+            raise ValueError("out_dir is None: pass a path to save")
+        path = Path(path) if path is not None else self.out_dir / "checkpoint.pt"
+        state = self.state_dict(interrupted)
+        tmp = path.with_suffix(".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+        if self.train_config.keep_checkpoints and self.out_dir is not None and path == self.out_dir / "checkpoint.pt":
+            torch.save(state, self.out_dir / f"checkpoint_{self.rollout:06d}.pt")
+        return path
+
+    @classmethod
+    def from_checkpoint(cls, path: str | os.PathLike, train: TrainConfig | None = None, out_dir: str | os.PathLike | None = None) -> Trainer:
+        """Rebuild a run from a checkpoint and continue it with :meth:`train`.
+
+        Args:
+            path: a checkpoint file, or a run directory holding ``checkpoint.pt``.
+            train: loop settings for the continuation (for example a larger
+                ``rollouts``); None keeps the checkpoint's. Its seed is ignored.
+            out_dir: where to continue logging; None means the checkpoint's
+                directory. ``progress.csv`` there is cut back to the
+                checkpoint's rollout, so rows are never duplicated.
+        """
+        state = load_checkpoint(path)
+        agent_cls = get_algorithm(state["algo"])
+        tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
+        out = Path(out_dir) if out_dir is not None else _checkpoint_file(path).parent
+        if agent_cls.trainer_cls is not None and not issubclass(cls, agent_cls.trainer_cls):
+            cls = agent_cls.trainer_cls
+        trainer = cls(state["algo"], state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out)
+        trainer.load_state_dict(state)
+        trainer._trim_csv()
+        trainer._new_log = False
+        return trainer
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        torch.set_rng_state(state["rng"]["torch"])
+        self.rng.bit_generator.state = state["rng"]["numpy"]
+        self.rollout = int(state["counters"]["rollout"])
+        self.env_steps = int(state["counters"]["env_steps"])
+        self.wall_time = float(state["counters"]["wall_time"])
+
+    def _trim_csv(self) -> None:
+        path = None if self.out_dir is None else self.out_dir / "progress.csv"
+        if path is None or not path.exists():
+            return
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows:
+            return
+        keep = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= self.rollout]
+        with open(path, "w", newline="") as f:
+            csv.writer(f).writerows(keep)
+
+
+def _checkpoint_file(path: str | os.PathLike) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        p = p / "checkpoint.pt"
+    if not p.is_file():
+        raise ValueError(f"checkpoint must be a checkpoint file or a run directory holding checkpoint.pt; got {str(path)!r}")
+    return p
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a checkpoint written by :meth:`Trainer.save` (a file or a run directory). Only load files you trust."""
+    state = torch.load(_checkpoint_file(path), map_location="cpu", weights_only=False)
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"checkpoint {str(path)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
+    return state
+
+
+def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]:
+    """The trained agent of a checkpoint, its scaling and the checkpoint's run description (no buffer)."""
+    from gddpg import make_env
+
+    state = load_checkpoint(path)
+    agent_cls = get_algorithm(state["algo"])
+    env = make_env(state["task"], **state["env_options"])
+    scaling = Scaling(env.observation_space, env.action_space)
+    env.close()
+    agent = agent_cls(state["obs_dim"], state["act_dim"], agent_cls.config_cls.from_dict(state["config"]))
+    agent.load_state_dict(state["agent"])
+    info = {k: state[k] for k in ("algo", "task", "env_options", "config", "train_config", "counters")}
+    return agent, scaling, info

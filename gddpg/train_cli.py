@@ -1,0 +1,148 @@
+"""``python -m gddpg train --algo ALGO --task TASK --seed S --rollouts N --out DIR``.
+
+Every field of every registered algorithm's config is a flag (``--batch-size
+64``, ``--hidden-sizes 400,300``, ``--reward-scale 10``, ...); a flag the
+chosen algorithm does not have is an error. Env options go through
+``--env KEY=VALUE`` (e.g. ``--env action_mode=cartesian --env horizon=100``).
+Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
+``--resume`` continues a run in DIR from its checkpoint, exactly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import types
+import typing
+from typing import Any
+
+from gddpg.rl.base import load_algorithms
+from gddpg.rl.config import TrainConfig, field_types
+
+
+def parse_value(text: str) -> Any:
+    """``"3"`` → 3, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low in ("none", "null"):
+        return None
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_env_options(items: list[str] | None) -> dict[str, Any]:
+    """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--env must be KEY=VALUE; got {item!r}")
+        out[key.strip()] = parse_value(value)
+    return out
+
+
+def _converter(tp: Any):
+    """An argparse ``type`` for a config field of type ``tp``."""
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
+        inner = _converter(next(a for a in args if a is not type(None)))
+        return lambda s: None if s.strip().lower() == "none" else inner(s)
+    if typing.get_origin(tp) is tuple:
+        return lambda s: tuple(int(x) for x in s.replace(" ", "").split(",") if x)
+    if tp is int:
+        return lambda s: int(float(s)) if "e" in s.lower() else int(s)
+    return tp
+
+
+def config_fields() -> dict[str, tuple[Any, list[str]]]:
+    """Union of the config fields of every registered algorithm: name → (type, algorithms having it)."""
+    fields: dict[str, tuple[Any, list[str]]] = {}
+    for name, cls in sorted(load_algorithms().items()):
+        for f, tp in field_types(cls.config_cls).items():
+            fields.setdefault(f, (tp, []))[1].append(name)
+    return fields
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    algos = sorted(load_algorithms())
+    parser.add_argument("--algo", required=True, choices=algos, help="algorithm")
+    parser.add_argument("--task", default="lego-2x2", help="gddpg task name or any Gymnasium id, e.g. Pendulum-v1 (default lego-2x2)")
+    parser.add_argument("--out", required=True, help="run directory: progress.csv and checkpoint.pt go here")
+    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used)")
+    g = parser.add_argument_group("training loop (TrainConfig)")
+    for f in dataclasses.fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        if f.type in ("bool", bool):
+            g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=f"default {f.default}")
+        else:
+            g.add_argument(flag, type=int, default=None, help=f"default {f.default}")
+    g = parser.add_argument_group("algorithm hyperparameters (default: the chosen algorithm's config; see gddpg.rl.*Config docstrings)")
+    registry = load_algorithms()
+    for name, (tp, owners) in config_fields().items():
+        flag = "--" + name.replace("_", "-")
+        defaults = ", ".join(f"{a} {_show(getattr(registry[a].config_cls(), name))}" for a in owners)
+        if tp is bool:
+            g.add_argument(flag, dest=f"cfg_{name}", action=argparse.BooleanOptionalAction, default=None, help=f"default: {defaults}")
+        else:
+            g.add_argument(flag, dest=f"cfg_{name}", metavar=name.upper(), type=_converter(tp), default=None, help=f"default: {defaults}")
+
+
+def _show(v: Any) -> str:
+    return ",".join(map(str, v)) if isinstance(v, tuple) else str(v)
+
+
+def build(args: argparse.Namespace):
+    """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options)."""
+    from gddpg.rl.trainer import Trainer, make_trainer
+
+    tc_changes = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
+    cfg_changes = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
+    if args.resume:
+        from gddpg.rl.trainer import load_checkpoint
+
+        state = load_checkpoint(args.out)
+        if cfg_changes:
+            raise ValueError(f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}")
+        if state["algo"] != args.algo:
+            raise ValueError(f"--algo must match the checkpoint's ({state['algo']}) with --resume; got {args.algo!r}")
+        tc = dataclasses.replace(TrainConfig(**state["train_config"]), **tc_changes)
+        tc.validate()
+        return Trainer.from_checkpoint(args.out, train=tc)
+    agent_cls = load_algorithms()[args.algo]
+    owned = {f.name for f in dataclasses.fields(agent_cls.config_cls)}
+    foreign = sorted(set(cfg_changes) - owned)
+    if foreign:
+        raise ValueError(f"algo {args.algo} has no option {', '.join('--' + k.replace('_', '-') for k in foreign)}")
+    cfg = agent_cls.config_cls().replace(**cfg_changes)
+    tc = dataclasses.replace(TrainConfig(), **tc_changes)
+    return make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        trainer = build(args)
+    except ValueError as e:
+        print(f"gddpg train: error: {e}", file=sys.stderr)
+        return 2
+    from gddpg.rl.trainer import NonFiniteError
+
+    try:
+        rows = trainer.train()
+    except KeyboardInterrupt:
+        return 130
+    except NonFiniteError as e:
+        print(f"gddpg train: error: {e}", file=sys.stderr)
+        return 1
+    last = rows[-1] if rows else (trainer.rows[-1] if trainer.rows else None)
+    if last is not None:
+        ev = f", eval return {last['eval_return']:.4g}" if last.get("eval_return") is not None else ""
+        sr = f", eval success {last['eval_success']:.2f}" if last.get("eval_success") is not None else ""
+        print(f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}")
+    return 0

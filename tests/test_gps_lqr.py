@@ -1,0 +1,163 @@
+"""Known answers for the LQG backward pass, the KL, the dual on eta and the trust region (gddpg.gps.lqr)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from _gps_lq import lq_problem, random_pd, random_policy, random_system
+
+from gddpg.gps import (
+    LinearGaussianDynamics,
+    LinearGaussianPolicy,
+    QuadraticCost,
+    QuuNotPositiveDefinite,
+    TrustRegion,
+    constrained_update,
+    expected_cost,
+    kl_divergence,
+    lqr,
+)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_lqr_matches_dare_gain_at_early_steps(seed):
+    rng = np.random.default_rng(seed)
+    dX, dU, T = 4, 2, 300
+    A, B = random_system(rng, dX, dU, radius=1.2)  # open-loop unstable
+    Q, R = random_pd(rng, dX), random_pd(rng, dU)
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    K_inf = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    dyn = LinearGaussianDynamics.time_invariant(A, B, T)
+    policy, info = lqr(dyn, QuadraticCost.time_invariant(Q, R, T))
+    for t in (0, 10, 50):
+        np.testing.assert_allclose(policy.K[t], K_inf, rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(info.V[t], P, rtol=1e-7, atol=1e-8)  # V_t -> the Riccati solution (1/2 x^T P x)
+    np.testing.assert_allclose(policy.k[0], 0.0, atol=1e-10)
+    np.testing.assert_allclose(policy.cov[0], np.linalg.inv(R + B.T @ P @ B), rtol=1e-7)  # max-entropy covariance Q_uu^-1
+    assert info.eta == 1.0
+
+
+def test_lqr_non_pd_quu_plain_raises():
+    rng = np.random.default_rng(0)
+    A, B = random_system(rng, 3, 2)
+    cost = QuadraticCost.time_invariant(np.eye(3), -np.eye(2), 5)
+    with pytest.raises(QuuNotPositiveDefinite, match="not positive definite at t="):
+        lqr(LinearGaussianDynamics.time_invariant(A, B, 5), cost)
+
+
+def test_lqr_non_pd_quu_raises_eta_then_errors_past_bound():
+    rng = np.random.default_rng(0)
+    A, B = random_system(rng, 3, 2, radius=0.5)
+    dyn = LinearGaussianDynamics.time_invariant(A, B, 5)
+    prev = LinearGaussianPolicy.constant(5, 3, 2, 1.0)  # precision I
+    cost = QuadraticCost.time_invariant(np.zeros((3, 3)), -0.5 * np.eye(2), 5)  # C_uu / eta + P is PD iff eta > 0.5
+    policy, info = lqr(dyn, cost, prev, eta=0.1)
+    assert info.eta > 0.5 and np.all(np.isfinite(policy.K))
+    # eta rises 0.1 + 1e-4 * 2^j: the first one past 0.5 is 0.1 + 1e-4 * 2^12
+    assert info.eta == pytest.approx(0.1 + 1e-4 * 2**12)
+    with pytest.raises(QuuNotPositiveDefinite, match=r"very large eta .*eta_bound"):
+        lqr(dyn, cost, prev, eta=0.1, eta_bound=0.3)
+
+
+def test_lqr_rejects_bad_input():
+    rng = np.random.default_rng(0)
+    dyn, cost = lq_problem(rng, T=5)
+    with pytest.raises(ValueError, match="eta must be"):
+        lqr(dyn, cost, eta=-1.0)
+    with pytest.raises(ValueError, match="cost has"):
+        lqr(dyn, QuadraticCost.time_invariant(np.eye(4), np.eye(2), 6))
+
+
+def test_kl_divergence_matches_monte_carlo():
+    rng = np.random.default_rng(3)
+    dyn, _ = lq_problem(rng, T=10, dX=3, dU=2, noise=0.05)
+    p, p_hat = random_policy(rng, 10, 3, 2), random_policy(rng, 10, 3, 2)
+    kl = kl_divergence(p, p_hat, dyn)
+    X, U = dyn.sample(p, 40000, np.random.default_rng(4))
+    log_ratio = p.log_prob(X, U) - p_hat.log_prob(X, U)  # dynamics terms cancel
+    mc, se = log_ratio.mean(), log_ratio.std() / np.sqrt(log_ratio.size)
+    assert abs(kl - mc) < 4 * se + 1e-3 * kl, (kl, mc, se)
+    assert kl_divergence(p, p, dyn) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_expected_cost_matches_monte_carlo():
+    rng = np.random.default_rng(5)
+    dyn, cost = lq_problem(rng, T=10, dX=3, dU=2, noise=0.05)
+    p = random_policy(rng, 10, 3, 2)
+    X, U = dyn.sample(p, 40000, np.random.default_rng(6))
+    total = cost.evaluate(X, U).sum(axis=1)
+    assert expected_cost(p, dyn, cost) == pytest.approx(total.mean(), abs=4 * total.std() / np.sqrt(total.size))
+
+
+@pytest.mark.parametrize("kl_step", [0.05, 0.5, 2.0])
+def test_constrained_update_meets_kl_target(kl_step):
+    rng = np.random.default_rng(7)
+    T = 20
+    dyn, cost = lq_problem(rng, T=T)
+    prev = LinearGaussianPolicy.constant(T, 4, 2, 1.0)
+    target = kl_step * T
+    res = constrained_update(dyn, cost, prev, target)
+    assert res.converged and res.constraint_active
+    assert abs(res.kl - target) < 0.1 * target, res.history
+    assert kl_divergence(res.policy, prev, dyn) == pytest.approx(res.kl)
+    # the update improves the expected cost
+    assert expected_cost(res.policy, dyn, cost) < expected_cost(prev, dyn, cost)
+
+
+def test_repeated_constrained_updates_converge_to_lqr_optimum():
+    rng = np.random.default_rng(8)
+    T = 15
+    dyn, cost = lq_problem(rng, T=T)
+    opt, _ = lqr(dyn, cost)
+    policy, eta = LinearGaussianPolicy.constant(T, 4, 2, 1.0), 1.0
+    costs = []
+    for _ in range(40):
+        res = constrained_update(dyn, cost, policy, 0.5 * T, eta=eta)
+        policy, eta = res.policy, res.eta
+        costs.append(expected_cost(policy, dyn, cost))
+    assert np.all(np.diff(costs) < 1e-9)  # monotone improvement
+    np.testing.assert_allclose(policy.K, opt.K, atol=1e-3)
+    np.testing.assert_allclose(policy.k, opt.k, atol=1e-3)
+    # the covariance shrinks: the limit is the deterministic LQR optimum
+    assert np.max(np.linalg.eigvalsh(policy.cov)) < 1e-2
+
+
+def test_constrained_update_inactive_constraint_is_reported():
+    rng = np.random.default_rng(9)
+    dyn, cost = lq_problem(rng, T=5)
+    prev, _ = lqr(dyn, cost)
+    # even the smallest eta (an almost deterministic LQR controller) stays inside a huge trust region
+    res = constrained_update(dyn, cost, prev, kl_target=1e4, max_iterations=60)
+    assert res.converged and not res.constraint_active
+    assert res.eta == pytest.approx(1e-8) and res.kl < 1e4
+
+
+def test_constrained_update_rejects_bad_target():
+    rng = np.random.default_rng(0)
+    dyn, cost = lq_problem(rng, T=5)
+    with pytest.raises(ValueError, match="kl_target must be"):
+        constrained_update(dyn, cost, LinearGaussianPolicy.constant(5, 4, 2, 1.0), 0.0)
+
+
+def test_constrained_update_logs_miss(caplog):
+    rng = np.random.default_rng(0)
+    dyn, cost = lq_problem(rng, T=5)
+    with caplog.at_level("WARNING", logger="gddpg.gps.lqr"):
+        res = constrained_update(dyn, cost, LinearGaussianPolicy.constant(5, 4, 2, 1.0), 1.0, max_iterations=1, eta=1e6)
+    assert not res.converged
+    assert "eta=" in caplog.text and "KL=" in caplog.text and "target=" in caplog.text
+
+
+def test_trust_region_adaptation():
+    tr = TrustRegion()
+    assert tr.kl_target(100) == pytest.approx(20.0)
+    assert tr.adapt(1.0, 1.0) == pytest.approx(5.0)  # prediction came true: grow, clipped at x5
+    tr = TrustRegion()
+    assert tr.adapt(1.0, 0.0) == pytest.approx(0.5)  # half the promised improvement
+    tr = TrustRegion()
+    assert tr.adapt(1.0, -1.0) == pytest.approx(0.25)  # got worse
+    tr = TrustRegion(step_mult=0.02)
+    assert tr.adapt(1.0, -1e9) == pytest.approx(0.01)  # clipped to [0.1, 5] then to min_mult
+    with pytest.raises(ValueError, match="step_mult must be"):
+        TrustRegion(step_mult=20.0)

@@ -1,0 +1,123 @@
+"""The semi-supervisor on lego-2x2: cost expansion, sampling, and the iLQG loop lowering the cost (gddpg.gps.trajopt)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gddpg
+from gddpg.cost import SMOOTHING
+from gddpg.gps import AssemblyCost, LinearGaussianPolicy, TrajectoryOptimizer, fit_dynamics, quadratic_q_values, sample_data, supervision_q_values
+
+INIT_VAR = {"cartesian": 0.04, "torque": 1e-5}  # normalized action units^2: ~1 mm spread of the part over the horizon
+
+
+@pytest.fixture(scope="module")
+def cartesian_samples():
+    env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=20)
+    policy = LinearGaussianPolicy.constant(20, 27, 3, INIT_VAR["cartesian"])
+    return env, policy, sample_data(env, policy, 4, np.random.default_rng(0))
+
+
+def test_sample_data_shapes_and_cost_alignment(cartesian_samples):
+    env, _, s = cartesian_samples
+    assert s.X.shape == (4, 21, 27) and s.U.shape == (4, 20, 3) and s.obs.shape == (4, 21, 30) and s.R.shape == (4, 20)
+    assert np.all(np.abs(s.U) <= 1.0)
+    cm = AssemblyCost()
+    per_step = cm.evaluate(s.X, s.U)
+    # sum_t cost_t = -(return) + point_cost(x_0), up to the smoothing (at most sqrt(alpha) per point and step, plus the action norm's)
+    gap = per_step.sum(axis=1) - cm.state_cost(s.X[:, 0]) + s.returns
+    assert np.all(gap >= 0) and np.all(gap <= 20 * (3 + 1e-4) * np.sqrt(SMOOTHING) + 1e-12)
+
+
+def test_assembly_cost_expansion_is_a_second_order_model(cartesian_samples):
+    _, _, s = cartesian_samples
+    cm = AssemblyCost()
+    X, U = s.X[:1], s.U[:1]
+    q = cm.expand(X, U)
+    np.testing.assert_allclose(q.evaluate(X, U), cm.evaluate(X, U), rtol=1e-10)  # exact at the expansion point
+    assert q.action_const.shape == (20,) and np.all(q.action_const != 0)
+    rng = np.random.default_rng(1)
+    for h in (1e-4, 2e-5):  # error of the model shrinks like h^3
+        dX, dU = h * rng.standard_normal(X.shape), h * 100 * rng.standard_normal(U.shape)
+        err = np.abs(q.evaluate(X + dX, U + dU) - cm.evaluate(X + dX, U + dU)).max()
+        assert err < 1e-3 * h
+    # the point cost depends only on the point errors, the action cost only on u
+    assert np.all(q.C[:, :12, :] == 0) and np.all(q.C[:, 21:27, :] == 0) and np.all(q.C[:, 12:21, 27:] == 0)
+
+
+def test_quadratic_supervision_q_on_env_samples(cartesian_samples):
+    _, policy, s = cartesian_samples
+    dyn = fit_dynamics(s.X, s.U)
+    cost = AssemblyCost().expand(s.X, s.U)
+    q = supervision_q_values(s, "quadratic", dyn, cost, policy, discount=1.0)
+    mc = supervision_q_values(s, "monte_carlo", discount=1.0)
+    assert q.shape == mc.shape == (4, 20)
+    assert np.all(q < 0) and np.all(mc < 0)  # costs are positive
+    # the fitted model explains its own samples: Q^to at t=0 is within 10% of the realized return
+    np.testing.assert_allclose(q[:, 0].mean(), mc[:, 0].mean(), rtol=0.1)
+    np.testing.assert_allclose(q, quadratic_q_values(s.X, s.U, dyn, cost, policy, 1.0))
+
+
+def test_quadratic_supervision_warns_when_model_does_not_explain_samples(cartesian_samples, caplog):
+    _, policy, s = cartesian_samples
+    dyn = fit_dynamics(s.X, s.U)
+    dyn.f[:, 12:21] += 0.01  # a model that drifts 1 cm per step away from the samples
+    with caplog.at_level("WARNING", logger="gddpg.gps.supervision"):
+        supervision_q_values(s, "quadratic", dyn, AssemblyCost().expand(s.X, s.U), policy, discount=1.0)
+    assert "differs from the Monte Carlo return" in caplog.text
+
+
+@pytest.mark.parametrize("mode", ["cartesian", "torque"])
+def test_trajectory_optimization_lowers_cost_on_lego(mode):
+    env = gddpg.make_env("lego-2x2", action_mode=mode, horizon=30)
+    opt = TrajectoryOptimizer(env, init_var=INIT_VAR[mode], n_samples=5, seed=0)
+    logs = opt.run(3)
+    costs = [entry.sample_cost for entry in logs]
+    assert costs[2] < 0.9 * costs[0], [str(e) for e in logs]
+    assert all(abs(e.kl - e.kl_target) < 0.1 * e.kl_target for e in logs), [str(e) for e in logs]
+    assert logs[1].predicted_improvement is not None and logs[0].predicted_improvement is None
+    assert opt.policy.T == 30 and np.all(np.isfinite(opt.policy.K))
+
+
+def test_trajectory_optimizer_rejects_bad_options():
+    env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=5)
+    with pytest.raises(ValueError, match="n_samples must be"):
+        TrajectoryOptimizer(env, n_samples=1)
+    with pytest.raises(ValueError, match="init_var must be"):
+        TrajectoryOptimizer(env, init_var=0.0)
+    with pytest.raises(ValueError, match="n must be"):
+        sample_data(env, LinearGaussianPolicy.constant(5, 27, 3, 0.01), 0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="terminated before its horizon"):
+        sample_data(gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=40, terminate_on_success=True, start_radius=0.0), _Seat(), 1, np.random.default_rng(0))
+
+
+class _Seat:
+    """Pushes straight down at full speed: seats the part from the centred start within the horizon."""
+
+    def act(self, t, x, obs, rng):
+        return np.array([0.0, 0.0, -1.0])
+
+
+def test_guided_first_subiteration_with_linearized_actor():
+    """Issue 6's path: sample a deterministic actor with exploration noise, linearize it, update against it (Alg. 1 lines 6-9)."""
+    from gddpg.gps import ActorController, kl_divergence, linearize_policy
+
+    T = 20
+    env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=T)
+
+    def actor(obs):  # move towards the nominal hole's axis and down: a linear function of the observation
+        return np.array([-0.5 * obs[0], -0.5 * obs[1], -0.3])
+
+    noise = 0.01 * np.eye(3)
+    s = sample_data(env, ActorController(actor, noise), 5, np.random.default_rng(0))
+    pi = np.array([[actor(o) for o in obs[:T]] for obs in s.obs])  # the actor's mean at each sampled observation
+    lin = linearize_policy(s.X[:, :T], pi, noise)
+    mean = np.einsum("tij,ntj->nti", lin.K, s.X[:, :T]) + lin.k
+    assert np.abs(mean - pi).max() < 0.05 * np.abs(pi).max()  # the actor is linear in the state: the fit reproduces it
+    assert np.all(np.linalg.eigvalsh(lin.cov - noise) > -1e-12)
+    opt = TrajectoryOptimizer(env, n_samples=5, seed=0)
+    entry = opt.update(s, reference=lin, adapt=False)
+    assert opt.sampled_policy is lin
+    assert abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target
+    assert kl_divergence(opt.policy, lin, opt.dynamics) == pytest.approx(entry.kl)

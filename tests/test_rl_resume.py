@@ -1,0 +1,117 @@
+"""Checkpoints: resume continues bitwise exactly, same seed gives the same curve, NaN guard, KeyboardInterrupt."""
+
+import csv
+
+import pytest
+import torch
+
+from gddpg.rl import NonFiniteError, TrainConfig, Trainer, get_algorithm, load_checkpoint
+
+TINY = dict(hidden_sizes=(32, 32), batch_size=32, learning_starts=100)
+LOSSY = ("return", "critic_loss", "actor_loss", "q_target", "eval_return")
+
+
+def _cfg(algo):
+    return get_algorithm(algo).config_cls().replace(**TINY)
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _same_state(a, b):
+    sa, sb = a.agent.state_dict(), b.agent.state_dict()
+    for name in sa["nets"]:
+        for k, v in sa["nets"][name].items():
+            assert torch.equal(v, sb["nets"][name][k]), (name, k)
+    for name in sa["optimizers"]:
+        for pid, st in sa["optimizers"][name]["state"].items():
+            for k, v in st.items():
+                assert torch.equal(v, sb["optimizers"][name]["state"][pid][k]), (name, pid, k)
+    for k, v in sa["extra_tensors"].items():
+        assert torch.equal(v, sb["extra_tensors"][k])
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_resume_reproduces_uninterrupted_run_exactly(algo, tmp_path):
+    tc = TrainConfig(rollouts=4, seed=3, eval_every=2, eval_episodes=1, checkpoint_every=2, keep_checkpoints=True, progress=False)
+    full = Trainer(algo, "Pendulum-v1", _cfg(algo), tc, out_dir=tmp_path / "full")
+    full.train()
+    ckpt = tmp_path / "full" / "checkpoint_000002.pt"
+    assert load_checkpoint(ckpt)["counters"]["rollout"] == 2
+    resumed = Trainer.from_checkpoint(ckpt, out_dir=tmp_path / "resumed")
+    assert resumed.rollout == 2 and resumed.agent.updates == full.rows[1]["updates"]
+    resumed.train()
+    _same_state(full, resumed)
+    a, b = _rows(tmp_path / "full" / "progress.csv")[2:], _rows(tmp_path / "resumed" / "progress.csv")
+    assert [r["rollout"] for r in b] == ["3", "4"]
+    for ra, rb in zip(a, b, strict=True):
+        for k in LOSSY + ("env_steps", "updates"):
+            assert ra.get(k) == rb.get(k), k  # bitwise: the CSV holds repr() of the floats
+
+
+def test_same_seed_same_curve_other_seed_differs(tmp_path):
+    tc = TrainConfig(rollouts=2, seed=5, eval_every=1, eval_episodes=1, progress=False)
+    r1 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
+    r2 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
+    r3 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, seed=6, eval_every=1, eval_episodes=1, progress=False)).train()
+    key = lambda rows: [(r["return"], r["critic_loss"], r["actor_loss"], r["eval_return"]) for r in rows]
+    assert key(r1) == key(r2)
+    assert key(r1) != key(r3)
+
+
+def test_resume_cuts_csv_back_to_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out).train()
+    # Pretend the run went one rollout past its checkpoint before dying: a stale row 3.
+    with open(out / "progress.csv", "a") as f:
+        f.write("3" + "," * 11 + "\n")
+    tr = Trainer.from_checkpoint(out, train=TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, progress=False))
+    tr.train()
+    assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1", "2", "3"]
+    # A fresh (not resumed) run in the same directory starts a new log.
+    Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), out_dir=out).train()
+    assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1"]
+
+
+def test_nan_guard_stops_and_keeps_last_good_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    tr = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=5, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out)
+    original = tr.agent.update
+
+    def poisoned(batch):
+        out_ = original(batch)
+        if tr.rollout == 2:  # during the third rollout the critic blows up
+            with torch.no_grad():
+                next(tr.agent.critic.parameters()).fill_(float("nan"))
+        return out_
+
+    tr.agent.update = poisoned
+    with pytest.raises(NonFiniteError, match=r"rollout 3.*last good checkpoint is .*checkpoint.pt"):
+        tr.train()
+    state = load_checkpoint(out)
+    assert state["counters"]["rollout"] == 2
+    assert all(torch.isfinite(v).all() for v in state["agent"]["nets"]["critic"].values())
+    assert len(_rows(out / "progress.csv")) == 2
+
+
+def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
+    out = tmp_path / "run"
+    tr = Trainer("sac", "Pendulum-v1", _cfg("sac"), TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+    step, calls = tr.env.step, [0]
+
+    def interrupting(action):
+        calls[0] += 1
+        if calls[0] == 300:  # in the middle of rollout 2
+            raise KeyboardInterrupt
+        return step(action)
+
+    tr.env.step = interrupting
+    with pytest.raises(KeyboardInterrupt):
+        tr.train()
+    state = load_checkpoint(out)
+    assert state["interrupted"] and state["counters"]["rollout"] == 1 and state["counters"]["env_steps"] == 299
+    resumed = Trainer.from_checkpoint(out)
+    rows = resumed.train()
+    assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 299 + 400

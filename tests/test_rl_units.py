@@ -1,0 +1,169 @@
+"""Known-answer tests of the RL pieces: eqs. (2), (3), (5), the replay buffer, noise, SAC's log-density, config checks."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from gddpg.rl import DDPG, DDPGConfig, OrnsteinUhlenbeckNoise, ReplayBuffer, SACConfig, Scaling, TD3Config, TrainConfig, Trainer, critic_target
+from gddpg.rl.networks import SquashedGaussianActor, soft_update_
+
+
+def test_critic_target_eq2_bootstraps_unless_terminal():
+    rew = torch.tensor([1.0, -2.0, 0.5])
+    done = torch.tensor([0.0, 1.0, 0.0])
+    next_q = torch.tensor([10.0, 10.0, -4.0])
+    y = critic_target(rew, done, next_q, 0.9)
+    assert torch.allclose(y, torch.tensor([1.0 + 9.0, -2.0, 0.5 - 3.6]))
+
+
+def test_replay_buffer_truncation_bootstraps_termination_does_not():
+    buf = ReplayBuffer(2, 1, capacity=8)
+    o = np.zeros(2)
+    buf.add(o, [0.1], 1.0, o + 1, terminated=False, truncated=False)
+    buf.add(o, [0.2], 2.0, o + 2, terminated=False, truncated=True)  # time limit: not terminal
+    buf.add(o, [0.3], 3.0, o + 3, terminated=True, truncated=False)  # terminal state
+    assert buf.done[:3].tolist() == [0.0, 0.0, 1.0]
+    # The truncated transition's next_obs is the true final observation, and its target bootstraps.
+    assert buf.next_obs[1].tolist() == [2.0, 2.0]
+    y = critic_target(buf.rew[:3], buf.done[:3], torch.full((3,), 5.0), 0.5)
+    assert y.tolist() == [1.0 + 2.5, 2.0 + 2.5, 3.0]
+
+
+class _TinyEnv(gym.Env):
+    """1-D env: terminates when the step count reaches ``terminate_at``, else truncates at ``horizon``."""
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (1,), np.float64)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def __init__(self, horizon=4, terminate_at=None):
+        self.horizon, self.terminate_at = horizon, terminate_at
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1), {}
+
+    def step(self, action):
+        self.t += 1
+        term = self.terminate_at is not None and self.t >= self.terminate_at
+        return np.array([float(self.t)]), -1.0, term, (not term) and self.t >= self.horizon, {"success": term}
+
+
+@pytest.mark.parametrize("terminate_at,expected_done", [(None, [0, 0, 0, 0]), (3, [0, 0, 1])])
+def test_trainer_stores_done_only_on_termination(terminate_at, expected_done):
+    if "gddpg-test/Tiny-v0" not in gym.registry:
+        gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
+    cfg = DDPGConfig(hidden_sizes=(8,), batch_size=2, learning_starts=100, buffer_size=100)
+    tr = Trainer("ddpg", "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=1, progress=False), env_options={"terminate_at": terminate_at})
+    row = tr.train()[-1]
+    n = len(expected_done)
+    assert len(tr.buffer) == n == row["length"]
+    assert tr.buffer.done[:n].tolist() == expected_done
+    assert tr.buffer.next_obs[:n, 0].tolist() == [1.0, 2.0, 3.0, 4.0][:n]  # last next_obs is the true final one
+    assert row["success"] is (terminate_at is not None)
+
+
+def test_replay_buffer_fifo_and_state_roundtrip():
+    buf = ReplayBuffer(1, 1, capacity=3)
+    for i in range(5):
+        buf.add([i], [0.0], float(i), [i + 1], False)
+    assert len(buf) == 3 and sorted(buf.rew.tolist()) == [2.0, 3.0, 4.0]
+    other = ReplayBuffer(1, 1, capacity=3)
+    other.load_state_dict(buf.state_dict())
+    assert torch.equal(other.rew, buf.rew) and other.pos == buf.pos == 2
+    with pytest.raises(ValueError, match="buffer_size"):
+        ReplayBuffer(1, 1, capacity=4).load_state_dict(buf.state_dict())
+
+
+def test_soft_update_eq5():
+    target, source = [torch.zeros(3), torch.ones(2)], [torch.ones(3), torch.full((2,), 3.0)]
+    soft_update_(target, source, 0.25)
+    assert torch.allclose(target[0], torch.full((3,), 0.25)) and torch.allclose(target[1], torch.full((2,), 1.5))
+
+
+def test_ddpg_update_matches_eqs_2_to_5_by_hand():
+    torch.manual_seed(0)
+    agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), tau=0.1, gamma=0.9))
+    buf = ReplayBuffer(3, 2, 16)
+    for i in range(16):
+        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -float(i), np.full(3, 0.1 * i), i % 5 == 4)
+    batch = buf.sample(8)
+    # Expected: same steps written out by hand on copies.
+    import copy
+
+    ref = copy.deepcopy(agent)
+    with torch.no_grad():
+        y = batch.rew + 0.9 * (1 - batch.done) * ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs))
+    loss = ((y - ref.critic(batch.obs, batch.act)) ** 2).mean()
+    ref.critic_opt.zero_grad()
+    loss.backward()
+    ref.critic_opt.step()
+    pi_loss = -ref.critic(batch.obs, ref.actor(batch.obs)).mean()
+    ref.actor_opt.zero_grad()
+    pi_loss.backward()
+    ref.actor_opt.step()
+    with torch.no_grad():
+        for t, s in zip(list(ref.actor_target.parameters()) + list(ref.critic_target.parameters()), list(ref.actor.parameters()) + list(ref.critic.parameters()), strict=True):
+            t.copy_(0.1 * s + 0.9 * t)
+    out = agent.update(batch)
+    assert math.isclose(out["critic_loss"].item(), loss.item(), rel_tol=1e-6)
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for p, q in zip(agent.nets[name].parameters(), ref.nets[name].parameters(), strict=True):
+            assert torch.allclose(p, q, atol=1e-6), name
+
+
+def test_squashed_gaussian_logprob_matches_torch_distributions():
+    torch.manual_seed(1)
+    actor = SquashedGaussianActor(4, 3, (32,))
+    obs = torch.randn(64, 4)
+    torch.manual_seed(2)
+    act, logp = actor(obs)
+    h = actor.trunk(obs)
+    dist = torch.distributions.TransformedDistribution(
+        torch.distributions.Independent(torch.distributions.Normal(actor.mu(h), actor.log_std(h).clamp(-20, 2).exp()), 1), [torch.distributions.TanhTransform()]
+    )
+    ok = act.abs() < 0.999  # away from ±1, where atanh is ill-conditioned
+    assert torch.allclose(logp[ok.all(-1)], dist.log_prob(act)[ok.all(-1)], atol=1e-3)
+    assert act.abs().max() <= 1.0
+
+
+def test_ou_noise_is_mean_reverting_and_reproducible():
+    n1, n2 = OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3), OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3)
+    xs = np.array([n1() for _ in range(20000)])
+    assert np.array_equal(xs[:10], np.array([n2() for _ in range(10)]))
+    # Stationary std of x <- (1 - θ)x + σ ε is σ / sqrt(1 - (1 - θ)^2) = 0.2 / sqrt(0.2775) ≈ 0.380.
+    assert abs(xs[1000:].std() - 0.2 / math.sqrt(1 - 0.85**2)) < 0.03
+    assert abs(np.corrcoef(xs[1000:-1, 0], xs[1001:, 0])[0, 1] - 0.85) < 0.02
+
+
+def test_scaling_maps_bounds():
+    sc = Scaling(gym.spaces.Box(np.array([-1.0, -8.0, -np.inf]), np.array([1.0, 8.0, np.inf]), dtype=np.float64), gym.spaces.Box(-2.0, 2.0, (1,), np.float32))
+    assert np.allclose(sc.obs([1.0, -8.0, 5.0]), [1.0, -1.0, 5.0])
+    assert np.allclose(sc.action([1.0]), [2.0]) and np.allclose(sc.action([-3.0]), [-2.0]) and np.allclose(sc.action([0.25]), [0.5])
+
+
+@pytest.mark.parametrize(
+    "cls,changes,name",
+    [
+        (DDPGConfig, {"tau": 0.0}, "tau"),
+        (DDPGConfig, {"batch_size": 0}, "batch_size"),
+        (DDPGConfig, {"noise": "pink"}, "noise"),
+        (TD3Config, {"policy_delay": 0}, "policy_delay"),
+        (SACConfig, {"reward_scale": -1.0}, "reward_scale"),
+        (SACConfig, {"hidden_sizes": ()}, "hidden_sizes"),
+        (DDPGConfig, {"gama": 0.9}, "gama"),
+    ],
+)
+def test_bad_config_raises_value_error_naming_option(cls, changes, name):
+    with pytest.raises(ValueError, match=name):
+        cls().replace(**changes)
+
+
+def test_bad_train_config_and_algo():
+    with pytest.raises(ValueError, match="eval_episodes"):
+        Trainer("ddpg", "Pendulum-v1", train=TrainConfig(eval_episodes=0))
+    with pytest.raises(ValueError, match="algo must be one of ddpg, sac, td3"):
+        Trainer("ppo", "Pendulum-v1")
