@@ -32,6 +32,7 @@ test: $(STAMP) lint
 
 bench: $(STAMP)
 	$(PY) -m gddpg bench env
+	$(PY) -m gddpg bench viz
 
 clean:
 	rm -rf runs .pytest_cache

@@ -22,6 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=5, help="scripted episodes (>= 1)")
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
     parser.add_argument("--action-mode", default="torque", choices=["torque", "cartesian"])
+    parser.add_argument("--live", choices=["on", "off"], default="on", help="live meshcat view of one scripted insertion (the replay HTML is written either way)")
+    parser.add_argument("--live-speed", type=float, default=1.0, help="live view speed, x real time, in [0.01, 100]")
+    parser.add_argument("--live-hold", type=float, default=0.0, help="seconds to keep the live view up after the episode, >= 0")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,4 +63,36 @@ def run(args: argparse.Namespace) -> int:
     fig = plot_insertion_trace(trace, f"scripted insertion, clearance {args.clearance * 1e3:g} mm")
     fig.savefig(args.out / "scripted_trace.png", dpi=120)
     print(f"wrote {csv_path} and {args.out / 'scripted_trace.png'}")
+    _live_and_replay(env, policy, args)
     return 0 if seated == args.episodes else 1
+
+
+def _live_and_replay(env: AssemblyEnv, policy: ScriptedInsertion, args: argparse.Namespace) -> None:
+    """Play one scripted insertion live in the browser (meshcat) and write its HTML replay."""
+    import time
+
+    from gddpg.viz import LiveView, meshcat_available
+
+    if not meshcat_available():
+        print("meshcat is not installed: no live view or replay (pip install 'gddpg[viz]')")
+        return
+    if args.live_hold < 0:
+        raise ValueError(f"--live-hold must be >= 0 seconds; got {args.live_hold}")
+    on = args.live == "on"
+    live = LiveView(env, enabled=on, realtime=on, speed=args.live_speed, record=True)
+    try:
+        if live.url:
+            print(f"live view: {live.url}  (open it in a browser; the insertion plays at {args.live_speed:g}x real time)")
+        obs, _ = live.reset(seed=0)
+        policy.reset()
+        done = False
+        while not done:
+            obs, _, terminated, truncated, _ = live.step(policy(obs))
+            done = terminated or truncated
+        live.refresh()
+        replay = live.recording.save_html(args.out / "replay.html")
+        print(f"wrote {replay} ({live.recording.n_frames} frames; self-contained, opens offline by double-click)")
+        if live.url and args.live_hold > 0:
+            time.sleep(args.live_hold)
+    finally:
+        live.close()

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import gddpg
-from gddpg.cost import SMOOTHING
 from gddpg.gps import AssemblyCost, LinearGaussianPolicy, TrajectoryOptimizer, fit_dynamics, quadratic_q_values, sample_data, supervision_q_values
 
 INIT_VAR = {"cartesian": 0.04, "torque": 1e-5}  # normalized action units^2: ~1 mm spread of the part over the horizon
@@ -27,7 +26,7 @@ def test_sample_data_shapes_and_cost_alignment(cartesian_samples):
     per_step = cm.evaluate(s.X, s.U)
     # sum_t cost_t = -(return) + point_cost(x_0), up to the smoothing (at most sqrt(alpha) per point and step, plus the action norm's)
     gap = per_step.sum(axis=1) - cm.state_cost(s.X[:, 0]) + s.returns
-    assert np.all(gap >= 0) and np.all(gap <= 20 * (3 + 1e-4) * np.sqrt(SMOOTHING) + 1e-12)
+    assert np.all(gap >= 0) and np.all(gap <= 20 * (3 + 1e-4) * np.sqrt(cm.alpha) + 1e-12)
 
 
 def test_assembly_cost_expansion_is_a_second_order_model(cartesian_samples):

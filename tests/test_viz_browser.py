@@ -92,6 +92,6 @@ def test_live_viewer_renders_the_brick_in_chromium(tmp_path):
 def test_exported_replay_renders_the_brick_in_chromium(tmp_path):
     env = gddpg.make_env("lego-2x2", horizon=60, hole_offset=0.001)
     rec = record_replay(env, ScriptedInsertion(env), seed=0)
-    path = rec.save_html(tmp_path / "replay.html")
+    path = rec.save_html(tmp_path / "replay.html", loop=False)  # a looping page keeps headless Chromium rendering
     img = screenshot(path.as_uri(), tmp_path / "replay.png", tmp_path / "profile-replay")
     assert_scene_shown(img)

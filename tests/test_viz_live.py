@@ -64,7 +64,7 @@ def test_realtime_paces_to_simulated_time():
 
 
 def test_overlays_follow_the_insertion():
-    base = gddpg.make_env("lego-2x2", hole_offset=0.002)
+    base = gddpg.make_env("lego-2x2", hole_offset=0.002, horizon=250)  # long enough to reach contact
     viewer = stub_viewer(base)
     env = LiveView(base, viewer=viewer, fps=None)
     policy = ScriptedInsertion(base)

@@ -20,7 +20,7 @@ from gddpg.gps.gmm import GaussianMixture
 from gddpg.gps.lqr import ConstrainedUpdate, LQRInfo, Marginals, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, forward, improvement, kl_divergence, lqr
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy, linearize_policy
 from gddpg.gps.supervision import monte_carlo_q_values, quadratic_q_values, reward_q_function, supervision_q_values
-from gddpg.gps.trajopt import IterationLog, Samples, TrajectoryOptimizer, sample_data
+from gddpg.gps.trajopt import IterationLog, Samples, TrajectoryOptimizer, sample_data, state_without_wrench
 
 __all__ = [
     "ActorController",
@@ -51,5 +51,6 @@ __all__ = [
     "quadratic_q_values",
     "reward_q_function",
     "sample_data",
+    "state_without_wrench",
     "supervision_q_values",
 ]

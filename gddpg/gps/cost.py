@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gddpg.cost import ACTION_WEIGHT, SMOOTHING, smooth_cost
+from gddpg.cost import ACTION_WEIGHT, smooth_cost
 from gddpg.gps._checks import check_array, check_positive, symmetrize
 
 
@@ -92,17 +92,26 @@ class QuadraticCost:
 
 @dataclass(frozen=True)
 class AssemblyCost:
-    """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.cost.smooth_cost`.
+    """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.cost.smooth_cost` (with its own ``alpha``).
 
     cost_t = sum_p sqrt(||x[points]_p||^2 + alpha) + action_weight sqrt(||u_t||^2 + alpha).
 
     Args:
         point_slice: where the stacked point errors (P x 3, m) sit in the state (env: 12:21).
-        alpha: the smoothing of each norm, m^2 (:data:`gddpg.cost.SMOOTHING`).
+        alpha: the smoothing of each norm, m^2. Default 1e-6 (1 mm), coarser
+            than :data:`gddpg.cost.SMOOTHING` (1e-8): the expansion is averaged
+            over samples, and when one sample is seated (curvature
+            1/sqrt(alpha) = 1e4 at 0.1 mm smoothing) and the others are
+            millimetres away, the averaged quadratic overstates their cost.
+            Measured on lego-2x2, cartesian, T = 100, 10 iterations, seed 0,
+            without the wrench in the state: success 0.2 and the quadratic
+            Q at t=0 -1.78 against a Monte Carlo return of -1.07 with 1e-8;
+            success 0.6 and -0.89 against -0.93 with 1e-6. The GPS reference
+            smooths with 1e-5.
     """
 
     point_slice: slice = field(default_factory=lambda: slice(12, 21))
-    alpha: float = SMOOTHING
+    alpha: float = 1e-6
 
     def __post_init__(self) -> None:
         check_positive("alpha", self.alpha, 0.0)

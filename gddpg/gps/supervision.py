@@ -32,8 +32,9 @@ cost to the step that leads into it:
 G_t(x, u) = a_t(x, u) + E[s_{t+1}(x') + gamma W_{t+1}(x')], W_t(x) = E_{u ~ p}[G_t(x, u)],
 where s_t is the state part and a_t the action part of cost_t (s_T the final
 cost), and Q^to_t = -G_t. With gamma = 1 this is the LQG Q-function minus
-s_t(x). The cost is the smoothed one (each norm sqrt(d^2 + 1e-8)), so Q^to
-is below the env's unsmoothed return by at most 1e-4 m per point and step.
+s_t(x). The cost is the smoothed one (each norm sqrt(d^2 + alpha), alpha =
+1e-6 by default in :class:`gddpg.gps.cost.AssemblyCost`), so Q^to is below the
+env's unsmoothed return by at most sqrt(alpha) (1 mm) per point and step.
 """
 
 from __future__ import annotations

@@ -62,6 +62,20 @@ def _default_state(env: Any) -> np.ndarray:
     return env.unwrapped.get_state()
 
 
+def state_without_wrench(env: Any) -> np.ndarray:
+    """The assembly env's state without the wrist force/torque: ``get_state()[:21]`` (point errors stay at [12:21]).
+
+    The wrench changes by newtons over a fraction of a millimetre of contact,
+    and a linear model of it, propagated over the horizon, predicts a wildly
+    spread state (Laplace estimates of 1e4 to 1e9 against rollout costs of ~2,
+    then a collapsed trust region). Measured on lego-2x2, cartesian, T = 100,
+    10 iterations of :class:`TrajectoryOptimizer`, seed 0: with the full state
+    the cost went 2.99 -> 2.16 with no success; with this state 2.99 -> 1.34
+    and 3 of 5 rollouts seated at the last iteration.
+    """
+    return env.unwrapped.get_state()[:21]
+
+
 def sample_data(
     env: Any,
     controller: Controller,
@@ -160,8 +174,9 @@ class TrajectoryOptimizer:
         reset_seed: one fixed initial condition (see :func:`sample_data`), or None for random starts.
         seed: seeds the controller noise and the reset seeds.
         eta: the starting dual variable (carried over between iterations).
-        state_fn: reads the state from the env (see :func:`sample_data`), e.g.
-            ``lambda env: env.unwrapped.get_state()[:21]`` to leave out the wrist wrench.
+        state_fn: reads the state from the env (see :func:`sample_data`);
+            default the env's full 27-dim state (the paper keeps the wrench in
+            it); :func:`state_without_wrench` works better on contact.
     """
 
     env: Any
