@@ -3,6 +3,8 @@
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+# One BLAS thread: the linear algebra here is small, and threads only contend on 2 cores.
+export OPENBLAS_NUM_THREADS ?= 1
 STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint format bench clean

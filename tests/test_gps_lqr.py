@@ -60,6 +60,22 @@ def test_lqr_non_pd_quu_raises_eta_then_errors_past_bound():
         lqr(dyn, cost, prev, eta=0.1, eta_bound=0.3)
 
 
+def test_lqr_large_eta_returns_prev_policy_and_small_eta_the_lqr_gains():
+    rng = np.random.default_rng(4)
+    T = 10
+    dyn, cost = lq_problem(rng, T=T)
+    prev = random_policy(rng, T, 4, 2)
+    close, _ = lqr(dyn, cost, prev, eta=1e9)  # the KL term dominates: p -> p_hat
+    np.testing.assert_allclose(close.K, prev.K, atol=1e-6)
+    np.testing.assert_allclose(close.k, prev.k, atol=1e-6)
+    np.testing.assert_allclose(close.cov, prev.cov, rtol=1e-6)
+    far, _ = lqr(dyn, cost, prev, eta=1e-9)  # the cost dominates: the mean gains are plain LQR's, the covariance eta Q_uu^-1
+    opt, _ = lqr(dyn, cost)
+    np.testing.assert_allclose(far.K, opt.K, atol=1e-5)
+    np.testing.assert_allclose(far.k, opt.k, atol=1e-5)
+    np.testing.assert_allclose(far.cov / 1e-9, opt.cov, rtol=1e-4)
+
+
 def test_lqr_rejects_bad_input():
     rng = np.random.default_rng(0)
     dyn, cost = lq_problem(rng, T=5)

@@ -120,3 +120,23 @@ def test_guided_first_subiteration_with_linearized_actor():
     assert opt.sampled_policy is lin
     assert abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target
     assert kl_divergence(opt.policy, lin, opt.dynamics) == pytest.approx(entry.kl)
+
+
+class _ConcaveInU(AssemblyCost):
+    """The assembly cost with a hugely negative action Hessian: no eta makes Q_uu positive definite."""
+
+    def expand(self, X, U):
+        q = super().expand(X, U)
+        q.C[:, 27:, 27:] -= 1e30 * np.eye(3)
+        return q
+
+
+def test_failed_update_keeps_controller_and_shrinks_trust_region(cartesian_samples, caplog):
+    env, policy, s = cartesian_samples
+    opt = TrajectoryOptimizer(env, policy=policy, cost_model=_ConcaveInU(), seed=0)
+    with caplog.at_level("WARNING", logger="gddpg.gps.trajopt"):
+        entry = opt.update(s)
+    assert entry.error is not None and "very large eta" in entry.error and "FAILED" in str(entry)
+    assert opt.policy is policy and not entry.converged
+    assert opt.trust_region.step_mult == opt.trust_region.min_mult
+    assert "keeping the sampled controller" in caplog.text

@@ -153,10 +153,10 @@ def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: DynamicsPrior | None = Non
 
     Units matter: the regularizer is absolute (as in the reference), so it acts
     as a ridge penalty that ignores coordinates whose spread is far below
-    sqrt(regularization) (e.g. a force reading that varies by 1e-8 N). An
-    earlier version divided every coordinate by its spread first; on the
-    assembly env that let the fit chase numerical noise in such coordinates
-    (gains of 1e5) and the LQG then lost positive definiteness.
+    sqrt(regularization) (e.g. a force reading that varies by 1e-8 N). Why not
+    a scale-free fit (every coordinate divided by its spread first): on the
+    assembly env that lets the fit chase numerical noise in such coordinates
+    (gains of 1e5), and the LQG then loses positive definiteness.
 
     Args:
         X: (N, T+1, dX) states, N >= 1.

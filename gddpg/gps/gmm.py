@@ -12,7 +12,6 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 from gddpg.gps._checks import check_int, check_positive, symmetrize
 from gddpg.gps.gaussian import NIWPrior
@@ -50,15 +49,20 @@ class GaussianMixture:
     def n_clusters(self) -> int:
         return 0 if self.weights is None else self.weights.size
 
+    def _factor(self) -> None:
+        """Cache the clusters' inverse Cholesky factors and log-determinants (batched: two LAPACK calls for all K)."""
+        chol = np.linalg.cholesky(self.covs)
+        self._inv_chol = np.linalg.inv(chol)
+        self._half_logdet = np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+
     def _log_joint(self, data: np.ndarray) -> np.ndarray:
         """log w_k + log N(x_n; mu_k, S_k), shape (N, K)."""
-        n, dim = data.shape
-        out = np.empty((n, self.n_clusters))
-        for k in range(self.n_clusters):
-            chol = np.linalg.cholesky(self.covs[k])
-            z = solve_triangular(chol, (data - self.means[k]).T, lower=True, check_finite=False)
-            out[:, k] = -0.5 * np.sum(z * z, axis=0) - np.sum(np.log(np.diag(chol))) - 0.5 * dim * np.log(2 * np.pi) + np.log(self.weights[k])
-        return out
+        dim = data.shape[1]
+        K = self.n_clusters
+        # L_k^-1 (x - mu_k) for all k in one matrix product: (K D, D) @ (D, N)
+        z = (self._inv_chol.reshape(K * dim, dim) @ data.T).reshape(K, dim, -1) - (self._inv_chol @ self.means[:, :, None])
+        maha = np.sum(z * z, axis=1)  # (K, N)
+        return (-0.5 * maha - self._half_logdet[:, None] - 0.5 * dim * np.log(2 * np.pi) + np.log(self.weights)[:, None]).T
 
     def _m_step(self, data: np.ndarray, resp: np.ndarray) -> None:
         nk = resp.sum(axis=0) + 1e-12
@@ -66,8 +70,11 @@ class GaussianMixture:
         self.means = (resp.T @ data) / nk[:, None]
         dim = data.shape[1]
         # E[x x^T] per cluster minus the mean's outer product, batched over clusters
-        second = np.stack([(resp[:, k, None] * data).T @ data for k in range(nk.size)]) / nk[:, None, None]
+        K = nk.size
+        # sum_n r_nk x_n x_n^T for all k in one matrix product: (K D, N) @ (N, D)
+        second = ((resp[:, :, None] * data[:, None, :]).reshape(data.shape[0], K * dim).T @ data).reshape(K, dim, dim) / nk[:, None, None]
         self.covs = symmetrize(second - self.means[:, :, None] * self.means[:, None, :]) + self.regularization * np.eye(dim)
+        self._factor()
 
     def fit(self, data: np.ndarray, n_clusters: int) -> float:
         """EM on ``data`` (N, D); returns the final mean log-likelihood.

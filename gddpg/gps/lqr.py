@@ -311,6 +311,7 @@ def constrained_update(
     tolerance = check_positive("tolerance", tolerance, 0.0, 1.0)
     history: list[tuple[float, float]] = []
     policy, info, kl, active, converged = None, None, np.inf, True, False
+    eta_floor = min_eta
     it = 0
     for it in range(1, max_iterations + 1):
         policy, info = lqr(dynamics, cost, prev_policy, eta, eta_bound=ETA_MAX)
@@ -322,7 +323,7 @@ def constrained_update(
             converged = True
             break
         if kl < kl_target:
-            if eta <= min_eta * (1.0 + 1e-9):
+            if eta <= eta_floor * (1.0 + 1e-9):
                 active, converged = False, True
                 break
             max_eta = eta
@@ -330,6 +331,9 @@ def constrained_update(
         else:
             min_eta = eta
             eta = min(np.sqrt(min_eta * max_eta), 10.0 * min_eta)
+        if max_eta <= min_eta * (1.0 + 1e-9):
+            log.warning("constrained_update: the eta bracket collapsed at eta=%.4e with KL=%.4e, target=%.4e (the KL is not continuous in eta here: check the dynamics fit)", eta, kl, kl_target)
+            break
     if not converged:
         log.warning("constrained_update did not meet the KL target after %d iterations: eta=%.4e KL=%.4e target=%.4e (bracket [%.2e, %.2e])", it, eta, kl, kl_target, min_eta, max_eta)
     return ConstrainedUpdate(policy=policy, eta=eta, kl=kl, kl_target=kl_target, converged=converged, constraint_active=active, iterations=it, history=history, info=info)

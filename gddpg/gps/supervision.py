@@ -1,7 +1,9 @@
 """Q-values for the critic's supervision, Q_i^to of the paper's eq. (15).
 
 Guided-DDPG trains the critic towards Q^to on the semi-supervisor's samples
-(s_i, a_i) in replay buffer R_1. Two estimates are provided:
+(s_i, a_i) in replay buffer R_1 (Alg. 1 line 11: after the N_trajopt
+sub-iterations, rollouts of the final controller p go to R_1). Two estimates
+are provided:
 
 ``"quadratic"`` (the default, and what guided-DDPG here uses):
     the quadratic Q-function of the trajectory controller p under the fitted

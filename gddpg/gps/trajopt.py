@@ -22,7 +22,7 @@ import numpy as np
 from gddpg.gps._checks import check_int, check_positive
 from gddpg.gps.cost import AssemblyCost, QuadraticCost
 from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
-from gddpg.gps.lqr import TrustRegion, constrained_update, expected_cost, improvement
+from gddpg.gps.lqr import ConstrainedUpdate, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, improvement
 from gddpg.gps.policy import LinearGaussianPolicy
 
 log = logging.getLogger(__name__)
@@ -136,6 +136,7 @@ class IterationLog:
         predicted_improvement, actual_improvement: of the previous update (None at iteration 0).
         step_mult: trust-region multiplier after adaptation.
         kl_target, kl, eta, converged: of this iteration's constrained update.
+        error: why the update failed (the controller was then kept), else None.
     """
 
     iteration: int
@@ -149,12 +150,14 @@ class IterationLog:
     kl: float
     eta: float
     converged: bool
+    error: str | None = None
 
     def __str__(self) -> str:
         pred = "" if self.predicted_improvement is None else f" predicted {self.predicted_improvement:+.4f} actual {self.actual_improvement:+.4f}"
         return (
             f"iter {self.iteration:2d}: cost {self.sample_cost:.4f} success {self.success_rate:.2f} laplace {self.laplace_cost:.4f}{pred}"
             f" step_mult {self.step_mult:.3f} KL {self.kl:.3f}/{self.kl_target:.3f} eta {self.eta:.3e}{'' if self.converged else ' (not converged)'}"
+            + ("" if self.error is None else f" FAILED, controller kept: {self.error}")
         )
 
 
@@ -191,8 +194,8 @@ class TrajectoryOptimizer:
     seed: int = 0
     eta: float = 1.0
     state_fn: Callable[[Any], np.ndarray] = _default_state
-    history: list[IterationLog] = field(default_factory=list)
-    samples: Samples | None = None
+    history: list[IterationLog] = field(default_factory=list, init=False)  # one entry per iteration
+    samples: Samples | None = field(default=None, init=False)  # the last iteration's samples
 
     def __post_init__(self) -> None:
         self.n_samples = check_int("n_samples", self.n_samples, 2)
@@ -236,7 +239,16 @@ class TrajectoryOptimizer:
             prev_policy, prev_dyn, prev_cost = self._prev
             predicted, actual = improvement(prev_policy, sampled, prev_dyn, prev_cost, dyn, cost)
             self.trust_region.adapt(predicted, actual)
-        res = constrained_update(dyn, cost, sampled, self.trust_region.kl_target(self.T), eta=self.eta)
+        kl_target = self.trust_region.kl_target(self.T)
+        error = None
+        try:
+            res = constrained_update(dyn, cost, sampled, kl_target, eta=self.eta)
+        except QuuNotPositiveDefinite as e:
+            # diagnosable, not fatal: keep the controller, shrink the trust region to its minimum
+            error = str(e)
+            log.warning("trajectory update failed, keeping the sampled controller and shrinking the trust region: %s", error)
+            self.trust_region.step_mult = self.trust_region.min_mult
+            res = ConstrainedUpdate(policy=sampled, eta=self.eta, kl=0.0, kl_target=kl_target, converged=False, constraint_active=True, iterations=0)
         entry = IterationLog(
             iteration=len(self.history),
             sample_cost=float(-samples.returns.mean()),
@@ -249,6 +261,7 @@ class TrajectoryOptimizer:
             kl=res.kl,
             eta=res.eta,
             converged=res.converged,
+            error=error,
         )
         self._prev = (sampled, dyn, cost)
         self.dynamics, self.cost, self.samples, self.sampled_policy = dyn, cost, samples, sampled
