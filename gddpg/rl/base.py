@@ -19,7 +19,7 @@ from gddpg.rl.config import AgentConfig
 
 ALGORITHMS: dict[str, type[Agent]] = {}
 # Modules imported by :func:`load_algorithms`; each registers its agents with :func:`register`.
-ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac"]
+ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac", "gddpg.guided"]
 
 
 def register(name: str):

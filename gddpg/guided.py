@@ -1,0 +1,393 @@
+"""Guided-DDPG: the paper's Algorithm 1 with eqs. (15)-(16), and the supervision variants of Fig. 5.
+
+The trajectory optimizer of :mod:`gddpg.gps` is a *semi-supervisor*: each
+epoch it starts from the actor's behaviour (Alg. 1 line 4), improves it for
+N_trajopt KL-constrained sub-iterations (lines 5-10, every sample into R_2),
+then samples the final trajectory distribution into R_1 with Q-value targets
+(line 11). The actor then explores for N_ddpg rollouts (lines 12-22); at
+every step the critic follows eq. (15) and the actor eq. (16), both pulled
+toward the supervisor with the weight w_to = c / (c + N_roll) that decays as
+the actor's rollouts N_roll accumulate. N_ddpg grows by N_inc per epoch.
+
+Variants (Fig. 5), as flags of the same code (:data:`VARIANTS`):
+``critic_guidance=False`` (no critic guidance), ``actor_guidance=False`` (no
+policy guidance), both False (DDPG with the supervision data only put in the
+replay buffer), and ``trajopt=False`` (pure DDPG on the same schedule).
+
+Every rollout, the supervisor's included, is one row of ``progress.csv`` (the
+paper's comparisons count both), with the phase, w_to, eta, KL and trust
+region logged; checkpoints hold the supervisor's state as well, so a resumed
+run continues exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from gddpg.gps import Samples, TrajectoryOptimizer, TrustRegion, fit_dynamics, linearize_policy, sample_data, supervision_q_values
+from gddpg.gps.policy import ActorController
+from gddpg.gps.trajopt import state_without_wrench
+from gddpg.rl.base import register
+from gddpg.rl.buffer import Batch
+from gddpg.rl.config import check_number
+from gddpg.rl.ddpg import DDPG, DDPGConfig
+from gddpg.rl.trainer import NonFiniteError, Trainer, episode_seed
+
+
+@dataclass
+class GuidedDDPGConfig(DDPGConfig):
+    """Guided-DDPG hyperparameters: DDPG's (batch N_dd = 64, |R_2| = 1e6, soft update 0.001) plus Alg. 1's.
+
+    Paper, Sec. IV-A: EP = 100, N_ddpg = 21, N_trajopt = 3, N_inc = 15,
+    |R_1| = 2000, N_to = N_dd = 64, c = 1.
+
+    Args:
+        epochs: EP, epochs of Alg. 1 (after the last one the actor keeps exploring without supervisor).
+        n_ddpg: N_ddpg, actor rollouts in the first epoch (line 12).
+        n_inc: N_inc, added to N_ddpg after every epoch (line 23).
+        n_trajopt: N_trajopt, trajectory-optimization sub-iterations per epoch (line 5).
+        trajopt_samples: rollouts per ``sample_data`` call (not in the paper; GPS's usual 5).
+        r1_size: |R_1|, capacity of the supervision buffer (transitions).
+        supervision_batch: N_to, supervision samples per update (eqs. 15-16).
+        c: decay constant of w_to = c / (c + N_roll).
+        critic_guidance: eq. (15)'s supervision term (False: Fig. 5's "w/o critic guidance").
+        actor_guidance: eq. (16)'s supervision term (False: "w/o policy guidance").
+        trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
+        q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
+        trajopt_noise: std of the exploration noise added to the actor when the
+            supervisor samples it (normalized action units): the covariance
+            that :func:`gddpg.gps.linearize_policy` needs for a deterministic actor.
+        base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
+        wrench_in_state: keep the wrist wrench in the supervisor's state (the
+            paper does; measured here, linear models of contact forces blow up
+            over the horizon, see :func:`gddpg.gps.trajopt.state_without_wrench`).
+    """
+
+    learning_starts: int = 0  # Alg. 1 has no random phase: R_2 starts with the supervisor's samples
+    epochs: int = 100
+    n_ddpg: int = 21
+    n_inc: int = 15
+    n_trajopt: int = 3
+    trajopt_samples: int = 5
+    r1_size: int = 2000
+    supervision_batch: int = 64
+    c: float = 1.0
+    critic_guidance: bool = True
+    actor_guidance: bool = True
+    trajopt: bool = True
+    q_method: str = "quadratic"
+    trajopt_noise: float = 0.05
+    base_kl_step: float = 0.2
+    wrench_in_state: bool = False
+
+    def validate(self) -> None:
+        super().validate()
+        for name in ("epochs", "n_ddpg", "n_inc"):
+            check_number(name, getattr(self, name), 0, 1 << 30, integer=True)
+        check_number("n_trajopt", self.n_trajopt, 1, 1000, integer=True)
+        check_number("trajopt_samples", self.trajopt_samples, 2, 10000, integer=True)
+        check_number("r1_size", self.r1_size, 1, 1 << 31, integer=True)
+        check_number("supervision_batch", self.supervision_batch, 1, 1 << 20, integer=True)
+        check_number("c", self.c, 0.0, 1e12)
+        check_number("trajopt_noise", self.trajopt_noise, 0.0, 10.0, lo_open=True)
+        check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
+        if self.q_method not in ("quadratic", "monte_carlo"):
+            raise ValueError(f"q_method must be one of quadratic, monte_carlo; got {self.q_method!r}")
+
+
+# Fig. 5's supervision variants: config overrides of guided-DDPG.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "guided-ddpg": {},
+    "no-critic-guidance": {"critic_guidance": False},
+    "no-actor-guidance": {"actor_guidance": False},
+    "ddpg-supervision-in-replay": {"critic_guidance": False, "actor_guidance": False},
+    "ddpg-schedule": {"trajopt": False},
+}
+
+
+def supervision_weight(c: float, n_roll: int) -> float:
+    """w_to = c / (c + N_roll) (Sec. III); 1 at the first actor rollout, 0 when c = 0."""
+    return c / (c + n_roll) if c + n_roll > 0 else 0.0
+
+
+class SupervisionBuffer:
+    """R_1: the semi-supervisor's (s_i, a_i, Q_i^to), a FIFO of fixed capacity sampled uniformly."""
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int):
+        self.capacity = int(capacity)
+        self.obs = torch.empty((capacity, obs_dim))
+        self.act = torch.empty((capacity, act_dim))
+        self.q = torch.empty(capacity)
+        self.pos = self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: np.ndarray, act: np.ndarray, q: np.ndarray) -> None:
+        """Add n transitions: ``obs`` (n, dO), ``act`` (n, dU), ``q`` (n,)."""
+        for o, a, v in zip(obs, act, q, strict=True):
+            self.obs[self.pos] = torch.as_tensor(o, dtype=torch.float32)
+            self.act[self.pos] = torch.as_tensor(a, dtype=torch.float32)
+            self.q[self.pos] = float(v)
+            self.pos = (self.pos + 1) % self.capacity
+            self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        idx = torch.randint(0, self.size, (n,))
+        return self.obs[idx], self.act[idx], self.q[idx]
+
+    def state_dict(self) -> dict[str, Any]:
+        n = self.size
+        return {"pos": self.pos, "size": n, "obs": self.obs[:n].clone(), "act": self.act[:n].clone(), "q": self.q[:n].clone()}
+
+    def load_state_dict(self, s: dict[str, Any]) -> None:
+        n = s["size"]
+        self.obs[:n], self.act[:n], self.q[:n] = s["obs"], s["act"], s["q"]
+        self.pos, self.size = int(s["pos"]), int(n)
+
+
+# ----- the guided losses, eqs. (15)-(16) ------------------------------------------
+def critic_supervision_loss(q_sup: torch.Tensor, q_to: torch.Tensor) -> torch.Tensor:
+    """Eq. (15)'s second term: (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2."""
+    return F.mse_loss(q_sup, q_to)
+
+
+def actor_supervision_loss(u_sup: torch.Tensor, a_sup: torch.Tensor) -> torch.Tensor:
+    """Eq. (16)'s second term: (1/N_to) sum_i ||u_theta(s_i) - a_i||^2."""
+    return ((u_sup - a_sup) ** 2).sum(dim=1).mean()
+
+
+@register("guided-ddpg")
+class GuidedDDPG(DDPG):
+    """DDPG whose critic and actor are also pulled toward the semi-supervisor (eqs. 15-16).
+
+    Eq. (15): min_phi (1/N_dd) sum_j (y_j - Q_phi(s_j, a_j))^2 + w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2.
+
+    Eq. (16), sign corrected: as printed it reads argmax_theta of Q + w_to ||u - a||^2,
+    which would push the actor *away* from the supervisor's actions; the
+    supervision must pull it toward them, so this implements
+    max_theta (1/N_dd) sum_j Q(s_j, u_theta(s_j)) - w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2.
+
+    The update is DDPG's (:meth:`DDPG.update`, eqs. 2-5) with these two loss
+    terms added; :meth:`guided_update` sets the supervision batch and w_to
+    for it. With w_to = 0 (or no batch) it is exactly DDPG's update.
+    """
+
+    config_cls = GuidedDDPGConfig
+    loss_names = (*DDPG.loss_names, "critic_supervision", "actor_supervision")
+
+    def __init__(self, obs_dim: int, act_dim: int, config: GuidedDDPGConfig | None = None, seed: int = 0):
+        super().__init__(obs_dim, act_dim, GuidedDDPGConfig() if config is None else config, seed)
+        self._supervision: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+        self._w_to = 0.0
+        self._extra: dict[str, torch.Tensor] = {}
+
+    def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
+        loss = super().critic_loss(batch, y)  # eq. (2), the first term of eq. (15)
+        if self._supervision is not None and self.config.critic_guidance and self._w_to > 0:
+            obs, act, q_to = self._supervision
+            sup = critic_supervision_loss(self.critic(obs, act), q_to)
+            self._extra["critic_supervision"] = sup.detach()
+            loss = loss + self._w_to * sup
+        return loss
+
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        loss = super().actor_loss(batch)  # eq. (3) as a loss: -mean Q
+        if self._supervision is not None and self.config.actor_guidance and self._w_to > 0:
+            obs, act, _ = self._supervision
+            sup = actor_supervision_loss(self.actor(obs), act)
+            self._extra["actor_supervision"] = sup.detach()
+            loss = loss + self._w_to * sup
+        return loss
+
+    def guided_update(self, batch: Batch, supervision: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None, w_to: float) -> dict[str, torch.Tensor]:
+        """Alg. 1 lines 19-20: critic by eq. (15), actor by eq. (16), targets by eq. (5).
+
+        Args:
+            batch: N_dd transitions from R_2.
+            supervision: N_to samples (s_i, a_i, Q_i^to) from R_1, or None.
+            w_to: the supervision weight of this rollout.
+        """
+        self._supervision, self._w_to, self._extra = supervision, float(w_to), {}
+        try:
+            out = self.update(batch)
+        finally:
+            self._supervision = None
+        out.update(self._extra)
+        return out
+
+
+@dataclass
+class Schedule:
+    """Where Alg. 1 is: epoch, stage ("trajopt" sub-iteration, "final" sampling, or "ddpg"), and counters."""
+
+    epoch: int = 0
+    stage: str = "trajopt"
+    iteration: int = 0  # trajopt sub-iteration (line 5)
+    done_in_stage: int = 0  # rollouts already taken in this stage
+    n_ddpg: int = 21  # N_ddpg of this epoch
+    n_roll: int = 0  # the actor's rollouts so far (w_to's N_roll)
+
+
+class GuidedTrainer(Trainer):
+    """The training loop of :class:`GuidedDDPG`: Alg. 1's schedule, one rollout at a time.
+
+    Same arguments as :class:`gddpg.rl.trainer.Trainer`. The env must have
+    fixed-length episodes (the assembly env's default,
+    ``terminate_on_success=False``): trajectory optimization needs them.
+    """
+
+    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult")
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        c: GuidedDDPGConfig = self.config
+        self.columns += list(self.EXTRA_COLUMNS)
+        self.r1 = SupervisionBuffer(self.scaling.obs_dim, self.scaling.act_dim, c.r1_size)
+        self.schedule = Schedule(n_ddpg=c.n_ddpg, stage="trajopt" if c.trajopt and c.epochs > 0 else "ddpg")
+        seed = self.train_config.seed
+        self.state_fn = _full_state if c.wrench_in_state else state_without_wrench
+        self.gps = TrajectoryOptimizer(self.env, n_samples=c.trajopt_samples, trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn) if c.trajopt else None
+        self.gps_rng = np.random.default_rng([seed, 11])
+        self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
+
+    # ----- the two kinds of rollout --------------------------------------------------
+    def run_rollout(self) -> dict[str, Any]:
+        s = self.schedule
+        row = self._actor_rollout() if s.stage == "ddpg" else self._supervisor_rollout()
+        row.update(phase=s.stage if s.stage != "trajopt" else f"trajopt{s.iteration}", epoch=s.epoch)
+        self._advance()
+        return row
+
+    def _actor_rollout(self) -> dict[str, Any]:
+        """Lines 13-21: one exploration rollout of the actor, an update at every step."""
+        c, env, agent, sc, s = self.config, self.env, self.agent, self.scaling, self.schedule
+        w_to = supervision_weight(c.c, s.n_roll) if self.gps is not None and s.epoch < c.epochs else 0.0
+        s.n_roll += 1
+        obs, info = env.reset(seed=episode_seed(self.train_config.seed, 0, self.rollout))
+        agent.reset()  # line 13: fresh exploration noise
+        o, ret, length, done = sc.obs(obs), 0.0, 0, False
+        sums: dict[str, torch.Tensor] = {}
+        counts: dict[str, int] = {}
+        while not done:
+            a = agent.act(o)  # line 16
+            next_obs, r, term, trunc, info = env.step(sc.action(a))
+            if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
+                raise NonFiniteError(f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}; {self._last_good()}")
+            o2 = sc.obs(next_obs)
+            self.buffer.add(o, a, r, o2, term, trunc)  # line 17
+            self.env_steps += 1
+            ret, length, done, o = ret + float(r), length + 1, term or trunc, o2
+            if self.env_steps >= c.learning_starts and len(self.buffer) > 0:
+                for _ in range(c.updates_per_step):  # lines 18-20
+                    sup = self.r1.sample(c.supervision_batch) if len(self.r1) and w_to > 0 else None
+                    for k, v in agent.guided_update(self.buffer.sample(c.batch_size), sup, w_to).items():
+                        sums[k] = sums[k] + v if k in sums else v
+                        counts[k] = counts.get(k, 0) + 1
+        row: dict[str, Any] = {k: (v / counts[k]).item() for k, v in sums.items()}
+        if any(not math.isfinite(v) for v in row.values()) or not agent.all_finite():
+            raise NonFiniteError(f"non-finite loss or parameters during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}")
+        row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success"), w_to=w_to)
+        row["return"] = ret
+        return row
+
+    def _supervisor_rollout(self) -> dict[str, Any]:
+        """Lines 6 and 11: one rollout of the supervisor's current controller, into R_2."""
+        c, sc = self.config, self.scaling
+        controller = self._controller()
+        S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn)
+        T = S.U.shape[1]
+        for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
+            self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)
+        self.env_steps += T
+        self.pending.append(S)
+        row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
+        if len(self.pending) == c.trajopt_samples:
+            row.update(self._finish_stage())
+        return row
+
+    def _controller(self):
+        s = self.schedule
+        if s.stage == "trajopt" and s.iteration == 0:  # line 4: p_prev <- u_theta (with exploration noise)
+            return ActorController(self._actor_mean, np.eye(self.scaling.act_dim) * self.config.trajopt_noise**2)
+        return self.gps.policy  # p_prev <- p (line 9), or the final p (line 11)
+
+    def _actor_mean(self, obs: np.ndarray) -> np.ndarray:
+        return self.scaling.action(self.agent.act(self.scaling.obs(obs), deterministic=True))
+
+    def _finish_stage(self) -> dict[str, Any]:
+        """After N samples: a trajectory update (lines 7-9), or R_1's supervision targets (line 11)."""
+        c, s = self.config, self.schedule
+        S = _concat(self.pending)
+        self.pending = []
+        if s.stage == "trajopt":
+            reference = None
+            if s.iteration == 0:  # line 8: p_hat <- linearize_policy(u_theta, S)
+                with torch.no_grad():
+                    mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
+                actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
+                reference = linearize_policy(S.X[:, :-1], actions, np.eye(S.U.shape[2]) * c.trajopt_noise**2)
+            log = self.gps.update(S, reference=reference, adapt=s.iteration > 0)  # line 9
+            return {"trajopt_cost": log.sample_cost, "trajopt_success": log.success_rate, "eta": log.eta, "kl": log.kl, "kl_target": log.kl_target, "step_mult": log.step_mult}
+        # line 11: R_1 <- (s, a, Q^to) of the final trajectory distribution p
+        dynamics, cost = None, None
+        if c.q_method == "quadratic":
+            if self.gps.prior is not None:
+                self.gps.prior.update(S.X, S.U)
+            dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), self.gps.cost_model.expand(S.X, S.U)
+        q = supervision_q_values(S, c.q_method, dynamics, cost, self.gps.policy, discount=c.gamma)
+        obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
+        self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
+        return {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
+
+    def _advance(self) -> None:
+        """Move the schedule on by one rollout (Alg. 1's loops)."""
+        c, s = self.config, self.schedule
+        s.done_in_stage += 1
+        if s.stage == "trajopt" and s.done_in_stage == c.trajopt_samples:
+            s.iteration, s.done_in_stage = s.iteration + 1, 0
+            if s.iteration == c.n_trajopt:
+                s.stage, s.iteration = "final", 0
+        elif s.stage == "final" and s.done_in_stage == c.trajopt_samples:
+            s.stage, s.done_in_stage = "ddpg", 0
+        elif s.stage == "ddpg" and s.done_in_stage == s.n_ddpg and self.gps is not None and s.epoch < c.epochs:
+            s.epoch, s.n_ddpg, s.done_in_stage = s.epoch + 1, s.n_ddpg + c.n_inc, 0  # line 23
+            if s.epoch < c.epochs:
+                s.stage = "trajopt"
+
+    # ----- checkpoints ------------------------------------------------------------
+    def state_dict(self, interrupted: bool = False) -> dict[str, Any]:
+        state = super().state_dict(interrupted)
+        gps = None if self.gps is None else {k: v for k, v in vars(self.gps).items() if k not in ("env", "state_fn")}
+        state["guided"] = {"r1": self.r1.state_dict(), "schedule": vars(self.schedule).copy(), "gps": gps, "gps_rng": self.gps_rng.bit_generator.state, "pending": self.pending}
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        g = state["guided"]
+        self.r1.load_state_dict(g["r1"])
+        self.schedule = Schedule(**g["schedule"])
+        if self.gps is not None:
+            vars(self.gps).update(g["gps"])
+        self.gps_rng.bit_generator.state = g["gps_rng"]
+        self.pending = list(g["pending"])
+
+
+GuidedDDPG.trainer_cls = GuidedTrainer
+
+
+def _full_state(env: Any) -> np.ndarray:
+    return env.unwrapped.get_state()
+
+
+def _concat(samples: list[Samples]) -> Samples:
+    return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")))
+
+
+__all__ = ["VARIANTS", "GuidedDDPG", "GuidedDDPGConfig", "GuidedTrainer", "Schedule", "SupervisionBuffer", "actor_supervision_loss", "critic_supervision_loss", "supervision_weight"]

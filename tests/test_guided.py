@@ -1,0 +1,131 @@
+"""Guided-DDPG against Alg. 1 and eqs. (15)-(16): the schedule, the buffers, the losses, resume."""
+
+import copy
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, supervision_weight
+from gddpg.rl import DDPG, DDPGConfig, TrainConfig
+from gddpg.rl.buffer import Batch
+from gddpg.rl.trainer import make_trainer
+
+TINY = {"hidden_sizes": (32, 32), "batch_size": 16, "supervision_batch": 16, "trajopt_samples": 2, "n_trajopt": 2, "n_ddpg": 2, "n_inc": 1, "epochs": 2}
+ENV = {"horizon": 8, "torque_scale": 0.01}
+
+
+def tiny_trainer(out_dir=None, rollouts=30, **overrides):
+    config = GuidedDDPGConfig(**{**TINY, **overrides})
+    train = TrainConfig(rollouts=rollouts, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False, seed=3)
+    return make_trainer("guided-ddpg", "lego-2x2", config, train, ENV, out_dir)
+
+
+def test_supervision_weight_decays_as_in_the_paper():
+    assert [supervision_weight(1.0, n) for n in range(4)] == [1.0, 0.5, 1 / 3, 0.25]
+    assert supervision_weight(1.0, 1000) == pytest.approx(1 / 1001)  # "decays to 0.001 as N_roll = 1000"
+    assert supervision_weight(100.0, 1000) == pytest.approx(100 / 1100)  # "c = 100 ... decay to 0.1"
+    assert supervision_weight(0.0, 0) == 0.0
+
+
+def test_schedule_buffers_and_weights_follow_algorithm_1():
+    trainer = tiny_trainer(rollouts=30)
+    assert isinstance(trainer, GuidedTrainer)
+    rows = trainer.train()
+    phases = [r["phase"] for r in rows]
+    epoch0 = ["trajopt0"] * 2 + ["trajopt1"] * 2 + ["final"] * 2 + ["ddpg"] * 2  # lines 5-10, 11, 12 (N_ddpg = 2)
+    epoch1 = ["trajopt0"] * 2 + ["trajopt1"] * 2 + ["final"] * 2 + ["ddpg"] * 3  # N_ddpg += N_inc (line 23)
+    assert phases[:17] == epoch0 + epoch1
+    assert all(p == "ddpg" for p in phases[17:])  # after EP epochs the actor explores on alone
+    # w_to = c / (c + N_roll++) over the actor's rollouts (line 15); 0 once the supervisor is gone
+    w = [r["w_to"] for r in rows if r["phase"] == "ddpg"]
+    assert w[:5] == pytest.approx([supervision_weight(1.0, n) for n in range(5)])
+    assert all(v == 0.0 for v in w[5:])
+    # R_2 holds every transition (supervisor's and actor's); R_1 the final distributions' only (line 11)
+    T = ENV["horizon"]
+    assert len(trainer.buffer) == trainer.env_steps == 30 * T
+    assert len(trainer.r1) == 2 * 2 * T  # 2 epochs x N samples x T
+    # supervisor rollouts do no gradient update; each actor step does one
+    updates = [r["updates"] for r in rows]
+    assert updates[5] == 0 and updates[7] == 2 * T
+    # the trajectory update of each sub-iteration is logged
+    assert all(np.isfinite(r["kl"]) and r["kl_target"] > 0 for r in rows if r["phase"].startswith("trajopt") and "kl" in r)
+
+
+def _batch(n=16, obs_dim=30, act_dim=6, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return Batch(torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1, -torch.rand(n, generator=g), torch.randn(n, obs_dim, generator=g), torch.zeros(n))
+
+
+def _pair(**overrides):
+    torch.manual_seed(0)
+    ddpg = DDPG(30, 6, DDPGConfig(hidden_sizes=(32, 32)))
+    torch.manual_seed(0)
+    guided = GuidedDDPG(30, 6, GuidedDDPGConfig(hidden_sizes=(32, 32), **overrides))
+    return ddpg, guided
+
+
+def test_zero_weight_is_exactly_ddpg():
+    ddpg, guided = _pair()
+    batch = _batch()
+    sup = (torch.randn(16, 30), torch.rand(16, 6) * 2 - 1, -torch.rand(16))
+    a = ddpg.update(batch)
+    b = guided.guided_update(batch, sup, w_to=0.0)
+    for k in ("critic_loss", "actor_loss", "q_target"):
+        assert torch.equal(a[k], b[k])
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for p, q in zip(ddpg.nets[name].parameters(), guided.nets[name].parameters(), strict=True):
+            assert torch.equal(p, q)
+
+
+def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to():
+    batch = _batch()
+    g = torch.Generator().manual_seed(1)
+    obs, act, q_to = torch.randn(16, 30, generator=g), torch.rand(16, 6, generator=g) * 2 - 1, torch.full((16,), -5.0)
+    results = {}
+    for w in (0.0, 1.0):
+        _, agent = _pair(actor_lr=1e-2, critic_lr=1e-2)
+        with torch.no_grad():
+            before_u = actor_supervision_loss(agent.actor(obs), act).item()
+            before_q = ((agent.critic(obs, act) - q_to) ** 2).mean().item()
+        for _ in range(20):
+            out = agent.guided_update(batch, (obs, act, q_to), w_to=w)
+        with torch.no_grad():
+            results[w] = (actor_supervision_loss(agent.actor(obs), act).item(), ((agent.critic(obs, act) - q_to) ** 2).mean().item())
+        if w > 0:
+            assert {"critic_supervision", "actor_supervision"} <= set(out)
+    assert results[1.0][0] < 0.5 * before_u and results[1.0][0] < results[0.0][0]  # actor moved toward a
+    assert results[1.0][1] < 0.5 * before_q and results[1.0][1] < results[0.0][1]  # critic moved toward Q_to
+
+
+def test_guidance_flags_switch_the_terms_off():
+    _, agent = _pair(critic_guidance=False, actor_guidance=False)
+    out = agent.guided_update(_batch(), (torch.randn(16, 30), torch.zeros(16, 6), torch.zeros(16)), w_to=1.0)
+    assert "critic_supervision" not in out and "actor_supervision" not in out
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, variant):
+    trainer = tiny_trainer(tmp_path, rollouts=12, **VARIANTS[variant])
+    rows = trainer.train()
+    assert len(rows) == 12 and (tmp_path / "checkpoint.pt").exists()
+    with open(tmp_path / "progress.csv") as f:
+        logged = list(csv.DictReader(f))
+    assert len(logged) == 12 and {"rollout", "env_steps", "return", "success", "wall_time", "phase", "w_to", "eta"} <= set(logged[0])
+    if VARIANTS[variant].get("trajopt") is False:
+        assert all(r["phase"] == "ddpg" for r in logged) and len(trainer.r1) == 0
+
+
+def test_resume_continues_identically(tmp_path):
+    full = tiny_trainer(tmp_path / "full", rollouts=16).train()
+    first = tiny_trainer(tmp_path / "split", rollouts=9)  # stops inside epoch 1's first sub-iteration
+    first.train()
+    assert first.pending  # a half-collected batch of supervisor samples is in the checkpoint
+    resumed = GuidedTrainer.from_checkpoint(tmp_path / "split", train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False))
+    rest = resumed.train()
+    assert len(rest) == 7
+    for a, b in zip(full[9:], rest, strict=True):
+        a, b = copy.copy(a), copy.copy(b)
+        a.pop("wall_time"), b.pop("wall_time")
+        assert a == b
