@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("gddpg.demo", "scripted insertion on lego-2x2 (later: a short guided-DDPG training), with a report"),
     "bench": ("gddpg.benchmarks", "benchmarks that print figures: env, rl, gps, viz"),
     "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac) on a task or Gymnasium id, with CSV log and checkpoints"),
+    "replay": ("gddpg.replay_cli", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
     "evaluate": ("gddpg.evaluate_cli", "mean return and success rate of a checkpoint's deterministic policy"),
 }
 

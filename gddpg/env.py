@@ -250,6 +250,10 @@ class AssemblyEnv(gym.Env):
         """How far the part's leading face is below the true opening (m)."""
         return float(self.true_hole[2] - self.data.site_xpos[self.part_site, 2])
 
+    def is_seated(self) -> bool:
+        """Success: the leading face within 0.5 mm of full depth, inside the opening."""
+        return self.insertion_depth() >= self.geometry.depth - SUCCESS_TOLERANCE and self.lateral_error() < self.geometry.hole_half_width
+
     def lateral_error(self) -> float:
         return float(np.linalg.norm(self.data.site_xpos[self.part_site, :2] - self.true_hole[:2]))
 
@@ -276,11 +280,9 @@ class AssemblyEnv(gym.Env):
         return raw / OBS_SCALE
 
     def _info(self, max_penetration: float) -> dict:
-        depth = self.insertion_depth()
-        success = depth >= self.geometry.depth - SUCCESS_TOLERANCE and self.lateral_error() < self.geometry.hole_half_width
         return {
-            "success": bool(success),
-            "insertion_depth": depth,
+            "success": self.is_seated(),
+            "insertion_depth": self.insertion_depth(),
             "max_penetration": max_penetration,
             "contact_force": float(np.linalg.norm(self.contact_force())),
             "lateral_error": self.lateral_error(),

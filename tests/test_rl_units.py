@@ -165,5 +165,24 @@ def test_bad_config_raises_value_error_naming_option(cls, changes, name):
 def test_bad_train_config_and_algo():
     with pytest.raises(ValueError, match="eval_episodes"):
         Trainer("ddpg", "Pendulum-v1", train=TrainConfig(eval_episodes=0))
-    with pytest.raises(ValueError, match="algo must be one of ddpg, sac, td3"):
+    with pytest.raises(ValueError, match=r"algo must be one of .*ddpg.*sac.*td3.*; got .ppo."):
         Trainer("ppo", "Pendulum-v1")
+
+
+@pytest.mark.parametrize(
+    "terminate_at,expected",
+    [
+        (None, [-2.0, -2.0, -2.0, -2.0]),  # truncation only: the MDP never ends, Q = -1 / (1 - γ) = -2 everywhere
+        (4, [-1.875, -1.75, -1.5, -1.0]),  # terminal after step 4: Q(t) = -(1 - γ^(4-t)) / (1 - γ)
+    ],
+)
+def test_learned_critic_matches_known_values_with_truncation_vs_termination(terminate_at, expected):
+    if "gddpg-test/Tiny-v0" not in gym.registry:
+        gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
+    cfg = DDPGConfig(hidden_sizes=(32,), gamma=0.5, tau=0.05, batch_size=32, critic_lr=1e-2, learning_starts=0, buffer_size=1000, noise="gaussian", noise_sigma=0.3)
+    tr = Trainer("ddpg", "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=150, eval_every=0, eval_episodes=1, progress=False), env_options={"terminate_at": terminate_at})
+    tr.train()
+    s = torch.tensor([[0.0], [1.0], [2.0], [3.0]])  # the observation is the step count
+    with torch.no_grad():
+        q = tr.agent.critic(s, tr.agent.actor(s))
+    assert torch.allclose(q, torch.tensor(expected), atol=0.15), q

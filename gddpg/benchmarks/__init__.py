@@ -13,6 +13,7 @@ import importlib
 BENCHMARKS = {
     "env": "control and physics steps/s of lego-2x2, overhead against raw mj_step",
     "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
+    "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
     "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
     "viz": "cost of the live meshcat viewer per control step, on and off",
 }

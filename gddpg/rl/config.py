@@ -108,7 +108,7 @@ class TrainConfig:
     seed: int = 0
     eval_every: int = 10
     eval_episodes: int = 5
-    checkpoint_every: int = 10
+    checkpoint_every: int = 50
     keep_checkpoints: bool = False
     progress: bool = True
     threads: int = 1

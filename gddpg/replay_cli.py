@@ -1,0 +1,47 @@
+"""``python -m gddpg replay CHECKPOINT``: the meshcat replay of one evaluation episode, as a self-contained HTML file.
+
+The checkpoint's deterministic policy runs one episode (env options default
+to the checkpoint's; ``--env KEY=VALUE`` overrides them, e.g. a tighter
+clearance or a hole offset) and the recording is written next to the
+checkpoint as ``replay.html`` unless ``--out`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt")
+    parser.add_argument("--out", type=Path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)")
+    parser.add_argument("--seed", type=int, default=0, help="reset seed of the episode (default 0)")
+    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gddpg import make_env
+    from gddpg.rl.trainer import _checkpoint_file, load_agent
+    from gddpg.train_cli import parse_env_options
+    from gddpg.viz import record_replay
+
+    try:
+        agent, scaling, info = load_agent(args.checkpoint)
+        env = make_env(info["task"], **{**info["env_options"], **parse_env_options(args.env)})
+        if not hasattr(env.unwrapped, "is_seated"):
+            raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
+        out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"
+    except ValueError as e:
+        print(f"gddpg replay: error: {e}", file=sys.stderr)
+        return 2
+
+    def policy(obs):
+        return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
+
+    recording = record_replay(env, policy, seed=args.seed, title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}")
+    path = recording.save_html(out)
+    final = env.unwrapped
+    print(f"seated {final.is_seated()}, final depth {final.insertion_depth() * 1e3:.3f} mm")
+    print(f"wrote {path} ({recording.n_frames} frames; self-contained, opens offline)")
+    return 0
