@@ -129,3 +129,21 @@ def test_resume_continues_identically(tmp_path):
         a, b = copy.copy(a), copy.copy(b)
         a.pop("wall_time"), b.pop("wall_time")
         assert a == b
+
+
+def test_cli_trains_evaluates_and_replays(tmp_path, capsys):
+    from gddpg.cli import main
+
+    out = tmp_path / "run"
+    flags = ["--hidden-sizes", "32,32", "--batch-size", "16", "--supervision-batch", "16", "--trajopt-samples", "2", "--n-trajopt", "1", "--n-ddpg", "2", "--epochs", "1"]
+    assert main(["train", "--algo", "guided-ddpg", "--task", "lego-2x2", "--seed", "0", "--rollouts", "6", "--out", str(out), "--no-progress", "--env", "horizon=8", *flags]) == 0
+    assert (out / "progress.csv").exists() and (out / "checkpoint.pt").exists()
+    capsys.readouterr()
+    assert main(["evaluate", str(out), "--episodes", "2", "--clearance", "1e-5", "--hole-offset", "0.001"]) == 0
+    printed = capsys.readouterr().out
+    assert "success_rate" in printed and "mean_insertion_depth_mm" in printed
+    assert main(["evaluate", str(out), "--episodes", "2", "--clearance", "-1"]) == 2  # bad input names the option
+    assert "clearance" in capsys.readouterr().err
+    assert main(["replay", str(out), "--out", str(tmp_path / "replay.html")]) == 0
+    html = (tmp_path / "replay.html").read_text()
+    assert "<html" in html.lower() and len(html) > 10_000

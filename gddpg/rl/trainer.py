@@ -43,7 +43,7 @@ def episode_seed(seed: int, stream: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, stream, index]).generate_state(1)[0])
 
 
-def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int, seed: int = 0) -> tuple[float, float | None]:
+def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int, seed: int = 0, final_infos: list[dict] | None = None) -> tuple[float, float | None]:
     """Mean return and success rate of the deterministic policy over ``episodes`` seeded episodes.
 
     Args:
@@ -52,6 +52,8 @@ def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int,
         scaling: the agent's observation/action scaling.
         episodes: number of episodes, >= 1.
         seed: the run's seed.
+        final_infos: if given, each episode's last ``info`` is appended to it
+            (e.g. the assembly env's ``insertion_depth``).
 
     Returns:
         (mean return, fraction of episodes whose last step reports
@@ -66,6 +68,8 @@ def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int,
             ret += float(r)
             done = term or trunc
         returns.append(ret)
+        if final_infos is not None:
+            final_infos.append(info)
         if "success" in info:
             successes.append(bool(info["success"]))
     return float(np.mean(returns)), (float(np.mean(successes)) if successes else None)
