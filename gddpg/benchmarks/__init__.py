@@ -14,6 +14,7 @@ BENCHMARKS = {
     "env": "control and physics steps/s of lego-2x2, overhead against raw mj_step",
     "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
+    "learning": "rollouts and minutes until guided-DDPG and DDPG reach 90% evaluation success (Table I)",
     "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
     "viz": "cost of the live meshcat viewer per control step, on and off",
 }
