@@ -22,6 +22,7 @@ run continues exactly.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from gddpg.gps import Samples, TrajectoryOptimizer, TrustRegion, fit_dynamics, linearize_policy, sample_data, supervision_q_values
+from gddpg.gps import QuadraticCost, Samples, TrajectoryOptimizer, TrustRegion, fit_dynamics, linearize_policy, sample_data, supervision_q_values
 from gddpg.gps.policy import ActorController
 from gddpg.gps.trajopt import state_without_wrench
 from gddpg.rl.base import register
@@ -69,7 +70,7 @@ class GuidedDDPGConfig(DDPGConfig):
             over the horizon, see :func:`gddpg.gps.trajopt.state_without_wrench`).
     """
 
-    learning_starts: int = 0  # Alg. 1 has no random phase: R_2 starts with the supervisor's samples
+    learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
     epochs: int = 100
     n_ddpg: int = 21
     n_inc: int = 15
@@ -150,6 +151,23 @@ class SupervisionBuffer:
         n = s["size"]
         self.obs[:n], self.act[:n], self.q[:n] = s["obs"], s["act"], s["q"]
         self.pos, self.size = int(s["pos"]), int(n)
+
+
+def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
+    """The cost with its final-state term charged as if the last state persisted forever (x 1/(1 - gamma)).
+
+    The critic learns a stationary, infinite-horizon discounted Q (the
+    observation has no clock, and the replay buffer bootstraps through the
+    time limit), while the supervisor's backward pass ends at T: its Q^to
+    falls toward zero near the horizon wherever the part is, and regressing
+    the critic onto that (measured: lego-2x2, cartesian mode) drags the
+    critic's values in the supervisor's region below its own estimates and
+    drives the actor away. Charging the final cost 1/(1 - gamma) times makes
+    Q^to the discounted value of staying where the rollout ended, the same
+    quantity the critic's time-limit bootstrap assumes.
+    """
+    k = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(cost.T)
+    return dataclasses.replace(cost, C_final=cost.C_final * k, c_final=cost.c_final * k, const_final=cost.const_final * k)
 
 
 # ----- the guided losses, eqs. (15)-(16) ------------------------------------------
@@ -256,6 +274,7 @@ class GuidedTrainer(Trainer):
         self.gps = TrajectoryOptimizer(self.env, n_samples=c.trajopt_samples, trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn) if c.trajopt else None
         self.gps_rng = np.random.default_rng([seed, 11])
         self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
+        self.actor_steps = 0  # env steps of the actor's own rollouts (learning_starts counts these)
 
     # ----- the two kinds of rollout --------------------------------------------------
     def run_rollout(self) -> dict[str, Any]:
@@ -276,7 +295,9 @@ class GuidedTrainer(Trainer):
         sums: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = {}
         while not done:
-            a = agent.act(o)  # line 16
+            warmup = self.actor_steps < c.learning_starts
+            a = self.rng.uniform(-1.0, 1.0, sc.act_dim) if warmup else agent.act(o)  # line 16
+            self.actor_steps += 1
             next_obs, r, term, trunc, info = env.step(sc.action(a))
             if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
                 raise NonFiniteError(f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}; {self._last_good()}")
@@ -284,7 +305,7 @@ class GuidedTrainer(Trainer):
             self.buffer.add(o, a, r, o2, term, trunc)  # line 17
             self.env_steps += 1
             ret, length, done, o = ret + float(r), length + 1, term or trunc, o2
-            if self.env_steps >= c.learning_starts and len(self.buffer) > 0:
+            if not warmup:
                 for _ in range(c.updates_per_step):  # lines 18-20
                     sup = self.r1.sample(c.supervision_batch) if len(self.r1) and w_to > 0 else None
                     for k, v in agent.guided_update(self.buffer.sample(c.batch_size), sup, w_to).items():
@@ -340,8 +361,11 @@ class GuidedTrainer(Trainer):
         if c.q_method == "quadratic":
             if self.gps.prior is not None:
                 self.gps.prior.update(S.X, S.U)
-            dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), self.gps.cost_model.expand(S.X, S.U)
+            dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), stationary_tail(self.gps.cost_model.expand(S.X, S.U), c.gamma)
         q = supervision_q_values(S, c.q_method, dynamics, cost, self.gps.policy, discount=c.gamma)
+        if c.q_method == "monte_carlo":  # the same stationary tail: the last reward continues after the horizon
+            T = S.R.shape[1]
+            q = q + c.gamma ** (T - np.arange(T))[None] * S.R[:, -1:] / (1.0 - c.gamma)
         obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
         self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
         return {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
@@ -365,7 +389,14 @@ class GuidedTrainer(Trainer):
     def state_dict(self, interrupted: bool = False) -> dict[str, Any]:
         state = super().state_dict(interrupted)
         gps = None if self.gps is None else {k: v for k, v in vars(self.gps).items() if k not in ("env", "state_fn")}
-        state["guided"] = {"r1": self.r1.state_dict(), "schedule": vars(self.schedule).copy(), "gps": gps, "gps_rng": self.gps_rng.bit_generator.state, "pending": self.pending}
+        state["guided"] = {
+            "r1": self.r1.state_dict(),
+            "schedule": vars(self.schedule).copy(),
+            "gps": gps,
+            "gps_rng": self.gps_rng.bit_generator.state,
+            "pending": self.pending,
+            "actor_steps": self.actor_steps,
+        }
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -377,6 +408,7 @@ class GuidedTrainer(Trainer):
             vars(self.gps).update(g["gps"])
         self.gps_rng.bit_generator.state = g["gps_rng"]
         self.pending = list(g["pending"])
+        self.actor_steps = int(g.get("actor_steps", 0))
 
 
 GuidedDDPG.trainer_cls = GuidedTrainer
