@@ -1,10 +1,16 @@
-"""``make demo`` / ``gddpg demo``: a scripted insertion of the 2x2 Lego brick, reported.
+"""``make demo`` / ``gddpg demo``: train guided-DDPG on lego-2x2 for a few minutes, and show it.
 
-The controller knows the true hole (it is the physics yardstick, not a
-learned policy): it aligns above the hole and descends at 2 mm/s. The demo
-prints, per episode, whether the brick was seated, the final depth, the peak
-contact force and the deepest contact penetration, and writes the trace of
-the first episode (CSV and a plot of depth and wrist force) to ``--out``.
+Default (``gddpg demo``): trains ``--algo`` (guided-DDPG) on lego-2x2 for
+``--rollouts`` rollouts with a CSV log and checkpoint in ``--out``, prints
+the deterministic evaluation success rate, writes the learning-curve plot
+(``learning_curve.png``) and the meshcat replay of one evaluation episode
+(``replay.html``), and plays that episode in the live viewer, printing its URL.
+
+``gddpg demo --scripted``: the physics yardstick instead, a scripted
+insertion that knows the true hole (aligns above it, descends at 2 mm/s):
+per episode whether the brick was seated, the final depth, the peak contact
+force and the deepest contact penetration, plus the trace of the first
+episode (CSV and a plot of depth and wrist force).
 """
 
 from __future__ import annotations
@@ -16,12 +22,21 @@ from pathlib import Path
 from gddpg.env import AssemblyEnv
 from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
 
+DEMO_ROLLOUTS = 160  # a few minutes on 2 cores
+DEMO_ACTION_MODE = "cartesian"
+DEMO_VARIANT = "guided-ddpg"
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
-    parser.add_argument("--episodes", type=int, default=5, help="scripted episodes (>= 1)")
+    parser.add_argument("--scripted", action="store_true", help="run the scripted insertion (physics yardstick) instead of training")
+    parser.add_argument("--algo", default="guided-ddpg", help="algorithm to train (default guided-ddpg)")
+    parser.add_argument("--variant", default=DEMO_VARIANT, help=f"guided-DDPG supervision variant, one of gddpg.guided.VARIANTS (default {DEMO_VARIANT})")
+    parser.add_argument("--rollouts", type=int, default=DEMO_ROLLOUTS, help=f"training budget in rollouts (default {DEMO_ROLLOUTS})")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
-    parser.add_argument("--action-mode", default="torque", choices=["torque", "cartesian"])
+    parser.add_argument("--action-mode", default=None, choices=["torque", "cartesian"], help=f"default: torque for --scripted, {DEMO_ACTION_MODE} for training")
     parser.add_argument("--live", choices=["on", "off"], default="on", help="live meshcat view of one scripted insertion (the replay HTML is written either way)")
     parser.add_argument("--live-speed", type=float, default=1.0, help="live view speed, x real time, in [0.01, 100]")
     parser.add_argument("--live-hold", type=float, default=0.0, help="seconds to keep the live view up after the episode, >= 0")
@@ -31,6 +46,51 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1; got {args.episodes}")
     args.out.mkdir(parents=True, exist_ok=True)
+    return run_scripted(args) if args.scripted else run_training(args)
+
+
+def run_training(args: argparse.Namespace) -> int:
+    """Train, evaluate, plot, replay (see the module docstring)."""
+    from gddpg.plots import plot_learning_curves
+    from gddpg.rl.config import TrainConfig
+    from gddpg.rl.trainer import make_trainer
+
+    if args.rollouts < 1:
+        raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")
+    mode = args.action_mode or DEMO_ACTION_MODE
+    env_options = {"action_mode": mode, "clearance": args.clearance}
+    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=20, eval_episodes=10, checkpoint_every=50)
+    run_dir = args.out / f"{args.algo}_{mode}"
+    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm) for {args.rollouts} rollouts -> {run_dir}")
+    config = None
+    if args.algo == "guided-ddpg":
+        from gddpg.guided import VARIANTS, GuidedDDPGConfig
+
+        if args.variant not in VARIANTS:
+            raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")
+        config = GuidedDDPGConfig().replace(**VARIANTS[args.variant])
+        print(f"variant {args.variant}: {VARIANTS[args.variant] or 'both guidances (the paper)'}")
+    trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
+    trainer.train()
+    mean_return, success = trainer.evaluate(4 * args.episodes)
+    print(f"evaluation ({4 * args.episodes} deterministic episodes): success rate {success:.2f}, mean return {mean_return:.3f}")
+    ax = plot_learning_curves({args.algo: [run_dir]}, metric="eval_success")
+    ax.set_title(f"{args.algo} on lego-2x2, {mode} mode")
+    ax.figure.savefig(args.out / "learning_curve.png", dpi=120)
+    print(f"wrote {args.out / 'learning_curve.png'}")
+    agent, scaling = trainer.agent, trainer.scaling
+
+    def policy(obs):
+        return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
+
+    env = AssemblyEnv("lego-2x2", **env_options)
+    _live_and_replay(env, policy, args)
+    return 0
+
+
+def run_scripted(args: argparse.Namespace) -> int:
+    """The scripted insertion report (see the module docstring)."""
+    args.action_mode = args.action_mode or "torque"
     env = AssemblyEnv("lego-2x2", clearance=args.clearance, action_mode=args.action_mode, horizon=250, substep_diagnostics=True)
     policy = ScriptedInsertion(env)
     print(f"scripted insertion: lego-2x2, clearance {args.clearance * 1e3:g} mm, {args.action_mode} mode, {args.episodes} episodes")
@@ -67,8 +127,8 @@ def run(args: argparse.Namespace) -> int:
     return 0 if seated == args.episodes else 1
 
 
-def _live_and_replay(env: AssemblyEnv, policy: ScriptedInsertion, args: argparse.Namespace) -> None:
-    """Play one scripted insertion live in the browser (meshcat) and write its HTML replay."""
+def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace) -> None:
+    """Play one episode of ``policy`` live in the browser (meshcat) and write its HTML replay."""
     import time
 
     from gddpg.viz import LiveView, meshcat_available
@@ -83,13 +143,15 @@ def _live_and_replay(env: AssemblyEnv, policy: ScriptedInsertion, args: argparse
     try:
         if live.url:
             print(f"live view: {live.url}  (open it in a browser; the insertion plays at {args.live_speed:g}x real time)")
-        obs, _ = live.reset(seed=0)
-        policy.reset()
+        obs, info = live.reset(seed=0)
+        if hasattr(policy, "reset"):
+            policy.reset()
         done = False
         while not done:
-            obs, _, terminated, truncated, _ = live.step(policy(obs))
+            obs, _, terminated, truncated, info = live.step(policy(obs))
             done = terminated or truncated
         live.refresh()
+        print(f"replayed episode: seated {info['success']}, depth {info['insertion_depth'] * 1e3:.2f} mm")
         replay = live.recording.save_html(args.out / "replay.html")
         print(f"wrote {replay} ({live.recording.n_frames} frames; self-contained, opens offline by double-click)")
         if live.url and args.live_hold > 0:
