@@ -7,6 +7,7 @@ supervision terms to :meth:`DDPG.critic_loss` and :meth:`DDPG.actor_loss`.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,8 +93,50 @@ def actor_ascent_loss(q_pi: torch.Tensor) -> torch.Tensor:
     return -q_pi.mean()
 
 
+class DeterministicActorCritic(Agent):
+    """What DDPG and TD3 share: a tanh actor u_θ, a critic, their target copies, Adam, exploration noise.
+
+    Subclasses call :meth:`_build` from ``__init__`` with a factory of their critic
+    (called after the actor is built, so both draw their initial weights in that order).
+    """
+
+    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15) -> None:
+        c, obs_dim, act_dim = self.config, self.obs_dim, self.act_dim
+        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init)
+        self.critic = make_critic()
+        self.actor_target = freeze(copy.deepcopy(self.actor))  # Alg. 1 line 2: θ̂ ← θ, φ̂ ← φ
+        self.critic_target = freeze(copy.deepcopy(self.critic))
+        self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
+        self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
+        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
+        self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
+        self.noise = make_noise(noise, act_dim, noise_sigma, self.seed, theta=ou_theta)
+        self._actor_params = list(self.actor.parameters())
+        self._online = self._actor_params + list(self.critic.parameters())
+        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+
+    def reset(self) -> None:
+        if self.noise is not None:
+            self.noise.reset()
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """u_θ(s) + N_ex(t), clipped to [-1, 1] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
+        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
+        if not deterministic and self.noise is not None:
+            a = np.clip(a + self.noise(), -1.0, 1.0)
+        return a
+
+    def noise_state(self) -> Any:
+        return None if self.noise is None else self.noise.state_dict()
+
+    def load_noise_state(self, state: Any) -> None:
+        if self.noise is not None:
+            self.noise.load_state_dict(state)
+
+
 @register("ddpg")
-class DDPG(Agent):
+class DDPG(DeterministicActorCritic):
     """Deep deterministic policy gradient, eqs. (2)-(5).
 
     Args:
@@ -110,30 +153,8 @@ class DDPG(Agent):
         config = DDPGConfig() if config is None else config
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
-        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, c.final_init or None)
-        self.critic = QCritic(obs_dim, act_dim, c.hidden_sizes, c.final_init or None)
-        self.actor_target = freeze(copy.deepcopy(self.actor))  # Alg. 1 line 2: θ̂ ← θ, φ̂ ← φ
-        self.critic_target = freeze(copy.deepcopy(self.critic))
-        self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
-        self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
-        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
-        self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
-        self.noise = make_noise(c.noise, act_dim, c.noise_sigma, seed, theta=c.ou_theta)
-        self._actor_params = list(self.actor.parameters())
-        self._online = self._actor_params + list(self.critic.parameters())
-        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
-
-    def reset(self) -> None:
-        if self.noise is not None:
-            self.noise.reset()
-
-    @torch.no_grad()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """u_θ(s) + N_ex(t), clipped to [-1, 1] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
-        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
-        if not deterministic and self.noise is not None:
-            a = np.clip(a + self.noise(), -1.0, 1.0)
-        return a
+        final = c.final_init or None
+        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta)
 
     # Overridable loss terms (guided-DDPG adds w_to-weighted supervision, eqs. 15-16).
     def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
@@ -164,10 +185,3 @@ class DDPG(Agent):
         soft_update_(self._targets, self._online, c.tau)  # eq. (5)
         self.updates += 1
         return {"critic_loss": critic_loss.detach(), "actor_loss": actor_loss.detach(), "q_target": y.mean()}
-
-    def noise_state(self) -> Any:
-        return None if self.noise is None else self.noise.state_dict()
-
-    def load_noise_state(self, state: Any) -> None:
-        if self.noise is not None:
-            self.noise.load_state_dict(state)

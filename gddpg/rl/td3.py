@@ -5,19 +5,15 @@ Defaults are rlkit's (``rlkit/torch/td3``), which the paper used for its TD3 bas
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
-from typing import Any
 
-import numpy as np
 import torch
 
-from gddpg.rl.base import Agent, make_adam, register
+from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import AgentConfig, check_number
-from gddpg.rl.ddpg import actor_ascent_loss, critic_regression_loss, critic_target
-from gddpg.rl.networks import DeterministicActor, TwinQCritic, freeze, soft_update_
-from gddpg.rl.noise import make_noise
+from gddpg.rl.ddpg import DeterministicActorCritic, actor_ascent_loss, critic_regression_loss, critic_target
+from gddpg.rl.networks import TwinQCritic, soft_update_
 
 
 @dataclass
@@ -67,7 +63,7 @@ class TD3Config(AgentConfig):
 
 
 @register("td3")
-class TD3(Agent):
+class TD3(DeterministicActorCritic):
     """Twin delayed DDPG.
 
     Args:
@@ -84,29 +80,7 @@ class TD3(Agent):
         config = TD3Config() if config is None else config
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
-        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes)
-        self.critic = TwinQCritic(obs_dim, act_dim, c.hidden_sizes)
-        self.actor_target = freeze(copy.deepcopy(self.actor))
-        self.critic_target = freeze(copy.deepcopy(self.critic))
-        self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
-        self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
-        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
-        self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
-        self.noise = make_noise(c.noise, act_dim, c.noise_sigma, seed)
-        self._actor_params = list(self.actor.parameters())
-        self._online = self._actor_params + list(self.critic.parameters())
-        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
-
-    def reset(self) -> None:
-        if self.noise is not None:
-            self.noise.reset()
-
-    @torch.no_grad()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
-        if not deterministic and self.noise is not None:
-            a = np.clip(a + self.noise(), -1.0, 1.0)
-        return a
+        self._build(lambda: TwinQCritic(obs_dim, act_dim, c.hidden_sizes), None, c.noise, c.noise_sigma)
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """Critics on the clipped double-Q target every step; actor and targets every ``policy_delay`` steps."""
@@ -132,10 +106,3 @@ class TD3(Agent):
             soft_update_(self._targets, self._online, c.tau)
             out["actor_loss"] = actor_loss.detach()
         return out
-
-    def noise_state(self) -> Any:
-        return None if self.noise is None else self.noise.state_dict()
-
-    def load_noise_state(self, state: Any) -> None:
-        if self.noise is not None:
-            self.noise.load_state_dict(state)
