@@ -22,9 +22,9 @@ from pathlib import Path
 from gddpg.env import AssemblyEnv
 from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
 
-DEMO_ROLLOUTS = 160  # a few minutes on 2 cores
+DEMO_ROLLOUTS = 120  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
-DEMO_VARIANT = "guided-ddpg"
+DEMO_VARIANT = "ddpg-supervision-in-replay"  # the variant that learns on this simulation; see README "Guided-DDPG, measured"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -68,10 +68,6 @@ class GuidedDDPGConfig(DDPGConfig):
         wrench_in_state: keep the wrist wrench in the supervisor's state (the
             paper does; measured here, linear models of contact forces blow up
             over the horizon, see :func:`gddpg.gps.trajopt.state_without_wrench`).
-        q_max: if set, an upper bound on the critic's TD target y_j of eq. (2)
-            (not in the paper). Every reward of the assembly tasks is <= 0, so
-            Q <= 0, and ``q_max=0`` stops the actor from exploiting critic
-            values above what any policy can reach (default None: eq. 2 as printed).
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
@@ -90,7 +86,6 @@ class GuidedDDPGConfig(DDPGConfig):
     trajopt_noise: float = 0.05
     base_kl_step: float = 0.2
     wrench_in_state: bool = False
-    q_max: float | None = None
 
     def validate(self) -> None:
         super().validate()
@@ -212,8 +207,6 @@ class GuidedDDPG(DDPG):
         self._extra: dict[str, torch.Tensor] = {}
 
     def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
-        if self.config.q_max is not None:
-            y = y.clamp(max=self.config.q_max)
         loss = super().critic_loss(batch, y)  # eq. (2), the first term of eq. (15)
         if self._supervision is not None and self.config.critic_guidance and self._w_to > 0:
             obs, act, q_to = self._supervision
