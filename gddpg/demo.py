@@ -53,7 +53,7 @@ def run_training(args: argparse.Namespace) -> int:
     """Train, evaluate, plot, replay (see the module docstring)."""
     from gddpg.plots import plot_learning_curves
     from gddpg.rl.config import TrainConfig
-    from gddpg.rl.trainer import make_trainer
+    from gddpg.rl.trainer import episode_seed, make_trainer
 
     if args.rollouts < 1:
         raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")
@@ -74,8 +74,9 @@ def run_training(args: argparse.Namespace) -> int:
     trainer.train()
     mean_return, success = trainer.evaluate(4 * args.episodes)
     print(f"evaluation ({4 * args.episodes} deterministic episodes): success rate {success:.2f}, mean return {mean_return:.3f}")
-    ax = plot_learning_curves({args.algo: [run_dir]}, metric="eval_success")
-    ax.set_title(f"{args.algo} on lego-2x2, {mode} mode")
+    label = f"{args.algo} ({args.variant})" if args.algo == "guided-ddpg" else args.algo
+    ax = plot_learning_curves({label: [run_dir]}, metric="eval_success")
+    ax.set_title(f"{label} on lego-2x2, {mode} mode")
     ax.figure.savefig(args.out / "learning_curve.png", dpi=120)
     print(f"wrote {args.out / 'learning_curve.png'}")
     agent, scaling = trainer.agent, trainer.scaling
@@ -84,7 +85,7 @@ def run_training(args: argparse.Namespace) -> int:
         return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
 
     env = AssemblyEnv("lego-2x2", **env_options)
-    _live_and_replay(env, policy, args)
+    _live_and_replay(env, policy, args, seed=episode_seed(args.seed, 1, 0))  # the first evaluation episode
     return 0
 
 
@@ -127,7 +128,7 @@ def run_scripted(args: argparse.Namespace) -> int:
     return 0 if seated == args.episodes else 1
 
 
-def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace) -> None:
+def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace, seed: int = 0) -> None:
     """Play one episode of ``policy`` live in the browser (meshcat) and write its HTML replay."""
     import time
 
@@ -143,7 +144,7 @@ def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace) -> None
     try:
         if live.url:
             print(f"live view: {live.url}  (open it in a browser; the insertion plays at {args.live_speed:g}x real time)")
-        obs, info = live.reset(seed=0)
+        obs, info = live.reset(seed=seed)
         if hasattr(policy, "reset"):
             policy.reset()
         done = False
