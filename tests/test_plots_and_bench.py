@@ -1,0 +1,41 @@
+"""Learning-curve helpers and the Table I measurement read CSV logs correctly (known answers on written files)."""
+
+import csv
+
+import numpy as np
+
+from gddpg.benchmarks.learning import first_reaching
+from gddpg.plots import load_progress, plot_learning_curves
+
+
+def _write(run, rows):
+    run.mkdir()
+    with open(run / "progress.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["rollout", "wall_time", "eval_success", "phase"])
+        w.writerows(rows)
+
+
+def test_first_reaching_and_load_progress(tmp_path):
+    _write(tmp_path / "a", [[1, 1.0, "", "ddpg"], [2, 2.0, 0.5, "ddpg"], [3, 3.0, "", "ddpg"], [4, 4.0, 0.9, "ddpg"], [5, 5.0, 1.0, "ddpg"]])
+    p = load_progress(tmp_path / "a")
+    np.testing.assert_array_equal(p["rollout"], [1, 2, 3, 4, 5])
+    assert np.isnan(p["eval_success"][0]) and p["eval_success"][3] == 0.9
+    assert list(p["phase"]) == ["ddpg"] * 5  # text columns stay text
+    with open(tmp_path / "a" / "progress.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert first_reaching(rows, 0.9) == (4, 4.0)
+    assert first_reaching(rows, 0.95) == (5, 5.0)
+    assert first_reaching(rows[:4], 0.95) == (None, None)
+
+
+def test_learning_curve_is_the_mean_over_seeds_with_the_min_max_band(tmp_path):
+    _write(tmp_path / "s0", [[10, 1.0, 0.0, "ddpg"], [20, 2.0, 1.0, "ddpg"]])
+    _write(tmp_path / "s1", [[10, 1.0, 0.5, "ddpg"], [20, 2.0, 0.5, "ddpg"]])
+    ax = plot_learning_curves({"algo": [tmp_path / "s0", tmp_path / "s1"]}, threshold=0.9)
+    line = ax.get_lines()[0]
+    np.testing.assert_allclose(line.get_xdata(), [10, 20])
+    np.testing.assert_allclose(line.get_ydata(), [0.25, 0.75])
+    band = ax.collections[0].get_paths()[0].vertices
+    assert band[:, 1].min() == 0.0 and band[:, 1].max() == 1.0
+    assert any(np.allclose(other.get_ydata(), 0.9) for other in ax.get_lines()[1:])  # the threshold line
