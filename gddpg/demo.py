@@ -1,10 +1,12 @@
 """``make demo`` / ``gddpg demo``: train guided-DDPG on lego-2x2 for a few minutes, and show it.
 
 Default (``gddpg demo``): trains ``--algo`` (guided-DDPG) on lego-2x2 for
-``--rollouts`` rollouts with a CSV log and checkpoint in ``--out``, prints
-the deterministic evaluation success rate, writes the learning-curve plot
-(``learning_curve.png``) and the meshcat replay of one evaluation episode
-(``replay.html``), and plays that episode in the live viewer, printing its URL.
+``--rollouts`` rollouts with a CSV log and checkpoints in ``--out``, prints
+the deterministic evaluation success rate of the final policy and of the best
+evaluated one (``best.pt``: these learners are unstable), writes the
+learning-curve plot (``learning_curve.png``) and the meshcat replay of one
+evaluation episode of the best policy (``replay.html``), and plays that
+episode in the live viewer, printing its URL.
 
 ``gddpg demo --scripted``: the physics yardstick instead, a scripted
 insertion that knows the true hole (aligns above it, descends at 2 mm/s):
@@ -22,7 +24,7 @@ from pathlib import Path
 from gddpg.env import AssemblyEnv
 from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
 
-DEMO_ROLLOUTS = 120  # a few minutes on 2 cores
+DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
 DEMO_VARIANT = "ddpg-supervision-in-replay"  # the variant that learns on this simulation; see README "Guided-DDPG, measured"
 
@@ -73,13 +75,19 @@ def run_training(args: argparse.Namespace) -> int:
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     trainer.train()
     mean_return, success = trainer.evaluate(4 * args.episodes)
-    print(f"evaluation ({4 * args.episodes} deterministic episodes): success rate {success:.2f}, mean return {mean_return:.3f}")
+    print(f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}")
+    agent, scaling = trainer.agent, trainer.scaling
+    if trainer.best is not None and (run_dir / "best.pt").exists():
+        from gddpg.rl.trainer import evaluate_policy, load_agent
+
+        agent, scaling, info = load_agent(run_dir / "best.pt")
+        best_return, best_success = evaluate_policy(agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed)
+        print(f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f} -> replayed below")
     label = f"{args.algo} ({args.variant})" if args.algo == "guided-ddpg" else args.algo
     ax = plot_learning_curves({label: [run_dir]}, metric="eval_success")
     ax.set_title(f"{label} on lego-2x2, {mode} mode")
     ax.figure.savefig(args.out / "learning_curve.png", dpi=120)
     print(f"wrote {args.out / 'learning_curve.png'}")
-    agent, scaling = trainer.agent, trainer.scaling
 
     def policy(obs):
         return scaling.action(agent.act(scaling.obs(obs), deterministic=True))

@@ -89,3 +89,16 @@ def test_bad_options_exit_2_naming_the_option(argv, message, tmp_path, capsys):
     assert main(["train", *argv, "--out", str(tmp_path / "x"), "--rollouts", "1", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert __import__("re").search(message, err), err
+
+
+def test_best_checkpoint_follows_the_best_evaluation(tmp_path):
+    from gddpg.rl import DDPGConfig, TrainConfig
+    from gddpg.rl.trainer import load_checkpoint, make_trainer
+
+    train = TrainConfig(rollouts=4, eval_every=1, eval_episodes=1, checkpoint_every=0, progress=False)
+    trainer = make_trainer("ddpg", "Pendulum-v1", DDPGConfig(hidden_sizes=(16, 16), learning_starts=50), train, None, tmp_path)
+    rows = trainer.train()
+    best_row = max(rows, key=lambda r: r["eval_return"])  # Pendulum reports no success: ranked by return
+    state = load_checkpoint(tmp_path / "best.pt")
+    assert state["counters"]["rollout"] == best_row["rollout"]
+    assert trainer.best == (float("-inf"), best_row["eval_return"])

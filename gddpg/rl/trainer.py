@@ -131,6 +131,7 @@ class Trainer:
         self.buffer = ReplayBuffer(self.scaling.obs_dim, self.scaling.act_dim, self.config.buffer_size)
         self.rng = np.random.default_rng([seed, 7])  # uniform actions before learning starts
         self.rollout, self.env_steps, self.wall_time = 0, 0, 0.0
+        self.best: tuple[float, float] | None = None  # (eval success, eval return) of best.pt
         self.out_dir = None if out_dir is None else Path(out_dir)
         self.columns = list(BASE_COLUMNS) + list(agent_cls.loss_names)
         self.rows: list[dict[str, Any]] = []
@@ -207,6 +208,7 @@ class Trainer:
                 last = self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
                 if last or (tc.eval_every and self.rollout % tc.eval_every == 0):
                     row["eval_return"], row["eval_success"] = self.evaluate()
+                    self._keep_best(row)
                 self.wall_time += time.perf_counter() - t0
                 row["wall_time"] = self.wall_time
                 self._log(row)
@@ -222,6 +224,17 @@ class Trainer:
         finally:
             bar.close()
         return self.rows[start_rows:]
+
+    def _keep_best(self, row: dict[str, Any]) -> None:
+        """Save ``OUT/best.pt`` when this evaluation beats every earlier one (success rate first, then return).
+
+        DDPG-style learners are unstable (an evaluation at 1.0 can be followed
+        by one at 0.0), so the best evaluated policy is kept beside the latest.
+        """
+        score = (row["eval_success"] if row["eval_success"] is not None else -math.inf, row["eval_return"])
+        if self.out_dir is not None and (self.best is None or score > self.best):
+            self.best = score
+            self.save(self.out_dir / "best.pt")
 
     def _log(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
@@ -250,7 +263,7 @@ class Trainer:
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
             "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
-            "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time},
+            "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time, "best": self.best},
             "interrupted": interrupted,
         }
 
@@ -299,6 +312,8 @@ class Trainer:
         self.rollout = int(state["counters"]["rollout"])
         self.env_steps = int(state["counters"]["env_steps"])
         self.wall_time = float(state["counters"]["wall_time"])
+        best = state["counters"].get("best")
+        self.best = None if best is None else (float(best[0]), float(best[1]))
 
     def _trim_csv(self) -> None:
         path = None if self.out_dir is None else self.out_dir / "progress.csv"
