@@ -76,13 +76,16 @@ def run_training(args: argparse.Namespace) -> int:
     trainer.train()
     mean_return, success = trainer.evaluate(4 * args.episodes)
     print(f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}")
-    agent, scaling = trainer.agent, trainer.scaling
+    agent, scaling, replay_index = trainer.agent, trainer.scaling, 0
     if trainer.best is not None and (run_dir / "best.pt").exists():
         from gddpg.rl.trainer import evaluate_policy, load_agent
 
         agent, scaling, info = load_agent(run_dir / "best.pt")
-        best_return, best_success = evaluate_policy(agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed)
-        print(f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f} -> replayed below")
+        finals: list[dict] = []
+        best_return, best_success = evaluate_policy(agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed, final_infos=finals)
+        print(f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f}")
+        # show a seated episode when there is one: the first evaluation episode this policy seats
+        replay_index = next((i for i, f in enumerate(finals) if f.get("success")), 0)
     label = f"{args.algo} ({args.variant})" if args.algo == "guided-ddpg" else args.algo
     ax = plot_learning_curves({label: [run_dir]}, metric="eval_success")
     ax.set_title(f"{label} on lego-2x2, {mode} mode")
@@ -93,7 +96,8 @@ def run_training(args: argparse.Namespace) -> int:
         return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
 
     env = AssemblyEnv("lego-2x2", **env_options)
-    _live_and_replay(env, policy, args, seed=episode_seed(args.seed, 1, 0))  # the first evaluation episode
+    print(f"replaying evaluation episode {replay_index}")
+    _live_and_replay(env, policy, args, seed=episode_seed(args.seed, 1, replay_index))
     return 0
 
 
