@@ -23,7 +23,6 @@ run continues exactly.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,7 +37,7 @@ from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import check_number
 from gddpg.rl.ddpg import DDPG, DDPGConfig
-from gddpg.rl.trainer import NonFiniteError, Trainer, episode_seed
+from gddpg.rl.trainer import Trainer, episode_seed
 
 
 @dataclass
@@ -274,7 +273,8 @@ class GuidedTrainer(Trainer):
         self.gps = TrajectoryOptimizer(self.env, n_samples=c.trajopt_samples, trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn) if c.trajopt else None
         self.gps_rng = np.random.default_rng([seed, 11])
         self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
-        self.actor_steps = 0  # env steps of the actor's own rollouts (learning_starts counts these)
+        self.supervisor_steps = 0  # env steps of the supervisor's rollouts (learning_starts does not count them)
+        self.w_to = 0.0  # the supervision weight of the current actor rollout
 
     # ----- the two kinds of rollout --------------------------------------------------
     def run_rollout(self) -> dict[str, Any]:
@@ -285,38 +285,23 @@ class GuidedTrainer(Trainer):
         return row
 
     def _actor_rollout(self) -> dict[str, Any]:
-        """Lines 13-21: one exploration rollout of the actor, an update at every step."""
-        c, env, agent, sc, s = self.config, self.env, self.agent, self.scaling, self.schedule
-        w_to = supervision_weight(c.c, s.n_roll) if self.gps is not None and s.epoch < c.epochs else 0.0
+        """Lines 13-21: one exploration rollout of the actor (the base loop), an update at every step."""
+        c, s = self.config, self.schedule
+        self.w_to = supervision_weight(c.c, s.n_roll) if self.gps is not None and s.epoch < c.epochs else 0.0  # line 15
         s.n_roll += 1
-        obs, info = env.reset(seed=episode_seed(self.train_config.seed, 0, self.rollout))
-        agent.reset()  # line 13: fresh exploration noise
-        o, ret, length, done = sc.obs(obs), 0.0, 0, False
-        sums: dict[str, torch.Tensor] = {}
-        counts: dict[str, int] = {}
-        while not done:
-            warmup = self.actor_steps < c.learning_starts
-            a = self.rng.uniform(-1.0, 1.0, sc.act_dim) if warmup else agent.act(o)  # line 16
-            self.actor_steps += 1
-            next_obs, r, term, trunc, info = env.step(sc.action(a))
-            if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
-                raise NonFiniteError(f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}; {self._last_good()}")
-            o2 = sc.obs(next_obs)
-            self.buffer.add(o, a, r, o2, term, trunc)  # line 17
-            self.env_steps += 1
-            ret, length, done, o = ret + float(r), length + 1, term or trunc, o2
-            if not warmup:
-                for _ in range(c.updates_per_step):  # lines 18-20
-                    sup = self.r1.sample(c.supervision_batch) if len(self.r1) and w_to > 0 else None
-                    for k, v in agent.guided_update(self.buffer.sample(c.batch_size), sup, w_to).items():
-                        sums[k] = sums[k] + v if k in sums else v
-                        counts[k] = counts.get(k, 0) + 1
-        row: dict[str, Any] = {k: (v / counts[k]).item() for k, v in sums.items()}
-        if any(not math.isfinite(v) for v in row.values()) or not agent.all_finite():
-            raise NonFiniteError(f"non-finite loss or parameters during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}")
-        row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success"), w_to=w_to)
-        row["return"] = ret
+        row = Trainer.run_rollout(self)
+        row["w_to"] = self.w_to
         return row
+
+    def warming_up(self) -> bool:
+        # learning_starts counts the actor's own steps, not the supervisor's
+        return self.env_steps - self.supervisor_steps < self.config.learning_starts
+
+    def update_agent(self) -> dict[str, torch.Tensor]:
+        """Lines 18-20: N_dd transitions from R_2, N_to from R_1, eqs. (15), (16) and (5)."""
+        c = self.config
+        sup = self.r1.sample(c.supervision_batch) if len(self.r1) and self.w_to > 0 else None
+        return self.agent.guided_update(self.buffer.sample(c.batch_size), sup, self.w_to)
 
     def _supervisor_rollout(self) -> dict[str, Any]:
         """Lines 6 and 11: one rollout of the supervisor's current controller, into R_2."""
@@ -327,6 +312,7 @@ class GuidedTrainer(Trainer):
         for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
             self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)
         self.env_steps += T
+        self.supervisor_steps += T
         self.pending.append(S)
         row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
         if len(self.pending) == c.trajopt_samples:
@@ -395,7 +381,7 @@ class GuidedTrainer(Trainer):
             "gps": gps,
             "gps_rng": self.gps_rng.bit_generator.state,
             "pending": self.pending,
-            "actor_steps": self.actor_steps,
+            "supervisor_steps": self.supervisor_steps,
         }
         return state
 
@@ -408,7 +394,7 @@ class GuidedTrainer(Trainer):
             vars(self.gps).update(g["gps"])
         self.gps_rng.bit_generator.state = g["gps_rng"]
         self.pending = list(g["pending"])
-        self.actor_steps = int(g.get("actor_steps", 0))
+        self.supervisor_steps = int(g["supervisor_steps"])
 
 
 GuidedDDPG.trainer_cls = GuidedTrainer

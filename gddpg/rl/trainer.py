@@ -150,7 +150,7 @@ class Trainer:
         sums: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = {}
         while not done:
-            if self.env_steps < c.learning_starts:
+            if self.warming_up():
                 a = self.rng.uniform(-1.0, 1.0, sc.act_dim)
             else:
                 a = agent.act(o)
@@ -164,9 +164,9 @@ class Trainer:
             length += 1
             done = term or trunc
             o = o2
-            if self.env_steps >= c.learning_starts:
+            if not self.warming_up():
                 for _ in range(c.updates_per_step):
-                    for k, v in agent.update(self.buffer.sample(c.batch_size)).items():
+                    for k, v in self.update_agent().items():
                         sums[k] = sums[k] + v if k in sums else v
                         counts[k] = counts.get(k, 0) + 1
         row: dict[str, Any] = {k: (sums[k] / counts[k]).item() for k in sums}
@@ -177,6 +177,14 @@ class Trainer:
         row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success") if "success" in info else None)
         row["return"] = ret
         return row
+
+    def warming_up(self) -> bool:
+        """Whether the next action is uniform random (the first ``learning_starts`` env steps), with no update."""
+        return self.env_steps < self.config.learning_starts
+
+    def update_agent(self) -> dict[str, torch.Tensor]:
+        """One gradient update on a minibatch from the replay buffer (subclasses add their own batches)."""
+        return self.agent.update(self.buffer.sample(self.config.batch_size))
 
     def _last_good(self) -> str:
         if self.out_dir is None:
