@@ -18,6 +18,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac) on a task or Gymnasium id, with CSV log and checkpoints"),
     "replay": ("gddpg.replay_cli", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
     "evaluate": ("gddpg.evaluate_cli", "mean return and success rate of a checkpoint's deterministic policy"),
+    "sweep": ("gddpg.sweep", "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary"),
+    "plot": ("gddpg.plot_cli", "the paper's Fig. 5 / 6a-c learning curves and Table I from a sweep's runs"),
+    "adapt": ("gddpg.adapt", "adaptability study (paper Sec. IV-B.4): success under unknown hole offsets, other shapes, tighter clearances"),
 }
 
 

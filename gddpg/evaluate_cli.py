@@ -4,13 +4,72 @@ The deterministic policy (no exploration noise) runs ``K`` episodes reset
 from fixed seeds and prints the mean return, the success rate and (on the
 assembly tasks) the mean final insertion depth. TASK and env options default
 to the checkpoint's; ``--clearance`` and ``--hole-offset`` (m) are shortcuts
-for the adaptability tests (paper Sec. IV-B.4).
+for the adaptability tests (paper Sec. IV-B.4; ``gddpg adapt`` runs the whole study).
+
+:func:`checkpoint_env` and :func:`evaluate_checkpoint` are the shared logic
+(``gddpg adapt`` evaluates each of its conditions with them).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class Evaluation:
+    """What ``gddpg evaluate`` reports for one env: mean return, success rate, mean final depth."""
+
+    episodes: int
+    mean_return: float
+    success_rate: float | None  # None when the env does not report success
+    mean_depth_mm: float | None  # None when the env does not report insertion_depth
+    final_infos: list[dict] = field(default_factory=list, repr=False)  # each episode's last info
+
+
+def check_episodes(episodes: Any) -> int:
+    """``episodes`` if it is an integer >= 1, else ValueError naming the option."""
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1; got {episodes}")
+    return episodes
+
+
+def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
+    """``make_env(task, **options)``, checked to have the observation/action sizes the checkpoint's policy needs.
+
+    Args:
+        task: task name or Gymnasium id.
+        options: env options (the env validates them: ValueError naming the option).
+        scaling: the checkpoint's :class:`gddpg.rl.scaling.Scaling` (from :func:`gddpg.rl.trainer.load_agent`).
+    """
+    from gddpg import make_env
+    from gddpg.rl.scaling import Scaling
+
+    env = make_env(task, **options)
+    if Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim or env.action_space.shape[0] != scaling.act_dim:
+        env.close()
+        raise ValueError(f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})")
+    return env
+
+
+def evaluate_checkpoint(agent: Any, scaling: Any, env: Any, episodes: int, seed: int) -> Evaluation:
+    """Run :func:`gddpg.rl.trainer.evaluate_policy` and summarize it as ``gddpg evaluate`` prints it.
+
+    Args:
+        agent: the checkpoint's agent.
+        scaling: its observation/action scaling.
+        env: the env to evaluate on (see :func:`checkpoint_env`).
+        episodes: number of episodes, >= 1.
+        seed: seed of the episodes' resets.
+    """
+    from gddpg.rl.trainer import evaluate_policy
+
+    finals: list[dict] = []
+    mean_return, success = evaluate_policy(agent, env, scaling, check_episodes(episodes), seed, final_infos=finals)
+    depth = 1e3 * sum(f["insertion_depth"] for f in finals) / len(finals) if finals and "insertion_depth" in finals[0] else None
+    return Evaluation(episodes, mean_return, success, depth, finals)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,29 +83,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gddpg import make_env
-    from gddpg.rl.scaling import Scaling
-    from gddpg.rl.trainer import evaluate_policy, load_agent
+    from gddpg.rl.trainer import load_agent
     from gddpg.train_cli import parse_env_options
 
     try:
-        if args.episodes < 1:
-            raise ValueError(f"episodes must be an integer >= 1; got {args.episodes}")
+        check_episodes(args.episodes)
         agent, scaling, info = load_agent(args.checkpoint)
         task = args.task or info["task"]
         options = {**(info["env_options"] if task == info["task"] else {}), **parse_env_options(args.env)}
         options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
-        env = make_env(task, **options)
-        if Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim or env.action_space.shape[0] != scaling.act_dim:
-            raise ValueError(f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})")
+        env = checkpoint_env(task, options, scaling)
     except ValueError as e:
         print(f"gddpg evaluate: error: {e}", file=sys.stderr)
         return 2
-    finals: list[dict] = []
-    mean_return, success = evaluate_policy(agent, env, scaling, args.episodes, args.seed, final_infos=finals)
+    result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
     print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
-    print(f"mean_return {mean_return:.6g}")
-    print(f"success_rate {'n/a' if success is None else f'{success:.3f}'}")
-    if finals and "insertion_depth" in finals[0]:
-        print(f"mean_insertion_depth_mm {1e3 * sum(f['insertion_depth'] for f in finals) / len(finals):.3f}")
+    print(f"mean_return {result.mean_return:.6g}")
+    print(f"success_rate {'n/a' if result.success_rate is None else f'{result.success_rate:.3f}'}")
+    if result.mean_depth_mm is not None:
+        print(f"mean_insertion_depth_mm {result.mean_depth_mm:.3f}")
     return 0

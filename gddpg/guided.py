@@ -63,6 +63,10 @@ class GuidedDDPGConfig(DDPGConfig):
         trajopt_noise: std of the exploration noise added to the actor when the
             supervisor samples it (normalized action units): the covariance
             that :func:`gddpg.gps.linearize_policy` needs for a deterministic actor.
+            It also sets how far the KL bound lets each trajectory update move
+            the mean. Measured (lego-2x2, torque mode, ``torque_scale=0.01``,
+            seed 0): at 0.05 the supervisor's cost went 4.57 -> 4.38 in three
+            sub-iterations, at 1.0 4.91 -> 3.01.
         base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
         wrench_in_state: keep the wrist wrench in the supervisor's state (the
             paper does; measured here, linear models of contact forces blow up
@@ -82,7 +86,7 @@ class GuidedDDPGConfig(DDPGConfig):
     actor_guidance: bool = True
     trajopt: bool = True
     q_method: str = "quadratic"
-    trajopt_noise: float = 0.05
+    trajopt_noise: float = 1.0
     base_kl_step: float = 0.2
     wrench_in_state: bool = False
 

@@ -4,7 +4,7 @@ import csv
 
 import numpy as np
 
-from gddpg.benchmarks.learning import first_reaching
+from gddpg.analysis import first_reaching
 from gddpg.plots import load_progress, plot_learning_curves
 
 

@@ -1,0 +1,297 @@
+"""Analysis of sweep runs: rollouts and wall time to a success threshold, and the paper's Table I.
+
+Pure functions over ``progress.csv`` rows (``list[dict[str, str]]`` as
+:class:`csv.DictReader` gives them) and over the sweep layout
+``RUNS_DIR/<label>/seed<k>/progress.csv`` (:func:`find_runs`). A run that
+never reaches the threshold within the budget counts as beyond the budget:
+medians and ranges over seeds that fall on such a run are lower bounds and
+are shown as ``> value``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+
+# Paper, Table I (Fan, Luo, Tomizuka, ICRA 2019): rollouts and minutes until 90 % success on Lego 2x2, GTX 1070 desktop
+PAPER_TABLE1: dict[str, tuple[int, float]] = {"guided-DDPG": (1500, 37.3), "DDPG": (7000, 83.0)}
+
+# the order labels are listed in (the paper's algorithms first, then the Fig. 5 variants, then the baselines)
+KNOWN_ORDER = ["guided-ddpg", "ddpg", "no-critic-guidance", "no-actor-guidance", "ddpg-supervision-in-replay", "ddpg-schedule", "td3", "sac"]
+
+
+def read_rows(run_dir: str | Path) -> list[dict[str, str]]:
+    """The rows of ``run_dir/progress.csv`` as strings by column ([] when the file is missing).
+
+    Args:
+        run_dir: a run directory (one seed of one label).
+    """
+    path = Path(run_dir) / "progress.csv"
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _label_key(label: str) -> tuple[int, str]:
+    base = label.split(":", 1)[0]
+    return (KNOWN_ORDER.index(base) if base in KNOWN_ORDER else len(KNOWN_ORDER), label)
+
+
+def _seed_key(path: Path) -> tuple[int, str]:
+    m = re.fullmatch(r"seed(\d+)", path.name)
+    return (int(m.group(1)) if m else 1 << 30, path.name)
+
+
+def find_runs(runs_dir: str | Path) -> dict[str, list[Path]]:
+    """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label>/seed<k>/`` holding a ``progress.csv``.
+
+    Args:
+        runs_dir: the sweep's output directory (``python -m gddpg sweep --out``).
+    """
+    root = Path(runs_dir)
+    found: dict[str, list[Path]] = {}
+    for label_dir in root.iterdir() if root.is_dir() else []:
+        seeds = sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key) if label_dir.is_dir() else []
+        if seeds:
+            found[label_dir.name] = seeds
+    return dict(sorted(found.items(), key=lambda kv: _label_key(kv[0])))
+
+
+def _evaluations(rows: list[dict[str, str]], metric: str) -> list[tuple[int, float, float]]:
+    """(rollout, wall time s, value) of every row where ``metric`` is filled in."""
+    return [(int(r["rollout"]), float(r["wall_time"]), float(r[metric])) for r in rows if r.get(metric) not in (None, "")]
+
+
+def first_reaching(rows: list[dict[str, str]], threshold: float, metric: str = "eval_success") -> tuple[int | None, float | None]:
+    """(rollout, wall time in s) of the first evaluation with ``metric`` >= threshold, or (None, None).
+
+    Args:
+        rows: a run's ``progress.csv`` rows.
+        threshold: the value to reach (e.g. 0.9 evaluation success).
+        metric: the column compared; rows where it is blank are not evaluations.
+    """
+    for rollout, wall, value in _evaluations(rows, metric):
+        if value >= threshold:
+            return rollout, wall
+    return None, None
+
+
+def consistent_reaching(rows: list[dict[str, str]], threshold: float, metric: str = "eval_success") -> tuple[int | None, float | None]:
+    """(rollout, wall time in s) of the first evaluation from which every later one of the run stays >= threshold.
+
+    (None, None) when the run's last evaluation is below the threshold (or it has none):
+    a run that reached the threshold and then collapsed has not succeeded consistently.
+
+    Args:
+        rows: a run's ``progress.csv`` rows.
+        threshold: the value every evaluation from then on must reach.
+        metric: the column compared; rows where it is blank are not evaluations.
+    """
+    hit: tuple[int | None, float | None] = (None, None)
+    # walk back from the last evaluation while it stays above the threshold
+    for rollout, wall, value in reversed(_evaluations(rows, metric)):
+        if value < threshold:
+            break
+        hit = (rollout, wall)
+    return hit
+
+
+@dataclass
+class Spread:
+    """Median and min-max over seeds of a quantity some seeds may not have reached.
+
+    Args:
+        values: per seed, the value (None: not reached).
+        bounds: per seed, the lower bound an unreached seed counts as (its value when reached).
+    """
+
+    values: list[float | None]
+    bounds: list[float]
+
+    @property
+    def median_beyond(self) -> bool:
+        """True when the median falls on unreached seeds (then :attr:`median` is only a lower bound)."""
+        return math.isinf(self._median_inf())
+
+    def _median_inf(self) -> float:
+        # unreached seeds at +inf: the median is infinite exactly when it depends on one
+        return statistics.median([math.inf if v is None else v for v in self.values])
+
+    @property
+    def median(self) -> float:
+        """The median over seeds with unreached seeds beyond every reached one; where it falls on them, the median of the lower bounds."""
+        med = self._median_inf()
+        return statistics.median(self.bounds) if math.isinf(med) else med
+
+    @property
+    def low(self) -> tuple[float, bool]:
+        """(minimum over seeds, whether it is only a lower bound)."""
+        # exact when the smallest bound belongs to a seed that reached (every other seed is at or above its bound)
+        i = min(range(len(self.bounds)), key=lambda k: (self.bounds[k], self.values[k] is None))
+        return self.bounds[i], self.values[i] is None
+
+    @property
+    def high(self) -> tuple[float, bool]:
+        """(maximum over seeds, whether it is only a lower bound: some seed did not reach)."""
+        return max(self.bounds), any(v is None for v in self.values)
+
+    def __str__(self) -> str:
+        """``median [min–max]``, e.g. ``200 [100–> 600]``; ``> x`` where a value is only a lower bound."""
+        if not self.values:
+            return "n/a"
+        fmt = lambda x, beyond: f"> {_num(x)}" if beyond else _num(x)
+        return f"{fmt(self.median, self.median_beyond)} [{fmt(*self.low)}–{fmt(*self.high)}]"
+
+
+def _num(x: float) -> str:
+    return f"{x:.0f}" if float(x).is_integer() else f"{x:.1f}"
+
+
+@dataclass
+class SeedStats:
+    """One run's measurements.
+
+    Args:
+        run: its directory.
+        rollouts_run: the last rollout logged.
+        minutes_run: its wall time in minutes.
+        best: its best evaluation (NaN if none).
+        rollouts_to_threshold / minutes_to_threshold: first evaluation >= threshold (None: never).
+        rollouts_to_consistent / minutes_to_consistent: first evaluation from which all stay >= threshold (None: never).
+    """
+
+    run: Path
+    rollouts_run: int
+    minutes_run: float
+    best: float
+    rollouts_to_threshold: int | None
+    minutes_to_threshold: float | None
+    rollouts_to_consistent: int | None
+    minutes_to_consistent: float | None
+
+
+@dataclass
+class LabelSummary:
+    """Per-label statistics over seeds (see :func:`summarize`).
+
+    Args:
+        label: the sweep label (an algorithm or guided variant, with overrides).
+        seeds: per-seed measurements.
+        threshold / budget / metric: what was measured against.
+        rollouts_to_threshold / minutes_to_threshold / rollouts_to_consistent / minutes_to_consistent: spreads over seeds.
+    """
+
+    label: str
+    seeds: list[SeedStats]
+    threshold: float
+    budget: int
+    metric: str
+    rollouts_to_threshold: Spread
+    minutes_to_threshold: Spread
+    rollouts_to_consistent: Spread
+    minutes_to_consistent: Spread
+
+    @property
+    def reached(self) -> int:
+        """How many seeds reached the threshold at least once."""
+        return sum(s.rollouts_to_threshold is not None for s in self.seeds)
+
+    @property
+    def incomplete(self) -> int:
+        """How many seeds logged fewer rollouts than the budget (still running or stopped early)."""
+        return sum(s.rollouts_run < self.budget for s in self.seeds)
+
+
+def _spread(seeds: list[SeedStats], attr: str, budget: int | None) -> Spread:
+    """``attr`` over seeds; an unreached seed is bounded by ``budget`` (rollouts) or, when None, by its own wall time (minutes)."""
+    values = [getattr(s, attr) for s in seeds]
+    return Spread(values, [v if v is not None else (s.minutes_run if budget is None else budget) for v, s in zip(values, seeds)])
+
+
+def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success") -> dict[str, LabelSummary]:
+    """Per label: each seed's rollouts and minutes to the threshold and to consistent success, with median and range over seeds.
+
+    An unreached seed counts as beyond the budget in rollouts and beyond its own
+    wall time in minutes, so a median or maximum that falls on it is a lower bound.
+
+    Args:
+        runs: label -> run directories, as :func:`find_runs` gives them.
+        threshold: the evaluation value to reach (0.9: the paper's 90 % success).
+        budget: the rollout budget per run (the sweep's ``--rollouts``).
+        metric: the ``progress.csv`` column measured.
+    """
+    out: dict[str, LabelSummary] = {}
+    for label, dirs in runs.items():
+        seeds = []
+        for d in dirs:
+            rows = read_rows(d)
+            r1, w1 = first_reaching(rows, threshold, metric)
+            r2, w2 = consistent_reaching(rows, threshold, metric)
+            evals = [v for _, _, v in _evaluations(rows, metric)]
+            last_rollout = int(rows[-1]["rollout"]) if rows else 0
+            minutes = float(rows[-1]["wall_time"]) / 60 if rows else 0.0
+            seeds.append(SeedStats(Path(d), last_rollout, minutes, max(evals, default=math.nan), r1, None if w1 is None else w1 / 60, r2, None if w2 is None else w2 / 60))
+
+        out[label] = LabelSummary(
+            label,
+            seeds,
+            threshold,
+            budget,
+            metric,
+            _spread(seeds, "rollouts_to_threshold", budget),
+            _spread(seeds, "minutes_to_threshold", None),
+            _spread(seeds, "rollouts_to_consistent", budget),
+            _spread(seeds, "minutes_to_consistent", None),
+        )
+    return out
+
+
+def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str = "guided-ddpg") -> str | None:
+    """``ratio DDPG / guided-DDPG median rollouts to threshold``, a lower bound (``>=``) when ``slow`` did not reach it; None unless both are present.
+
+    Args:
+        summary: :func:`summarize`'s result.
+        slow: the label in the numerator (the paper: DDPG).
+        fast: the label in the denominator (the paper: guided-DDPG).
+    """
+    if slow not in summary or fast not in summary:
+        return None
+    a, b = summary[slow].rollouts_to_threshold, summary[fast].rollouts_to_threshold
+    if b.median_beyond:
+        return f"ratio {slow} / {fast} median rollouts to threshold: n/a ({fast} did not reach the threshold in the median)"
+    if a.median_beyond:
+        return f"ratio {slow} / {fast} median rollouts to threshold: >= {a.median / b.median:.2f} ({slow} median beyond {_num(a.median)}; paper 7000 / 1500 = 4.67)"
+    return f"ratio {slow} / {fast} median rollouts to threshold: {a.median / b.median:.2f} (paper 7000 / 1500 = 4.67)"
+
+
+def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str:
+    """The paper's Table I measured on these runs, as Markdown: one row per label, then the ratio and (optionally) the paper's values.
+
+    Args:
+        summary: :func:`summarize`'s result.
+        paper: append the paper's Table I (guided-DDPG 1500 rollouts, 37.3 min; DDPG 7000, 83 min) for reference.
+    """
+    if not summary:
+        raise ValueError("table1_markdown: no runs to summarize")
+    first = next(iter(summary.values()))
+    lines = [
+        f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] over seeds, > x: not reached within the run, a lower bound)",
+        "",
+        "| algorithm | seeds | rollouts to threshold | minutes to threshold | rollouts to consistent success | minutes to consistent success | reached |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summary.values():
+        reached = f"{s.reached}/{len(s.seeds)}" + (f" ({s.incomplete} shorter than the budget)" if s.incomplete else "")
+        lines.append(f"| {s.label} | {len(s.seeds)} | {s.rollouts_to_threshold} | {s.minutes_to_threshold} | {s.rollouts_to_consistent} | {s.minutes_to_consistent} | {reached} |")
+    ratio = ratio_line(summary)
+    if ratio:
+        lines += ["", ratio]
+    if paper:
+        lines += ["", "Paper's Table I (Fan, Luo, Tomizuka, ICRA 2019; Lego 2x2, 90 % success, GTX 1070 desktop), for reference:", "", "| algorithm (paper) | rollouts | minutes |", "|---|---|---|"]
+        lines += [f"| {name} | {rollouts} | {minutes:g} |" for name, (rollouts, minutes) in PAPER_TABLE1.items()]
+    return "\n".join(lines) + "\n"

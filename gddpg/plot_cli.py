@@ -1,0 +1,92 @@
+"""``python -m gddpg plot RUNS_DIR --figure {fig5,fig6a,fig6b,fig6c,table1}``: the paper's figures and Table I from a sweep.
+
+Reads ``RUNS_DIR/<label>/seed<k>/progress.csv`` (and ``RUNS_DIR/sweep.json``
+when present, for the task and the rollout budget), as ``python -m gddpg
+sweep`` writes them. A figure is saved as a PNG (default
+``RUNS_DIR/<figure>.png``); ``table1`` prints a Markdown table (rollouts and
+minutes to the threshold and to consistent success, with the paper's values)
+and writes it (default ``RUNS_DIR/table1.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+from gddpg.analysis import find_runs, read_rows, summarize, table1_markdown
+
+# listed here rather than taken from gddpg.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
+FIGURES = ("fig5", "fig6a", "fig6b", "fig6c", "table1")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's flags.
+
+    Args:
+        parser: the ``gddpg plot`` parser.
+    """
+    parser.add_argument("runs_dir", type=Path, metavar="RUNS_DIR", help="a sweep's output: RUNS_DIR/<label>/seed<k>/progress.csv")
+    parser.add_argument(
+        "--figure", required=True, choices=FIGURES, help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold"
+    )
+    parser.add_argument("--out", type=Path, default=None, help="output file (default RUNS_DIR/<figure>.png, RUNS_DIR/table1.md)")
+    parser.add_argument("--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)")
+    parser.add_argument("--threshold", type=float, default=None, help="value to reach (default 0.9 for a success column; required otherwise for table1)")
+    parser.add_argument("--budget", type=int, default=None, help="rollout budget per run (default: sweep.json's rollouts, else the most rollouts logged)")
+
+
+def _columns(run: Path) -> list[str]:
+    with open(run / "progress.csv", newline="") as f:
+        return next(csv.reader(f), [])
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write (and for table1 print) the chosen figure or table.
+
+    Args:
+        args: the parsed flags of :func:`add_arguments`.
+    """
+    runs = find_runs(args.runs_dir)
+    if not runs:
+        raise ValueError(f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them)")
+    lacking = [str(d) for dirs in runs.values() for d in dirs if args.metric not in _columns(d)]
+    if lacking:
+        columns = sorted({c for dirs in runs.values() for d in dirs for c in _columns(d)})
+        raise ValueError(f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}")
+    sweep_json = args.runs_dir / "sweep.json"
+    sweep = json.loads(sweep_json.read_text()) if sweep_json.is_file() else {}
+    threshold = args.threshold if args.threshold is not None else (0.9 if "success" in args.metric else None)
+
+    if args.figure == "table1":
+        if threshold is None:
+            raise ValueError(f"--threshold is needed to measure {args.metric!r} (the 0.9 default is for success columns)")
+        budget = args.budget or sweep.get("rollouts") or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
+        text = table1_markdown(summarize(runs, threshold, int(budget), args.metric))
+        out = args.out or args.runs_dir / "table1.md"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(text, end="")
+        print(f"wrote {out}")
+        return 0
+
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display needed, and none opened
+    import matplotlib.pyplot as plt
+
+    from gddpg.plots import figure_runs, plot_figure
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    try:
+        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep.get("task"))
+        fig.tight_layout()
+        out = args.out or args.runs_dir / f"{args.figure}.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=120)
+    finally:
+        plt.close(fig)
+    shown = figure_runs(runs, args.figure)[1]
+    print(f"wrote {out}: {', '.join(f'{name} ({label}, {len(runs[label])} seeds)' for label, name in shown.items())}")
+    return 0

@@ -1,0 +1,120 @@
+"""``gddpg adapt`` (paper Sec. IV-B.4): rows in order, the reference equals ``gddpg evaluate``, options reach the env, bad options are named."""
+
+import numpy as np
+import pytest
+
+from gddpg.adapt import AdaptRow, adaptability_table, format_markdown
+from gddpg.cli import main
+from gddpg.rl import TrainConfig
+from gddpg.rl.trainer import load_agent, make_trainer
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """A one-rollout DDPG run on lego-2x2 (10-step episodes): an untrained policy is enough to check the plumbing."""
+    out = tmp_path_factory.mktemp("adapt_run")
+    make_trainer("ddpg", "lego-2x2", None, TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), {"horizon": 10}, out).train()
+    return str(out / "checkpoint.pt")
+
+
+def _value(text: str, key: str) -> str:
+    return next(line for line in text.splitlines() if line.startswith(key)).split()[1]
+
+
+def test_rows_are_the_requested_conditions_in_order(checkpoint):
+    rows = adaptability_table(checkpoint, episodes=1, offsets_mm=[0, 3], clearances=[1e-5, 0.0], shapes=["lego-cylinder"])
+    assert [(r.study, r.condition, r.task) for r in rows] == [
+        ("reference", "lego-2x2 (training: clearance 100 µm, offset radius 0 mm)", "lego-2x2"),
+        ("offset", "offset radius 0 mm", "lego-2x2"),
+        ("offset", "offset radius 3 mm", "lego-2x2"),
+        ("shape", "lego-cylinder", "lego-cylinder"),
+        ("clearance", "clearance 10 µm", "lego-2x2"),
+        ("clearance", "clearance 0", "lego-2x2"),
+    ]
+    # The checkpoint's options stay; only the studied one changes.
+    assert rows[0].env_options == {"horizon": 10} and rows[3].env_options == {"horizon": 10}
+    assert rows[2].env_options == {"horizon": 10, "hole_offset": 0.003} and rows[5].env_options == {"horizon": 10, "clearance": 0.0}
+    assert all(r.episodes == 1 and len(r.final_infos) == 1 and 0.0 <= r.success_rate <= 1.0 for r in rows)
+
+
+def test_reference_row_equals_evaluate(checkpoint, capsys):
+    rows = adaptability_table(checkpoint, episodes=2, seed=3, offsets_mm=[], clearances=[], shapes=[])
+    assert [r.study for r in rows] == ["reference"]
+    assert main(["evaluate", checkpoint, "--episodes", "2", "--seed", "3"]) == 0
+    text = capsys.readouterr().out
+    assert _value(text, "success_rate") == f"{rows[0].success_rate:.3f}"
+    assert _value(text, "mean_insertion_depth_mm") == f"{rows[0].mean_depth_mm:.3f}"
+    assert _value(text, "mean_return") == f"{rows[0].mean_return:.6g}"
+
+
+def test_offset_and_shape_reach_the_env(checkpoint):
+    rows = adaptability_table(checkpoint, episodes=4, offsets_mm=[0, 3], clearances=[], shapes=[])
+    zero, three = (np.array([np.linalg.norm(f["hole_offset"]) for f in r.final_infos]) for r in rows[1:])
+    assert np.all(zero == 0.0)
+    assert np.all(three <= 3e-3 + 1e-12) and np.any(three > 0.0)
+    # The checkpoint trained with no offset: offset 0 is the training condition, episode for episode.
+    assert rows[0].mean_depth_mm == rows[1].mean_depth_mm
+
+
+@pytest.mark.parametrize(
+    "kwargs,words",
+    [
+        ({"episodes": 0}, ["episodes", ">= 1"]),
+        ({"offsets_mm": [9.0]}, ["offsets", "hole_offset", "half-width"]),
+        ({"offsets_mm": [-1.0]}, ["offsets", "hole_offset"]),
+        ({"clearances": [3e-3]}, ["clearances", "clearance must be a number in [0, 0.002]"]),
+        ({"clearances": ["tight"]}, ["clearances must be numbers"]),
+        ({"shapes": ["lego-9x9"]}, ["shapes", "lego-4x2"]),
+        ({"shapes": ["Pendulum-v1"]}, ["shapes", "gddpg tasks"]),
+    ],
+)
+def test_bad_options_name_the_option(checkpoint, kwargs, words):
+    with pytest.raises(ValueError) as e:
+        adaptability_table(checkpoint, **{"episodes": 1, "offsets_mm": [], "clearances": [], "shapes": [], **kwargs})
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_needs_an_assembly_checkpoint(checkpoint):
+    agent, scaling, info = load_agent(checkpoint)
+    with pytest.raises(ValueError, match="assembly task"):
+        adaptability_table((agent, scaling, {**info, "task": "Pendulum-v1"}), episodes=1)
+
+
+def test_format_markdown_known_answer():
+    rows = [AdaptRow("reference", "ref", "lego-2x2", {}, 2, 0.5, 5.9876, -1.0), AdaptRow("offset", "offset radius 1 mm", "lego-2x2", {}, 2, 1.0, 6.0, -1.0)]
+    assert format_markdown(rows, "T") == (
+        "# T\n\n## Reference: the training condition\n\n| condition | success rate | mean depth mm | episodes |\n|---|---|---|---|\n| ref | 0.500 | 5.988 | 2 |\n\n"
+        "## Unknown hole offset (radius of the disc the true hole moves in)\n\n| condition | success rate | mean depth mm | episodes |\n|---|---|---|---|\n| offset radius 1 mm | 1.000 | 6.000 | 2 |\n"
+    )
+
+
+def test_cli_writes_markdown(checkpoint, tmp_path, capsys):
+    md = tmp_path / "out" / "adapt.md"
+    argv = ["adapt", checkpoint, "--episodes", "1", "--offsets", "0,2", "--clearances", "1e-6", "--shapes", "lego-4x2-incomplete", "--out", str(md), "--no-progress"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    text = md.read_text(encoding="utf-8")
+    assert printed == text + f"wrote {md}\n"
+    assert text.startswith("# Adaptability of ddpg after 1 rollouts on lego-2x2")
+    assert [line.split(" | ")[0] for line in text.splitlines() if line.startswith("| ") and "condition" not in line] == [
+        "| lego-2x2 (training: clearance 100 µm, offset radius 0 mm)",
+        "| offset radius 0 mm",
+        "| offset radius 2 mm",
+        "| lego-4x2-incomplete",
+        "| clearance 1 µm",
+    ]
+
+
+@pytest.mark.parametrize(
+    "argv,message", [(["--episodes", "0"], "--episodes must be an integer >= 1"), (["--offsets", "6,9"], "offsets: offset radius 9 mm"), (["--clearances", "1"], "clearances: clearance 1e+06 µm")]
+)
+def test_cli_errors(checkpoint, capsys, argv, message):
+    assert main(["adapt", checkpoint, *argv, "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_rejects_non_numbers(checkpoint, capsys):
+    with pytest.raises(SystemExit) as e:  # argparse's own error, exit status 2
+        main(["adapt", checkpoint, "--offsets", "1,a"])
+    assert e.value.code == 2 and "--offsets must be comma-separated numbers" in capsys.readouterr().err

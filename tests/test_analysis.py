@@ -1,0 +1,132 @@
+"""Sweep analysis and the paper's figures: known answers on hand-written progress.csv files."""
+
+import csv
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+
+from gddpg.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
+from gddpg.cli import main  # noqa: E402
+from gddpg.plots import plot_figure  # noqa: E402
+
+COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
+
+
+def _rows(evals: dict[int, float], last: int, seconds_per_rollout: float = 6.0) -> list[dict[str, str]]:
+    """progress.csv rows 1..last, with eval_success filled in at the rollouts in ``evals``."""
+    return [
+        {
+            "rollout": str(r),
+            "env_steps": str(150 * r),
+            "wall_time": str(seconds_per_rollout * r),
+            "return": "-1.0",
+            "success": "0",
+            "eval_return": "-1.0" if r in evals else "",
+            "eval_success": str(evals[r]) if r in evals else "",
+        }
+        for r in range(1, last + 1)
+    ]
+
+
+def _write(run, rows):
+    run.mkdir(parents=True)
+    with open(run / "progress.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    return run
+
+
+def test_first_and_consistent_reaching():
+    steady = _rows({10: 0.2, 20: 0.9, 30: 1.0, 40: 0.9}, 40)
+    assert first_reaching(steady, 0.9) == (20, 120.0)
+    assert consistent_reaching(steady, 0.9) == (20, 120.0)
+    # reaches at 20, dips at 30, recovers from 40: consistent only from 40
+    dip = _rows({10: 0.2, 20: 0.9, 30: 0.5, 40: 1.0, 50: 0.9}, 50)
+    assert first_reaching(dip, 0.9) == (20, 120.0)
+    assert consistent_reaching(dip, 0.9) == (40, 240.0)
+    # reaches then collapses for good: never consistent
+    collapse = _rows({10: 0.9, 20: 1.0, 30: 0.0}, 30)
+    assert first_reaching(collapse, 0.9) == (10, 60.0)
+    assert consistent_reaching(collapse, 0.9) == (None, None)
+    assert first_reaching(collapse, 1.01) == consistent_reaching([], 0.9) == (None, None)
+
+
+def _sweep(tmp_path, hits: dict[str, list[int | None]], budget: int = 600, every: int = 100):
+    """A sweep dir: per label and seed, eval_success 1.0 from the hit rollout on (0.0 before; never when None)."""
+    for label, seeds in hits.items():
+        for k, hit in enumerate(seeds):
+            evals = {r: (1.0 if hit is not None and r >= hit else 0.0) for r in range(every, budget + 1, every)}
+            _write(tmp_path / label / f"seed{k}", _rows(evals, budget))
+    return find_runs(tmp_path)
+
+
+def test_summarize_counts_unreached_seeds_beyond_the_budget(tmp_path):
+    runs = _sweep(tmp_path, {"guided-ddpg": [100, 200, None], "ddpg": [300, None, None]})
+    assert list(runs) == ["guided-ddpg", "ddpg"] and [d.name for d in runs["ddpg"]] == ["seed0", "seed1", "seed2"]
+    s = summarize(runs, 0.9, 600)
+    g, d = s["guided-ddpg"], s["ddpg"]
+    assert g.rollouts_to_threshold.median == 200 and not g.rollouts_to_threshold.median_beyond
+    assert str(g.rollouts_to_threshold) == "200 [100–> 600]"
+    assert str(g.minutes_to_threshold) == "20 [10–> 60]"  # 6 s per rollout; unreached: beyond its 60 minutes
+    assert g.reached == 2 and g.incomplete == 0
+    assert d.rollouts_to_threshold.median_beyond and str(d.rollouts_to_threshold) == "> 600 [300–> 600]"
+    assert [x.rollouts_to_consistent for x in g.seeds] == [100, 200, None]
+    md = table1_markdown(s)
+    assert "| guided-ddpg | 3 | 200 [100–> 600] | 20 [10–> 60] | 200 [100–> 600] | 20 [10–> 60] | 2/3 |" in md
+    assert "| ddpg | 3 | > 600 [300–> 600] |" in md and "| 1/3 |" in md
+    assert "ratio ddpg / guided-ddpg median rollouts to threshold: >= 3.00" in md
+    assert all(x in md for x in ("Paper's Table I", "1500", "7000", "37.3", "83"))
+    assert "Paper" not in table1_markdown(s, paper=False)
+
+
+def test_summarize_exact_ratio_and_consistency_after_a_collapse(tmp_path):
+    _write(tmp_path / "ddpg" / "seed0", _rows({100: 1.0, 200: 0.0, 300: 1.0, 400: 1.0}, 400))
+    _write(tmp_path / "guided-ddpg" / "seed0", _rows({100: 1.0, 200: 1.0, 300: 1.0, 400: 1.0}, 400))
+    s = summarize(find_runs(tmp_path), 0.9, 400)
+    assert s["ddpg"].rollouts_to_threshold.median == 100 and s["ddpg"].rollouts_to_consistent.median == 300
+    assert "ratio ddpg / guided-ddpg median rollouts to threshold: 1.00" in table1_markdown(s)
+
+
+def _legend(ax) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_plot_figure_picks_the_figures_labels_in_order(tmp_path):
+    labels = ["ddpg", "td3", "guided-ddpg", "no-actor-guidance", "guided-ddpg:c=10", "sac-extra"]
+    runs = _sweep(tmp_path, {label: [100, 200] for label in labels}, budget=300)
+    with pytest.warns(UserWarning, match="w/o critic guidance.*DDPG \\+ supervision in replay"):
+        ax = plot_figure(runs, "fig5", task="lego-2x2")
+    assert _legend(ax) == ["guided-DDPG (2 seeds)", "w/o policy guidance (2 seeds)", "DDPG (2 seeds)", "success threshold 0.9"]
+    assert ax.get_title() == "Fig. 5: supervision variants (lego-2x2, 2 seeds)"
+    with pytest.warns(UserWarning, match="c = 100"):
+        assert _legend(plot_figure(runs, "fig6a"))[:2] == ["c = 1 (2 seeds)", "c = 10 (2 seeds)"]
+    with pytest.warns(UserWarning, match="SAC"):
+        assert _legend(plot_figure(runs, "fig6b", threshold=None)) == ["guided-DDPG (2 seeds)", "DDPG (2 seeds)", "TD3 (2 seeds)"]
+    with pytest.raises(ValueError, match=r"fig6a shows guided-ddpg:c=1 or guided-ddpg, guided-ddpg:c=10, guided-ddpg:c=100; .* found \(ddpg\)"):
+        plot_figure({"ddpg": runs["ddpg"]}, "fig6a")
+    plt.close("all")
+
+
+def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
+    _sweep(tmp_path, {"guided-ddpg": [100, 200], "ddpg": [None, 300], "td3": [None, None], "sac": [300, None]}, budget=300)
+    (tmp_path / "sweep.json").write_text(json.dumps({"task": "ujoint", "algos": ["guided-ddpg", "ddpg", "td3", "sac"], "seeds": 2, "rollouts": 300}))
+    assert main(["plot", str(tmp_path), "--figure", "fig6c"]) == 0
+    assert (tmp_path / "fig6c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", str(tmp_path), "--figure", "table1", "--out", str(tmp_path / "t" / "t1.md")]) == 0
+    printed = capsys.readouterr().out
+    assert "| ddpg | 2 | > 300 [300–> 300] |" in printed  # budget from sweep.json
+    assert (tmp_path / "t" / "t1.md").read_text() in printed
+    with pytest.raises(ValueError, match="not a progress.csv column.*columns: env_steps"):
+        main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"])
+    with pytest.raises(SystemExit):  # argparse lists the five choices
+        main(["plot", str(tmp_path), "--figure", "fig7"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no runs in"):
+        main(["plot", str(tmp_path / "empty"), "--figure", "table1"])
+    assert read_rows(tmp_path / "empty") == []

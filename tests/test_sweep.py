@@ -1,0 +1,111 @@
+"""gddpg sweep: entry and seed parsing, the layout and sweep.json, skip, exact resume on extension, failure isolation, Ray."""
+
+import csv
+import json
+
+import pytest
+
+from gddpg.analysis import find_runs
+from gddpg.cli import main
+from gddpg.guided import VARIANTS
+from gddpg.sweep import parse_entry, parse_seeds, plan, run_sweep
+
+ENV = {"horizon": 20}
+FAST = dict(env_options=ENV, eval_every=1, eval_episodes=1)  # an evaluation every rollout: row 2 looks the same whether or not it was the last
+
+
+def _rows(run_dir, drop=("wall_time",)):
+    with open(run_dir / "progress.csv", newline="") as f:
+        return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(f)]
+
+
+def test_entries_resolve_to_an_algorithm_and_config_overrides():
+    assert parse_entry("ddpg") == ("ddpg", {})
+    assert parse_entry("no-critic-guidance") == ("guided-ddpg", {"critic_guidance": False})
+    assert parse_entry("ddpg-supervision-in-replay") == ("guided-ddpg", VARIANTS["ddpg-supervision-in-replay"])
+    assert parse_entry("guided-ddpg:c=10") == ("guided-ddpg", {"c": 10.0})
+    assert parse_entry("ddpg-schedule:c=100:n_ddpg=5") == ("guided-ddpg", {"trajopt": False, "c": 100.0, "n_ddpg": 5})
+    assert parse_entry("td3:hidden_sizes=64x64:tau=0.01") == ("td3", {"hidden_sizes": (64, 64), "tau": 0.01})
+    with pytest.raises(ValueError, match=r"'dqn'.*ddpg, guided-ddpg, sac, td3.*no-critic-guidance"):
+        parse_entry("dqn")
+    with pytest.raises(ValueError, match=r"ddpg has no config field 'c'; its fields are .*batch_size"):
+        parse_entry("ddpg:c=10")
+    with pytest.raises(ValueError, match="key=value"):
+        parse_entry("ddpg:c")
+    with pytest.raises(ValueError, match="directory"):
+        parse_entry("ddpg:noise=a/b")
+
+
+def test_seeds_parse_ranges_lists_and_single_ints():
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert parse_seeds("0,2,5") == [0, 2, 5]
+    assert parse_seeds("3") == [3]
+    assert parse_seeds("0-1,7") == [0, 1, 7]
+    for bad, msg in (("a", "non-negative integers"), ("-1", "non-negative integers"), ("4-2", "empty"), ("1,1", "twice"), ("", "non-negative")):
+        with pytest.raises(ValueError, match=msg):
+            parse_seeds(bad)
+
+
+def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    results = run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST), workers=2, command="gddpg sweep test")
+    assert [(r.spec.label, r.spec.seed, r.status, r.rollouts) for r in results] == [
+        ("guided-ddpg:c=10", 0, "done", 2),
+        ("ddpg", 0, "done", 2),
+        ("guided-ddpg:c=10", 1, "done", 2),
+        ("ddpg", 1, "done", 2),
+    ]
+    runs = find_runs(out)
+    assert runs == {label: [out / label / "seed0", out / label / "seed1"] for label in ("guided-ddpg:c=10", "ddpg")}
+    for d in runs["ddpg"] + runs["guided-ddpg:c=10"]:
+        assert {p.name for p in d.iterdir()} == {"progress.csv", "checkpoint.pt", "best.pt"}
+        assert [r["rollout"] for r in _rows(d)] == ["1", "2"]
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["command"] == "gddpg sweep test" and manifest["task"] == "lego-2x2" and manifest["env_options"] == ENV
+    assert manifest["algos"] == ["guided-ddpg:c=10", "ddpg"] and manifest["seeds"] == [0, 1] and manifest["rollouts"] == 2
+    assert manifest["eval_every"] == 1 and manifest["cpu_count"] >= 1 and manifest["torch"] and manifest["started"]
+
+    # the same sweep again: nothing to do, nothing touched
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.json"}
+    assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST))] == ["skipped"] * 4
+    assert before == {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.json"}
+
+    # other settings in the same directory are refused
+    with pytest.raises(ValueError, match="env_options"):
+        run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, env_options={"horizon": 30}, eval_every=1, eval_episodes=1))
+    with pytest.raises(ValueError, match="rollouts"):
+        run_sweep(plan(["ddpg"], [0], "lego-2x2", 1, out, **FAST))
+
+    # a larger budget resumes every run; the curve is the one a 3-rollout run gives from scratch
+    assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 3, out, **FAST), workers=2)] == ["done"] * 4
+    fresh = tmp_path / "fresh"
+    run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [1], "lego-2x2", 3, fresh, **FAST), workers=2)
+    for label in ("guided-ddpg:c=10", "ddpg"):
+        assert [r["rollout"] for r in _rows(out / label / "seed1")] == ["1", "2", "3"]
+        assert _rows(out / label / "seed1") == _rows(fresh / label / "seed1")
+        assert _rows(out / label / "seed0") != _rows(fresh / label / "seed1")  # the seed matters
+    assert json.loads((out / "sweep.json").read_text())["rollouts"] == 3
+
+
+def test_a_failing_run_is_reported_and_the_others_finish(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--algos", "ddpg:batch_size=0,td3", "--seeds", "0", "--rollouts", "2", "--env", "horizon=20", "--eval-episodes", "1", "--out", str(out)]
+    assert main(argv) == 1
+    summary = capsys.readouterr().out
+    assert "ddpg:batch_size=0    0 failed" in summary and "batch_size must be an integer in [1" in summary
+    assert "td3                  0 done               2" in summary
+    assert [r["rollout"] for r in _rows(out / "td3" / "seed0")] == ["1", "2"]
+    assert find_runs(out) == {"td3": [out / "td3" / "seed0"]}
+    assert main(["sweep", "--algos", "dqn", "--rollouts", "2", "--out", str(out)]) == 2
+    assert "unknown algorithm or variant 'dqn'" in capsys.readouterr().err
+
+
+def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "sweep"
+    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, **FAST), ray_address="local")] == ["done"]
+    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, out, **FAST), ray_address="local")] == ["done"]  # resumed from the sent checkpoint
+    fresh = tmp_path / "fresh"
+    run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, fresh, **FAST), workers=1)
+    assert {p.name for p in (out / "ddpg" / "seed0").iterdir()} == {"progress.csv", "checkpoint.pt", "best.pt"}
+    assert _rows(out / "ddpg" / "seed0") == _rows(fresh / "ddpg" / "seed0")
