@@ -57,6 +57,11 @@ class GuidedDDPGConfig(DDPGConfig):
         supervision_batch: N_to, supervision samples per update (eqs. 15-16).
         c: decay constant of w_to = c / (c + N_roll).
         critic_guidance: eq. (15)'s supervision term (False: Fig. 5's "w/o critic guidance").
+        critic_target: how eq. (15) uses Q^to: "regression" (as printed,
+            (Q - Q^to)^2) or "lower_bound" (default, max(0, Q^to - Q)^2).
+            Q^to is the value of the supervisor's own policy, so it bounds
+            the optimal Q that DDPG's critic estimates from below; see
+            :func:`critic_supervision_loss` for what the regression does.
         actor_guidance: eq. (16)'s supervision term (False: "w/o policy guidance").
         trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
         q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
@@ -83,6 +88,7 @@ class GuidedDDPGConfig(DDPGConfig):
     supervision_batch: int = 64
     c: float = 1.0
     critic_guidance: bool = True
+    critic_target: str = "lower_bound"
     actor_guidance: bool = True
     trajopt: bool = True
     q_method: str = "quadratic"
@@ -101,9 +107,13 @@ class GuidedDDPGConfig(DDPGConfig):
         check_number("c", self.c, 0.0, 1e12)
         check_number("trajopt_noise", self.trajopt_noise, 0.0, 10.0, lo_open=True)
         check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
+        if self.critic_target not in CRITIC_TARGETS:
+            raise ValueError(f"critic_target must be one of {', '.join(CRITIC_TARGETS)}; got {self.critic_target!r}")
         if self.q_method not in ("quadratic", "monte_carlo"):
             raise ValueError(f"q_method must be one of quadratic, monte_carlo; got {self.q_method!r}")
 
+
+CRITIC_TARGETS = ("lower_bound", "regression")
 
 # Fig. 5's supervision variants: config overrides of guided-DDPG.
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -112,6 +122,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "no-actor-guidance": {"actor_guidance": False},
     "ddpg-supervision-in-replay": {"critic_guidance": False, "actor_guidance": False},
     "ddpg-schedule": {"trajopt": False},
+    "critic-regression": {"critic_target": "regression"},  # eq. (15) exactly as printed
 }
 
 
@@ -174,9 +185,22 @@ def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
 
 
 # ----- the guided losses, eqs. (15)-(16) ------------------------------------------
-def critic_supervision_loss(q_sup: torch.Tensor, q_to: torch.Tensor) -> torch.Tensor:
-    """Eq. (15)'s second term: (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2."""
-    return F.mse_loss(q_sup, q_to)
+def critic_supervision_loss(q_sup: torch.Tensor, q_to: torch.Tensor, target: str = "lower_bound") -> torch.Tensor:
+    """Eq. (15)'s second term, (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2, or its one-sided form.
+
+    ``target="regression"`` is the term as printed. ``"lower_bound"`` keeps
+    only the part where the critic is below Q^to, max(0, Q^to - Q)^2: Q^to is
+    what the supervisor's own policy earns after (s_i, a_i), and DDPG's critic
+    estimates the optimal Q, which is at least that. Measured (lego-2x2,
+    torque mode, seed 0, first epoch): the bootstrapped critic still sits
+    near 0 (soft target updates of 0.001) while Q^to is about -2, so the
+    regression pulls Q down at the supervisor's actions only; the critic then
+    rates the actor's own actions above the supervisor's (Q(s_i, u(s_i))
+    -0.6 against Q(s_i, a_i) -1.0) and the actor is driven away from them.
+    """
+    if target == "regression":
+        return F.mse_loss(q_sup, q_to)
+    return (torch.relu(q_to - q_sup) ** 2).mean()
 
 
 def actor_supervision_loss(u_sup: torch.Tensor, a_sup: torch.Tensor) -> torch.Tensor:
@@ -188,7 +212,9 @@ def actor_supervision_loss(u_sup: torch.Tensor, a_sup: torch.Tensor) -> torch.Te
 class GuidedDDPG(DDPG):
     """DDPG whose critic and actor are also pulled toward the semi-supervisor (eqs. 15-16).
 
-    Eq. (15): min_phi (1/N_dd) sum_j (y_j - Q_phi(s_j, a_j))^2 + w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2.
+    Eq. (15): min_phi (1/N_dd) sum_j (y_j - Q_phi(s_j, a_j))^2 + w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2;
+    by default only where Q_phi < Q_i^to (``critic_target="lower_bound"``, see
+    :func:`critic_supervision_loss`; the variant "critic-regression" is the equation as printed).
 
     Eq. (16), sign corrected: as printed it reads argmax_theta of Q + w_to ||u - a||^2,
     which would push the actor *away* from the supervisor's actions; the
@@ -213,7 +239,7 @@ class GuidedDDPG(DDPG):
         loss = super().critic_loss(batch, y)  # eq. (2), the first term of eq. (15)
         if self._supervision is not None and self.config.critic_guidance and self._w_to > 0:
             obs, act, q_to = self._supervision
-            sup = critic_supervision_loss(self.critic(obs, act), q_to)
+            sup = critic_supervision_loss(self.critic(obs, act), q_to, self.config.critic_target)
             self._extra["critic_supervision"] = sup.detach()
             loss = loss + self._w_to * sup
         return loss
@@ -412,4 +438,4 @@ def _concat(samples: list[Samples]) -> Samples:
     return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")))
 
 
-__all__ = ["VARIANTS", "GuidedDDPG", "GuidedDDPGConfig", "GuidedTrainer", "Schedule", "SupervisionBuffer", "actor_supervision_loss", "critic_supervision_loss", "supervision_weight"]
+__all__ = ["CRITIC_TARGETS", "VARIANTS", "GuidedDDPG", "GuidedDDPGConfig", "GuidedTrainer", "Schedule", "SupervisionBuffer", "actor_supervision_loss", "critic_supervision_loss", "supervision_weight"]

@@ -6,7 +6,7 @@ each optionally followed by config overrides, e.g. ``guided-ddpg:c=100:n_ddpg=5`
 (a tuple field such as ``hidden_sizes`` is written ``64x64``). The entry is
 the run's label and directory name::
 
-    OUT/sweep.json               the command line, task, env, settings, machine, start time
+    OUT/sweep.json               the command lines, task, env, settings, machine, start time
     OUT/<label>/seed<k>/         progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
 
 Rerunning the same command skips finished runs and resumes interrupted ones
@@ -254,7 +254,7 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
     s = specs[0]
     path = s.out / "sweep.json"
     new = {
-        "command": " ".join(sys.argv) if command is None else command,
+        "command": _command_line() if command is None else command,
         "task": s.task,
         "env_options": json.loads(json.dumps(s.env_options)),
         "algos": list(dict.fromkeys(r.label for r in specs)),
@@ -276,10 +276,20 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
             what = ", ".join(f"{k} {old.get(k)!r}" for k in differ + (["rollouts"] if new["rollouts"] < old["rollouts"] else []))
             raise ValueError(f"{path} records another sweep ({what}); use another --out, or the same settings (a larger --rollouts extends the runs)")
         new["algos"] = list(dict.fromkeys(old["algos"] + new["algos"]))
+        new["commands"] = list(dict.fromkeys(old.get("commands", [old["command"]]) + [new["command"]]))  # every invocation that added to it
+        new["started"] = old.get("started", new["started"])
         new["seeds"] = sorted(set(old["seeds"]) | set(new["seeds"]))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(new, indent=2) + "\n")
     return new
+
+
+def _command_line() -> str:
+    """``sys.argv`` as the user would type it (``python -m gddpg ...`` rather than the path of ``__main__.py``)."""
+    argv = list(sys.argv)
+    if argv and argv[0].endswith("__main__.py"):
+        argv[0] = "python -m gddpg"
+    return " ".join(argv)
 
 
 # ----- one run, wherever it executes ----------------------------------------------

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, supervision_weight
+from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, critic_supervision_loss, supervision_weight
 from gddpg.rl import DDPG, DDPGConfig, TrainConfig
 from gddpg.rl.buffer import Batch
 from gddpg.rl.trainer import make_trainer
@@ -79,13 +79,26 @@ def test_zero_weight_is_exactly_ddpg():
             assert torch.equal(p, q)
 
 
-def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to():
+def test_critic_supervision_regression_and_lower_bound_known_values():
+    q, q_to = torch.tensor([-1.0, -3.0]), torch.tensor([-2.0, -2.0])
+    assert critic_supervision_loss(q, q_to, "regression").item() == 1.0  # ((1)^2 + (-1)^2) / 2
+    assert critic_supervision_loss(q, q_to, "lower_bound").item() == 0.5  # only the critic below Q^to counts: (0 + 1^2) / 2
+    above = torch.tensor([-1.0, -0.5], requires_grad=True)
+    critic_supervision_loss(above, q_to, "lower_bound").backward()
+    assert torch.equal(above.grad, torch.zeros(2))  # a critic above the supervisor's value is left alone
+    with pytest.raises(ValueError, match="critic_target must be one of lower_bound, regression"):
+        GuidedDDPGConfig(critic_target="exact").validate()
+
+
+# Q^to above the untrained critic (about 0) for the lower bound, below it for the regression: both pull the critic toward Q^to
+@pytest.mark.parametrize(("critic_target", "q_value"), [("regression", -5.0), ("lower_bound", 5.0)])
+def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, q_value):
     batch = _batch()
     g = torch.Generator().manual_seed(1)
-    obs, act, q_to = torch.randn(16, 30, generator=g), torch.rand(16, 6, generator=g) * 2 - 1, torch.full((16,), -5.0)
+    obs, act, q_to = torch.randn(16, 30, generator=g), torch.rand(16, 6, generator=g) * 2 - 1, torch.full((16,), q_value)
     results = {}
     for w in (0.0, 1.0):
-        _, agent = _pair(actor_lr=1e-2, critic_lr=1e-2)
+        _, agent = _pair(actor_lr=1e-2, critic_lr=1e-2, critic_target=critic_target)
         with torch.no_grad():
             before_u = actor_supervision_loss(agent.actor(obs), act).item()
             before_q = ((agent.critic(obs, act) - q_to) ** 2).mean().item()
