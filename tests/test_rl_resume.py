@@ -115,3 +115,18 @@ def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     resumed = Trainer.from_checkpoint(out)
     rows = resumed.train()
     assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 299 + 400
+
+
+def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
+    from gddpg.rl.trainer import export_policy, load_agent
+
+    trainer = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run")
+    trainer.train()
+    policy = export_policy(tmp_path / "run", tmp_path / "policy.pt")
+    assert "buffer" not in load_checkpoint(policy) and policy.stat().st_size < (tmp_path / "run" / "checkpoint.pt").stat().st_size
+    (full, _, _), (slim, _, info) = load_agent(tmp_path / "run"), load_agent(policy)
+    obs = torch.randn(8, 3).numpy()
+    assert all((full.act(o, deterministic=True) == slim.act(o, deterministic=True)).all() for o in obs)
+    assert info["counters"]["rollout"] == 1
+    with pytest.raises(ValueError, match="policy-only export"):
+        Trainer.from_checkpoint(policy)

@@ -301,6 +301,8 @@ class Trainer:
                 checkpoint's rollout, so rows are never duplicated.
         """
         state = load_checkpoint(path)
+        if state.get("policy_only"):
+            raise ValueError(f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training")
         agent_cls = get_algorithm(state["algo"])
         tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
         out = Path(out_dir) if out_dir is not None else _checkpoint_file(path).parent
@@ -351,6 +353,24 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"checkpoint {str(path)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
     return state
+
+
+def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
+    """Write a copy of checkpoint ``src`` without its replay buffer and supervisor state (MBs instead of tens of MBs).
+
+    The copy loads with :func:`load_agent` (``gddpg evaluate``, ``replay``,
+    ``adapt``) but cannot resume training.
+
+    Args:
+        src: a checkpoint file or a run directory holding checkpoint.pt (e.g. ``RUN/best.pt``).
+        dst: the file to write.
+    """
+    state = load_checkpoint(src)
+    keep = {k: v for k, v in state.items() if k not in ("buffer", "guided", "rng")}
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({**keep, "policy_only": True}, dst)
+    return dst
 
 
 def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]:
