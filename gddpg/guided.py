@@ -378,10 +378,7 @@ class GuidedTrainer(Trainer):
             if self.gps.prior is not None:
                 self.gps.prior.update(S.X, S.U)
             dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), stationary_tail(self.gps.cost_model.expand(S.X, S.U), c.gamma)
-        q = supervision_q_values(S, c.q_method, dynamics, cost, self.gps.policy, discount=c.gamma)
-        if c.q_method == "monte_carlo":  # the same stationary tail: the last reward continues after the horizon
-            T = S.R.shape[1]
-            q = q + c.gamma ** (T - np.arange(T))[None] * S.R[:, -1:] / (1.0 - c.gamma)
+        q = supervision_q_values(S, c.q_method, dynamics, cost, self.gps.policy, discount=c.gamma, stationary_tail=True)
         obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
         self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
         return {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}

@@ -70,3 +70,10 @@ def test_monte_carlo_known_answer_and_dispatch():
         supervision_q_values(s, "quadratic")
     with pytest.raises(ValueError, match="discount must be"):
         monte_carlo_q_values(R, 1.5)
+
+
+def test_monte_carlo_stationary_tail_continues_the_last_reward():
+    # r = (1, 2), gamma 0.5, then 2 forever: V_1 = 2 / (1 - 0.5) = 4, V_0 = 1 + 0.5 * 4 = 3
+    np.testing.assert_allclose(monte_carlo_q_values(np.array([[1.0, 2.0]]), 0.5, stationary_tail=True), [[3.0, 4.0]])
+    with pytest.raises(ValueError, match="stationary_tail needs discount < 1"):
+        monte_carlo_q_values(np.array([[1.0, 2.0]]), 1.0, stationary_tail=True)

@@ -121,12 +121,23 @@ def quadratic_q_values(X: np.ndarray, U: np.ndarray, dynamics: LinearGaussianDyn
     return -(0.5 * np.einsum("nti,tij,ntj->nt", Z, H, Z) + np.einsum("nti,ti->nt", Z, g) + c0)
 
 
-def monte_carlo_q_values(rewards: np.ndarray, discount: float = 1.0) -> np.ndarray:
-    """Discounted returns sum_{k >= t} gamma^(k-t) r_k of each sample, truncated at the horizon; (N, T) -> (N, T)."""
+def monte_carlo_q_values(rewards: np.ndarray, discount: float = 1.0, stationary_tail: bool = False) -> np.ndarray:
+    """Discounted returns sum_{k >= t} gamma^(k-t) r_k of each sample; (N, T) -> (N, T).
+
+    Args:
+        rewards: (N, T) rewards.
+        discount: gamma in (0, 1].
+        stationary_tail: continue each sample's last reward forever after the
+            horizon (adds gamma^(T-t) r_{T-1} / (1 - gamma); needs gamma < 1),
+            the value :func:`gddpg.guided.stationary_tail` gives the quadratic Q;
+            False truncates at the horizon.
+    """
     R = check_array("rewards", rewards, 2)
     gamma = check_positive("discount", discount, 0.0, 1.0)
+    if stationary_tail and gamma >= 1.0:
+        raise ValueError("stationary_tail needs discount < 1")
     out = np.empty_like(R)
-    acc = np.zeros(R.shape[0])
+    acc = R[:, -1] / (1.0 - gamma) if stationary_tail else np.zeros(R.shape[0])  # the value at T of r_{T-1} forever
     for t in range(R.shape[1] - 1, -1, -1):
         acc = R[:, t] + gamma * acc
         out[:, t] = acc
@@ -140,6 +151,7 @@ def supervision_q_values(
     cost: QuadraticCost | None = None,
     policy: LinearGaussianPolicy | None = None,
     discount: float = 0.99,
+    stationary_tail: bool = False,
 ) -> np.ndarray:
     """Q_i^to of eq. (15) for every (s_t, a_t) of ``samples``; shape (N, T).
 
@@ -156,15 +168,18 @@ def supervision_q_values(
         cost: expanded at the samples (quadratic only).
         policy: the controller that produced the samples (quadratic only; ``None`` for the plain LQG optimum).
         discount: the critic's gamma in (0, 1].
+        stationary_tail: the Monte Carlo values (the method, and the t=0
+            comparison) continue the last reward after the horizon; pass True
+            when ``cost`` charges its final term as a stationary tail.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
     if method == "monte_carlo":
-        return monte_carlo_q_values(samples.R, discount)
+        return monte_carlo_q_values(samples.R, discount, stationary_tail)
     if dynamics is None or cost is None:
         raise ValueError("method='quadratic' needs dynamics= (fit_dynamics on the samples) and cost= (expanded at the samples)")
     q = quadratic_q_values(samples.X, samples.U, dynamics, cost, policy, discount)
-    mc0 = float(monte_carlo_q_values(samples.R, discount)[:, 0].mean())
+    mc0 = float(monte_carlo_q_values(samples.R, discount, stationary_tail)[:, 0].mean())
     q0 = float(q[:, 0].mean())
     if abs(q0 - mc0) > MISMATCH_WARNING * max(abs(mc0), 1e-12):
         log.warning(
