@@ -26,7 +26,7 @@ from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
 
 DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
-DEMO_VARIANT = "ddpg-supervision-in-replay"  # the variant that learns on this simulation; see README "Guided-DDPG, measured"
+DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; README "Guided-DDPG, measured" compares the variants
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +71,7 @@ def run_training(args: argparse.Namespace) -> int:
         if args.variant not in VARIANTS:
             raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")
         config = GuidedDDPGConfig().replace(**VARIANTS[args.variant])
-        print(f"variant {args.variant}: {VARIANTS[args.variant] or 'both guidances (the paper)'}")
+        print(f"variant {args.variant}: {VARIANTS[args.variant] or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     trainer.train()
     mean_return, success = trainer.evaluate(4 * args.episodes)

@@ -1,0 +1,43 @@
+#!/bin/bash
+# Copy the sweeps' logs (not their checkpoints) from runs/ into results/, then draw every figure and table
+# and run the adaptability study. Run from the repository root after the sweeps of results/README.md.
+set -euo pipefail
+PY=${PY:-.venv/bin/python}
+export OPENBLAS_NUM_THREADS=1
+
+for name in lego-2x2 ujoint; do
+    [ -d "runs/$name" ] || continue
+    (cd "runs/$name" && find . \( -name progress.csv -o -name sweep.json \)) | while read -r f; do
+        mkdir -p "results/$name/$(dirname "$f")"
+        cp "runs/$name/$f" "results/$name/$f"
+    done
+done
+
+for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig; done
+for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig; done
+
+# The adaptability study needs a policy that inserts: the guided-ddpg seed with the best evaluation
+# (ties: the earlier evaluation, then the lower seed); if no guided-ddpg seed ever evaluated at 0.9 or
+# more, the best run of any label, by the same rule. Its best.pt is shipped without the replay buffer.
+POLICY=$($PY - <<'PY'
+from gddpg.analysis import find_runs, read_rows
+
+def best(dirs):
+    scored = []
+    for d in dirs:
+        evals = [(float(r["eval_success"]), -int(r["rollout"])) for r in read_rows(d) if r.get("eval_success")]
+        if evals:
+            scored.append((*max(evals), -int(d.name[4:]), d))
+    return max(scored, key=lambda s: s[:3], default=None)
+
+runs = find_runs("runs/lego-2x2")
+choice = best(runs.get("guided-ddpg", []))
+if choice is None or choice[0] < 0.9:
+    choice = max((b for b in (best(dirs) for dirs in runs.values()) if b), key=lambda s: s[:3])
+print(f"{choice[3]}/best.pt")
+PY
+)
+echo "adaptability policy: $POLICY"
+$PY -c "from gddpg.rl.trainer import export_policy; export_policy('$POLICY', 'results/lego-2x2/adapt_policy.pt')"
+echo "$POLICY" > results/lego-2x2/adapt_policy.source
+$PY -m gddpg adapt results/lego-2x2/adapt_policy.pt --episodes 20 --no-progress --out results/lego-2x2/adapt.md
