@@ -15,6 +15,7 @@ BENCHMARKS = {
     "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
     "learning": "rollouts and minutes until guided-DDPG and DDPG reach 90% evaluation success (Table I)",
+    "critic": "guided-DDPG's first epoch: the critic at the supervisor's actions against the actor's (eq. 15's effect)",
     "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
     "viz": "cost of the live meshcat viewer per control step, on and off",
 }
