@@ -117,6 +117,24 @@ def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 299 + 400
 
 
+def test_interrupt_during_evaluation_logs_the_counted_rollout(tmp_path):
+    out = tmp_path / "run"
+    tr = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+
+    def interrupted_evaluation(episodes=None):
+        raise KeyboardInterrupt
+
+    tr.evaluate = interrupted_evaluation
+    with pytest.raises(KeyboardInterrupt):
+        tr.train()
+    assert load_checkpoint(out)["counters"]["rollout"] == 2
+    resumed = Trainer.from_checkpoint(out)
+    resumed.train()
+    logged = _rows(out / "progress.csv")
+    assert [r["rollout"] for r in logged] == ["1", "2", "3"]  # no rollout missing from the log
+    assert logged[1]["eval_return"] == "" and logged[1]["return"] != "" and logged[2]["eval_return"] != ""  # the cut-off evaluation is left blank
+
+
 def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
     from gddpg.rl.trainer import export_policy, load_agent
 

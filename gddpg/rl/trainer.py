@@ -202,17 +202,20 @@ class Trainer:
 
         Raises :class:`NonFiniteError` on NaN/Inf (no checkpoint is written
         then). On KeyboardInterrupt a checkpoint of the current state is saved
-        (the interrupted rollout is not counted; resuming starts a new one)
-        and the interrupt is re-raised.
+        (a rollout cut off is not counted, resuming starts a new one; one
+        whose evaluation was cut off is counted and logged without the
+        evaluation) and the interrupt is re-raised.
         """
         tc = self.train_config
         start_rows = len(self.rows)
         bar = tqdm(total=tc.rollouts, initial=self.rollout, disable=not tc.progress, desc=f"{self.algo} {self.task}", unit="rollout")
+        unlogged = None  # a rollout already counted whose row is not written yet (its evaluation may be running)
         try:
             while self.rollout < tc.rollouts and not (tc.max_env_steps and self.env_steps >= tc.max_env_steps):
                 t0 = time.perf_counter()
                 row = self.run_rollout()
                 self.rollout += 1
+                unlogged = (row, t0)
                 last = self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
                 if last or (tc.eval_every and self.rollout % tc.eval_every == 0):
                     row["eval_return"], row["eval_success"] = self.evaluate()
@@ -220,11 +223,18 @@ class Trainer:
                 self.wall_time += time.perf_counter() - t0
                 row["wall_time"] = self.wall_time
                 self._log(row)
+                unlogged = None
                 if self.out_dir is not None and (last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)):
                     self.save()
                 bar.set_postfix({"return": f"{row['return']:.3g}", **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {})}, refresh=False)
                 bar.update(1)
         except KeyboardInterrupt:
+            if unlogged is not None:  # interrupted during the evaluation: the rollout counts, its row goes without it
+                row, t0 = unlogged
+                row.pop("eval_return", None), row.pop("eval_success", None)
+                self.wall_time += time.perf_counter() - t0
+                row["wall_time"] = self.wall_time
+                self._log(row)
             if self.out_dir is not None and self.agent.all_finite():
                 self.save(interrupted=True)
                 print(f"\ninterrupted: checkpoint saved to {self.out_dir / 'checkpoint.pt'} after {self.rollout} rollouts")
