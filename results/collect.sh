@@ -13,8 +13,9 @@ for name in lego-2x2 ujoint; do
     done
 done
 
-for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig; done
-for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig; done
+# A figure none of whose runs were made (e.g. fig6a without the c runs) is reported and skipped.
+for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig || echo "skipped $fig"; done
+for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig || echo "skipped ujoint $fig"; done
 
 # The adaptability study needs a policy that inserts: the guided-ddpg seed with the best evaluation
 # (ties: the earlier evaluation, then the lower seed); if no guided-ddpg seed ever evaluated at 0.9 or
