@@ -59,7 +59,8 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
-    for label, dirs in runs.items():
+    styles = ("-", "--", "-.", ":")  # curves that coincide (identical runs) stay visible
+    for k, (label, dirs) in enumerate(runs.items()):
         curves = []
         for d in dirs:
             p = load_progress(d)
@@ -72,7 +73,7 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
             continue
         grid = curves[0][0] if len({len(c[0]) for c in curves}) == 1 else np.unique(np.concatenate([c[0] for c in curves]))
         ys = np.array([np.interp(grid, x, y) for x, y in curves])
-        (line,) = ax.plot(grid, ys.mean(axis=0), label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
+        (line,) = ax.plot(grid, ys.mean(axis=0), ls=styles[k % len(styles)], label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
         ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
     if threshold is not None:
         ax.axhline(threshold, color="k", ls="--", lw=1.0, alpha=0.5, label=f"success threshold {threshold:g}")
