@@ -17,6 +17,9 @@ done
 for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig || echo "skipped $fig"; done
 for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig || echo "skipped ujoint $fig"; done
 
+# ADAPT=0 skips the adaptability study (4 min on 2 busy cores) when only the logs and figures are refreshed.
+[ "${ADAPT:-1}" = 1 ] || exit 0
+
 # The adaptability study needs a policy that inserts: the guided-ddpg seed with the best evaluation
 # (ties: the earlier evaluation, then the lower seed); if no guided-ddpg seed ever evaluated at 0.9 or
 # more, the best run of any label, by the same rule. Its best.pt is shipped without the replay buffer.
