@@ -115,18 +115,17 @@ class Spread:
 
     @property
     def median_beyond(self) -> bool:
-        """True when the median falls on unreached seeds (then :attr:`median` is only a lower bound)."""
-        return math.isinf(self._median_inf())
+        """True when the median depends on unreached seeds (then :attr:`median` is only a lower bound)."""
+        # with every unreached seed at its bound the median is a lower bound, at +inf an upper one: exact where they agree
+        return self.median < self._median_inf()
 
     def _median_inf(self) -> float:
-        # unreached seeds at +inf: the median is infinite exactly when it depends on one
         return statistics.median([math.inf if v is None else v for v in self.values])
 
     @property
     def median(self) -> float:
-        """The median over seeds with unreached seeds beyond every reached one; where it falls on them, the median of the lower bounds."""
-        med = self._median_inf()
-        return statistics.median(self.bounds) if math.isinf(med) else med
+        """The median over seeds, unreached seeds counted at their bounds: exact, or a lower bound (:attr:`median_beyond`)."""
+        return statistics.median(self.bounds)
 
     @property
     def low(self) -> tuple[float, bool]:
@@ -207,17 +206,24 @@ class LabelSummary:
         return sum(s.rollouts_run < self.budget for s in self.seeds)
 
 
-def _spread(seeds: list[SeedStats], attr: str, budget: int | None) -> Spread:
-    """``attr`` over seeds; an unreached seed is bounded by ``budget`` (rollouts) or, when None, by its own wall time (minutes)."""
+def _spread(seeds: list[SeedStats], attr: str, unit: str) -> Spread:
+    """``attr`` over seeds; an unreached seed is bounded by what it ran: its last rollout (``unit="rollouts"``) or its wall time (``"minutes"``).
+
+    Each bound is at most the seed's true value, and median, min and max are
+    monotone in every argument, so the spread's statistics of the bounds are
+    lower bounds of the true ones, also for a run cut off before the budget.
+    """
     values = [getattr(s, attr) for s in seeds]
-    return Spread(values, [v if v is not None else (s.minutes_run if budget is None else budget) for v, s in zip(values, seeds)])
+    ran = {"rollouts": lambda s: s.rollouts_run, "minutes": lambda s: s.minutes_run}[unit]
+    return Spread(values, [v if v is not None else ran(s) for v, s in zip(values, seeds)])
 
 
 def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success") -> dict[str, LabelSummary]:
     """Per label: each seed's rollouts and minutes to the threshold and to consistent success, with median and range over seeds.
 
-    An unreached seed counts as beyond the budget in rollouts and beyond its own
-    wall time in minutes, so a median or maximum that falls on it is a lower bound.
+    An unreached seed counts as beyond the rollouts it ran (the budget, or
+    fewer for a run cut off early) and beyond its own wall time in minutes, so
+    a median or maximum that falls on it is a lower bound.
 
     Args:
         runs: label -> run directories, as :func:`find_runs` gives them.
@@ -243,10 +249,10 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
             threshold,
             budget,
             metric,
-            _spread(seeds, "rollouts_to_threshold", budget),
-            _spread(seeds, "minutes_to_threshold", None),
-            _spread(seeds, "rollouts_to_consistent", budget),
-            _spread(seeds, "minutes_to_consistent", None),
+            _spread(seeds, "rollouts_to_threshold", "rollouts"),
+            _spread(seeds, "minutes_to_threshold", "minutes"),
+            _spread(seeds, "rollouts_to_consistent", "rollouts"),
+            _spread(seeds, "minutes_to_consistent", "minutes"),
         )
     return out
 

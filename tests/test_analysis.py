@@ -85,6 +85,19 @@ def test_summarize_counts_unreached_seeds_beyond_the_budget(tmp_path):
     assert "Paper" not in table1_markdown(s, paper=False)
 
 
+def test_a_run_cut_off_early_is_bounded_by_the_rollouts_it_ran(tmp_path):
+    # two seeds reached at 300 and 400; the third stopped unreached at rollout 200 of the 600 budget
+    _write(tmp_path / "sac" / "seed0", _rows({100: 0.0, 200: 0.0, 300: 1.0}, 600))
+    _write(tmp_path / "sac" / "seed1", _rows({100: 0.0, 400: 1.0}, 600))
+    _write(tmp_path / "sac" / "seed2", _rows({100: 0.0, 200: 0.0}, 200))
+    s = summarize(find_runs(tmp_path), 0.9, 600)["sac"]
+    # the true values are (300, 400, > 200): median >= 300, min > 200, max >= 400
+    assert s.incomplete == 1 and s.seeds[2].rollouts_run == 200
+    assert str(s.rollouts_to_threshold) == "> 300 [> 200–> 400]"
+    assert s.rollouts_to_threshold.median == 300 and s.rollouts_to_threshold.median_beyond
+    assert str(s.minutes_to_threshold) == "> 30 [> 20–> 40]"  # 6 s per rollout: the cut-off run ran 20 minutes
+
+
 def test_summarize_exact_ratio_and_consistency_after_a_collapse(tmp_path):
     _write(tmp_path / "ddpg" / "seed0", _rows({100: 1.0, 200: 0.0, 300: 1.0, 400: 1.0}, 400))
     _write(tmp_path / "guided-ddpg" / "seed0", _rows({100: 1.0, 200: 1.0, 300: 1.0, 400: 1.0}, 400))
