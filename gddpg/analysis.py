@@ -47,8 +47,21 @@ def _seed_key(path: Path) -> tuple[int, str]:
     return (int(m.group(1)) if m else 1 << 30, path.name)
 
 
+def label_dirname(label: str) -> str:
+    """The directory a sweep label's runs live in: the label with ``:`` (which Windows forbids in file names) written ``@``.
+
+    ``guided-ddpg:c=10`` -> ``guided-ddpg@c=10``; labels cannot contain ``@``, so :func:`dirname_label` inverts it.
+    """
+    return label.replace(":", "@")
+
+
+def dirname_label(name: str) -> str:
+    """The sweep label of a directory written by :func:`label_dirname` (a ``:`` in older sweeps' names is kept)."""
+    return name.replace("@", ":")
+
+
 def find_runs(runs_dir: str | Path) -> dict[str, list[Path]]:
-    """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label>/seed<k>/`` holding a ``progress.csv``.
+    """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label dir>/seed<k>/`` holding a ``progress.csv``.
 
     Args:
         runs_dir: the sweep's output directory (``python -m gddpg sweep --out``).
@@ -58,7 +71,7 @@ def find_runs(runs_dir: str | Path) -> dict[str, list[Path]]:
     for label_dir in root.iterdir() if root.is_dir() else []:
         seeds = sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key) if label_dir.is_dir() else []
         if seeds:
-            found[label_dir.name] = seeds
+            found[dirname_label(label_dir.name)] = seeds
     return dict(sorted(found.items(), key=lambda kv: _label_key(kv[0])))
 
 

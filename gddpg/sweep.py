@@ -4,10 +4,11 @@
 ``guided-ddpg``) or guided-DDPG variants (:data:`gddpg.guided.VARIANTS`),
 each optionally followed by config overrides, e.g. ``guided-ddpg:c=100:n_ddpg=5``
 (a tuple field such as ``hidden_sizes`` is written ``64x64``). The entry is
-the run's label and directory name::
+the run's label; its directory is the label with ``:`` written ``@``
+(:func:`gddpg.analysis.label_dirname`, so a results tree checks out on Windows)::
 
     OUT/sweep.json               the command lines, task, env, settings, machine, start time
-    OUT/<label>/seed<k>/         progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
+    OUT/<label dir>/seed<k>/     progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
 
 Rerunning the same command skips finished runs and resumes interrupted ones
 from their checkpoints (exactly); a larger ``--rollouts`` extends every run.
@@ -42,6 +43,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
+from gddpg.analysis import label_dirname
 from gddpg.rl.base import load_algorithms
 from gddpg.rl.config import TrainConfig, field_types
 from gddpg.train_cli import parse_env_options, parse_value
@@ -56,7 +58,7 @@ class RunSpec:
     """One run of a sweep.
 
     Args:
-        label: the ``--algos`` entry it came from (its directory name under ``out``).
+        label: the ``--algos`` entry it came from (its directory under ``out``: :func:`gddpg.analysis.label_dirname`).
         algo: the registered algorithm.
         overrides: config field -> value, applied to the algorithm's default config.
         task: gddpg task name or Gymnasium id.
@@ -79,7 +81,7 @@ class RunSpec:
 
     @property
     def run_dir(self) -> Path:
-        return self.out / self.label / f"seed{self.seed}"
+        return self.out / label_dirname(self.label) / f"seed{self.seed}"
 
 
 @dataclass
@@ -570,6 +572,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # `kill PID` stops a sweep like Ctrl-C does (checkpoints, exit 130): a shell starts a background job
+    # (`nohup ... &` in a script) with SIGINT ignored, so SIGTERM is how such a sweep is stopped
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         algos = [a for a in args.algos.split(",") if a]
         specs = plan(algos, parse_seeds(args.seeds), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, args.checkpoint_every)
@@ -579,6 +584,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     except KeyboardInterrupt:  # a second Ctrl-C while the runs were saving their checkpoints
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(format_summary(results))
     if any(r.status in ("interrupted", "not started") for r in results):
         print("interrupted: rerun the same command to resume", file=sys.stderr)

@@ -2,6 +2,10 @@
 
 import csv
 import json
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -56,7 +60,9 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
         ("ddpg", 1, "done", 2),
     ]
     runs = find_runs(out)
-    assert runs == {label: [out / label / "seed0", out / label / "seed1"] for label in ("guided-ddpg:c=10", "ddpg")}
+    # labels come back from the directory names, which have no ':' (Windows forbids it)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["ddpg", "guided-ddpg@c=10"]
+    assert runs == {label: [out / dirname / "seed0", out / dirname / "seed1"] for label, dirname in (("guided-ddpg:c=10", "guided-ddpg@c=10"), ("ddpg", "ddpg"))}
     for d in runs["ddpg"] + runs["guided-ddpg:c=10"]:
         assert {p.name for p in d.iterdir()} == {"progress.csv", "checkpoint.pt", "best.pt"}
         assert [r["rollout"] for r in _rows(d)] == ["1", "2"]
@@ -80,7 +86,7 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
     assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 3, out, **FAST), workers=2)] == ["done"] * 4
     fresh = tmp_path / "fresh"
     run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [1], "lego-2x2", 3, fresh, **FAST), workers=2)
-    for label in ("guided-ddpg:c=10", "ddpg"):
+    for label in ("guided-ddpg@c=10", "ddpg"):
         assert [r["rollout"] for r in _rows(out / label / "seed1")] == ["1", "2", "3"]
         assert _rows(out / label / "seed1") == _rows(fresh / label / "seed1")
         assert _rows(out / label / "seed0") != _rows(fresh / label / "seed1")  # the seed matters
@@ -98,6 +104,46 @@ def test_a_failing_run_is_reported_and_the_others_finish(tmp_path, capsys):
     assert find_runs(out) == {"td3": [out / "td3" / "seed0"]}
     assert main(["sweep", "--algos", "dqn", "--rollouts", "2", "--out", str(out)]) == 2
     assert "unknown algorithm or variant 'dqn'" in capsys.readouterr().err
+
+
+def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [
+        sys.executable,
+        "-m",
+        "gddpg",
+        "sweep",
+        "--algos",
+        "ddpg",
+        "--rollouts",
+        "150",
+        "--env",
+        "horizon=10",
+        "--eval-every",
+        "1000",
+        "--checkpoint-every",
+        "1000",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+    ]
+    # started as a script's `cmd &` would be: SIGINT ignored
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    progress = out / "ddpg" / "seed0" / "progress.csv"
+    deadline = time.monotonic() + 120
+    while not (progress.is_file() and len(progress.read_text().splitlines()) > 3) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stdout and "rerun the same command to resume" in stderr
+    done = len(_rows(out / "ddpg" / "seed0"))
+    assert 3 <= done < 150 and (out / "ddpg" / "seed0" / "checkpoint.pt").is_file()
+    # the same command again resumes from the checkpoint: every rollout logged once, in order
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert [int(r["rollout"]) for r in _rows(out / "ddpg" / "seed0")] == list(range(1, 151))
 
 
 def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path):
