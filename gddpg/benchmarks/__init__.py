@@ -13,6 +13,7 @@ import importlib
 BENCHMARKS = {
     "env": "control and physics steps/s of lego-2x2, overhead against raw mj_step",
     "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
+    "updates": "ms per gradient update of DDPG, guided-DDPG, TD3 and SAC at their default configs, side by side",
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
     "learning": "rollouts and minutes until guided-DDPG and DDPG reach 90% evaluation success (Table I)",
     "critic": "guided-DDPG's first epoch: the critic at the supervisor's actions against the actor's (eq. 15's effect)",
