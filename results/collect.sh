@@ -5,7 +5,7 @@ set -euo pipefail
 PY=${PY:-.venv/bin/python}
 export OPENBLAS_NUM_THREADS=1
 
-for name in lego-2x2 ujoint; do
+for name in lego-2x2 ujoint lego-2x2-r5mm; do
     [ -d "runs/$name" ] || continue
     (cd "runs/$name" && find . \( -name progress.csv -o -name sweep.json \)) | while read -r f; do
         mkdir -p "results/$name/$(dirname "$f")"
@@ -16,6 +16,8 @@ done
 # A figure none of whose runs were made (e.g. fig6a without the c runs) is reported and skipped.
 for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig || echo "skipped $fig"; done
 for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig || echo "skipped ujoint $fig"; done
+# the harder start (5 mm radius): guided-DDPG and DDPG only
+[ -d results/lego-2x2-r5mm ] && for fig in fig6b table1; do $PY -m gddpg plot results/lego-2x2-r5mm --figure $fig || echo "skipped r5mm $fig"; done
 
 # ADAPT=0 skips the adaptability study (4 min on 2 busy cores) when only the logs and figures are refreshed.
 [ "${ADAPT:-1}" = 1 ] || exit 0

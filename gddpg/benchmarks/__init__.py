@@ -17,6 +17,7 @@ BENCHMARKS = {
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
     "learning": "rollouts and minutes until guided-DDPG and DDPG reach 90% evaluation success (Table I)",
     "critic": "guided-DDPG's first epoch: the critic at the supervisor's actions against the actor's (eq. 15's effect)",
+    "supervisor": "trajectory optimization alone on lego-2x2 (torque mode): rollouts until its samples are seated",
     "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
     "viz": "cost of the live meshcat viewer per control step, on and off",
 }
