@@ -42,6 +42,13 @@ def _columns(run: Path) -> list[str]:
         return next(csv.reader(f), [])
 
 
+def sweep_setting(sweep: dict) -> str | None:
+    """A figure title's setting from ``sweep.json``: the task and its env options, ``"lego-2x2, torque_scale=0.01"`` (None without a task)."""
+    if not sweep.get("task"):
+        return None
+    return ", ".join([sweep["task"], *(f"{k}={v}" for k, v in sweep.get("env_options", {}).items())])
+
+
 def run(args: argparse.Namespace) -> int:
     """Write (and for table1 print) the chosen figure or table.
 
@@ -80,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
-        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep.get("task"))
+        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep_setting(sweep))
         fig.tight_layout()
         out = args.out or args.runs_dir / f"{args.figure}.png"
         out.parent.mkdir(parents=True, exist_ok=True)

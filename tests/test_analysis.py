@@ -12,6 +12,7 @@ import pytest  # noqa: E402
 
 from gddpg.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
 from gddpg.cli import main  # noqa: E402
+from gddpg.plot_cli import sweep_setting  # noqa: E402
 from gddpg.plots import plot_figure  # noqa: E402
 
 COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
@@ -135,6 +136,9 @@ def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "| ddpg | 2 | > 300 [300–> 300] |" in printed  # budget from sweep.json
     assert (tmp_path / "t" / "t1.md").read_text() in printed
+    # figure titles name the env options the sweep ran with
+    assert sweep_setting({"task": "lego-2x2", "env_options": {"torque_scale": 0.01, "start_radius": 0.005}}) == "lego-2x2, torque_scale=0.01, start_radius=0.005"
+    assert sweep_setting({"task": "ujoint"}) == "ujoint" and sweep_setting({}) is None
     with pytest.raises(ValueError, match="not a progress.csv column.*columns: env_steps"):
         main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"])
     with pytest.raises(SystemExit):  # argparse lists the five choices

@@ -55,10 +55,14 @@ def run(args: argparse.Namespace) -> int:
             log = opt.iterate()
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
-            print(f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost {log.sample_cost:.3f}, seated {log.success_rate:.1f}" + (f", {log.error}" if log.error else ""), flush=True)
+            print(
+                f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost {log.sample_cost:.3f}, seated {log.success_rate:.1f}" + (f", {log.error}" if log.error else ""), flush=True
+            )
         env.close()
         reached.append(first)
-        print(f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f}, {time.perf_counter() - t0:.0f} s")
+        print(
+            f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f}, {time.perf_counter() - t0:.0f} s"
+        )
     med = statistics.median([budget + 1 if r is None else r for r in reached])
     print(f"supervisor_median_rollouts_to_threshold {'> ' + str(budget) if med > budget else f'{med:g}'}")
     return 0
