@@ -177,9 +177,11 @@ class AssemblyEnv(gym.Env):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         rng = self.np_random
+        # the start first: a seed then gives the same start whatever the hole offset (none is drawn at 0),
+        # and the same offset direction at every offset radius
+        start = self.nominal_hole + np.append(_disc(rng, self.start_radius), self.start_height)
         self.true_hole = self.nominal_hole + np.append(_disc(rng, self.hole_offset), 0.0)
         d.mocap_pos[0] = self.true_hole
-        start = self.nominal_hole + np.append(_disc(rng, self.start_radius), self.start_height)
         d.qpos[:] = self._solve_ik(self._home, start, iters=30)
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)

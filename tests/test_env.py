@@ -53,6 +53,19 @@ def test_different_seeds_move_the_start_and_the_hole():
     assert np.linalg.norm(env.true_hole[:2] - env.nominal_hole[:2]) <= 0.002
 
 
+def test_a_seed_gives_the_same_start_at_every_hole_offset_and_the_offset_scales_with_its_radius():
+    starts, offsets = [], []
+    for radius in (0.0, 0.001, 0.003):
+        env = make_env("lego-2x2", hole_offset=radius)
+        _, info = env.reset(seed=5)
+        starts.append(env.data.site_xpos[env.part_site].copy())
+        offsets.append(info["hole_offset"])
+    np.testing.assert_array_equal(starts[0], starts[1])
+    np.testing.assert_array_equal(starts[0], starts[2])
+    assert np.all(offsets[0] == 0.0) and np.linalg.norm(offsets[1]) > 0
+    np.testing.assert_allclose(offsets[2], 3 * offsets[1], rtol=1e-9)  # same direction, radius x 3 (uniform-in-disc draw)
+
+
 def test_start_region_and_observation_layout():
     env = make_env("lego-2x2", start_radius=0.003, start_height=0.004)
     for seed in range(10):
