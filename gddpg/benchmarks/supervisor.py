@@ -15,8 +15,9 @@ seated at the end, then the rollouts until that fraction first reaches
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
+
+from gddpg.analysis import Spread
 
 DEFAULT_ENV = ("torque_scale=0.01",)
 
@@ -63,6 +64,6 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f}, {time.perf_counter() - t0:.0f} s"
         )
-    med = statistics.median([budget + 1 if r is None else r for r in reached])
-    print(f"supervisor_median_rollouts_to_threshold {'> ' + str(budget) if med > budget else f'{med:g}'}")
+    spread = Spread(reached, [budget if r is None else r for r in reached])  # an unreached seed: beyond the budget
+    print(f"supervisor_median_rollouts_to_threshold {'> ' if spread.median_beyond else ''}{spread.median:g}")
     return 0
