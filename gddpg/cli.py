@@ -13,9 +13,9 @@ import sys
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("gddpg.demo", "scripted insertion on lego-2x2 (later: a short guided-DDPG training), with a report"),
-    "bench": ("gddpg.benchmarks", "benchmarks that print figures: env, rl, gps, viz"),
-    "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac) on a task or Gymnasium id, with CSV log and checkpoints"),
+    "demo": ("gddpg.demo", "train guided-DDPG on lego-2x2 for a few minutes: success rate, learning curve, meshcat replay"),
+    "bench": ("gddpg.benchmarks", "benchmarks that print figures (gddpg bench --help lists them)"),
+    "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac, guided-ddpg) on a task or Gymnasium id, with CSV log and checkpoints"),
     "replay": ("gddpg.replay_cli", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
     "evaluate": ("gddpg.evaluate_cli", "mean return and success rate of a checkpoint's deterministic policy"),
     "sweep": ("gddpg.sweep", "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary"),
@@ -36,4 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=f"gddpg {name}", description=COMMANDS[name][1])
     module.add_arguments(parser)
     args = parser.parse_args(argv[1:])
-    return int(module.run(args) or 0)
+    try:
+        return int(module.run(args) or 0)
+    except ValueError as e:  # bad input found past argparse: the message names the option, no traceback
+        print(f"gddpg {name}: error: {e}", file=sys.stderr)
+        return 2

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 import matplotlib
 
@@ -139,11 +140,12 @@ def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
     # figure titles name the env options the sweep ran with
     assert sweep_setting({"task": "lego-2x2", "env_options": {"torque_scale": 0.01, "start_radius": 0.005}}) == "lego-2x2, torque_scale=0.01, start_radius=0.005"
     assert sweep_setting({"task": "ujoint"}) == "ujoint" and sweep_setting({}) is None
-    with pytest.raises(ValueError, match="not a progress.csv column.*columns: env_steps"):
-        main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"])
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"]) == 2
+    assert re.search("gddpg plot: error: --metric 'eval_sucess' is not a progress.csv column.*columns: env_steps", capsys.readouterr().err)
     with pytest.raises(SystemExit):  # argparse lists the five choices
         main(["plot", str(tmp_path), "--figure", "fig7"])
     (tmp_path / "empty").mkdir()
-    with pytest.raises(ValueError, match="no runs in"):
-        main(["plot", str(tmp_path / "empty"), "--figure", "table1"])
+    assert main(["plot", str(tmp_path / "empty"), "--figure", "table1"]) == 2
+    assert "no runs in" in capsys.readouterr().err
     assert read_rows(tmp_path / "empty") == []

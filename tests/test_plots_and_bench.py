@@ -39,3 +39,19 @@ def test_learning_curve_is_the_mean_over_seeds_with_the_min_max_band(tmp_path):
     band = ax.collections[0].get_paths()[0].vertices
     assert band[:, 1].min() == 0.0 and band[:, 1].max() == 1.0
     assert any(np.allclose(other.get_ydata(), 0.9) for other in ax.get_lines()[1:])  # the threshold line
+
+
+def test_bench_updates_times_each_algorithm_and_bad_input_names_the_option(capsys):
+    from gddpg.cli import main
+
+    assert main(["bench", "updates", "--", "--updates", "2", "--repeats", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line for line in out[1:-1]}
+    assert list(rows) == ["ddpg", "guided-ddpg", "td3", "sac"]
+    assert "x1.00 of ddpg" in rows["ddpg"] and "(batch 64, hidden (400, 300))" in rows["ddpg"]
+    assert "(batch 256," in rows["td3"] and "+ N_to 64" in rows["guided-ddpg"]  # the defaults the timings belong to
+    assert out[-1].startswith("td3_over_ddpg ")
+    assert main(["bench", "updates", "--", "--algos", "ddpg,foo"]) == 2
+    assert "gddpg bench: error: --algos: 'foo' is not one of ddpg, guided-ddpg, td3, sac" in capsys.readouterr().err
+    assert main(["bench", "supervisor", "--", "--init-var", "0"]) == 2
+    assert "--init-var must be in (0, 10]" in capsys.readouterr().err
