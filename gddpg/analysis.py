@@ -219,16 +219,15 @@ class LabelSummary:
         return sum(s.rollouts_run < self.budget for s in self.seeds)
 
 
-def _spread(seeds: list[SeedStats], attr: str, unit: str) -> Spread:
-    """``attr`` over seeds; an unreached seed is bounded by what it ran: its last rollout (``unit="rollouts"``) or its wall time (``"minutes"``).
+def _spread(seeds: list[SeedStats], attr: str, ran: str) -> Spread:
+    """``attr`` over seeds; an unreached seed is bounded by what it ran, its ``ran`` (``rollouts_run`` or ``minutes_run``).
 
     Each bound is at most the seed's true value, and median, min and max are
     monotone in every argument, so the spread's statistics of the bounds are
     lower bounds of the true ones, also for a run cut off before the budget.
     """
     values = [getattr(s, attr) for s in seeds]
-    ran = {"rollouts": lambda s: s.rollouts_run, "minutes": lambda s: s.minutes_run}[unit]
-    return Spread(values, [v if v is not None else ran(s) for v, s in zip(values, seeds)])
+    return Spread(values, [v if v is not None else getattr(s, ran) for v, s in zip(values, seeds)])
 
 
 def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success") -> dict[str, LabelSummary]:
@@ -262,10 +261,10 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
             threshold,
             budget,
             metric,
-            _spread(seeds, "rollouts_to_threshold", "rollouts"),
-            _spread(seeds, "minutes_to_threshold", "minutes"),
-            _spread(seeds, "rollouts_to_consistent", "rollouts"),
-            _spread(seeds, "minutes_to_consistent", "minutes"),
+            _spread(seeds, "rollouts_to_threshold", "rollouts_run"),
+            _spread(seeds, "minutes_to_threshold", "minutes_run"),
+            _spread(seeds, "rollouts_to_consistent", "rollouts_run"),
+            _spread(seeds, "minutes_to_consistent", "minutes_run"),
         )
     return out
 
