@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 # command name -> (module, one-line help)
@@ -25,19 +26,39 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; exit status 0 done, 1 a run that failed, 2 bad input, 130/143 stopped by SIGINT/SIGTERM.
+
+    No traceback is printed unless ``--debug`` is given (anywhere on the line).
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
-    top = argparse.ArgumentParser(prog="gddpg", description="guided-DDPG for high-precision assembly")
-    top.add_argument("command", choices=sorted(COMMANDS), help="; ".join(f"{k}: {v[1]}" for k, v in sorted(COMMANDS.items())))
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    top = argparse.ArgumentParser(prog="gddpg", description="guided-DDPG for high-precision assembly (add --debug to any command to see tracebacks)")
+    top.add_argument("command", choices=sorted(COMMANDS), help="; ".join(f"{k}: {v[1]}" for k, v in sorted(COMMANDS.items())).replace("%", "%%"))
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
         top.parse_args(argv[:1] or ["--help"])  # prints help or the error naming the choices
         return 2
     name = argv[0]
     module = importlib.import_module(COMMANDS[name][0])
     parser = argparse.ArgumentParser(prog=f"gddpg {name}", description=COMMANDS[name][1])
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an error instead of one line")
     module.add_arguments(parser)
     args = parser.parse_args(argv[1:])
     try:
         return int(module.run(args) or 0)
     except ValueError as e:  # bad input found past argparse: the message names the option, no traceback
+        if debug:
+            raise
         print(f"gddpg {name}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:
+        if debug:
+            raise
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"gddpg {name}: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
+    except Exception as e:  # a run that failed: one line naming what failed; --debug shows where
+        if debug:
+            raise
+        print(f"gddpg {name}: error: {type(e).__name__}: {e} (add --debug for the traceback)", file=sys.stderr)
+        return 1

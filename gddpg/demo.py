@@ -39,7 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
     parser.add_argument("--action-mode", default=None, choices=["torque", "cartesian"], help=f"default: torque for --scripted, {DEMO_ACTION_MODE} for training")
-    parser.add_argument("--live", choices=["on", "off"], default="on", help="live meshcat view of one scripted insertion (the replay HTML is written either way)")
+    parser.add_argument(
+        "--live",
+        choices=["on", "off"],
+        default=None,
+        help="live meshcat view of one episode (the replay HTML is written either way); default on when meshcat can be imported; on without meshcat is an error",
+    )
     parser.add_argument("--live-speed", type=float, default=1.0, help="live view speed, x real time, in [0.01, 100]")
     parser.add_argument("--live-hold", type=float, default=0.0, help="seconds to keep the live view up after the episode, >= 0")
 
@@ -47,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1; got {args.episodes}")
+    if args.live == "on":  # asked for: fail now, not after minutes of training
+        from gddpg.replay_cli import require_meshcat
+
+        require_meshcat("--live on")
+    args.live = args.live or "on"
     args.out.mkdir(parents=True, exist_ok=True)
     return run_scripted(args) if args.scripted else run_training(args)
 
@@ -144,10 +154,13 @@ def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace, seed: i
     """Play one episode of ``policy`` live in the browser (meshcat) and write its HTML replay."""
     import time
 
-    from gddpg.viz import LiveView, meshcat_available
+    from gddpg.replay_cli import require_meshcat
+    from gddpg.viz import LiveView
 
-    if not meshcat_available():
-        print("meshcat is not installed: no live view or replay (pip install 'gddpg[viz]')")
+    try:
+        require_meshcat("the live view and the replay")
+    except ValueError as e:
+        print(f"{e}: no live view or replay")
         return
     if args.live_hold < 0:
         raise ValueError(f"--live-hold must be >= 0 seconds; got {args.live_hold}")

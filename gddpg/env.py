@@ -103,8 +103,15 @@ class AssemblyEnv(gym.Env):
         substep_diagnostics: bool = False,
         contact: ContactParams | None = None,
     ):
-        if action_mode not in ACTION_MODES:
+        if not isinstance(task, str):
+            raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
+        if not isinstance(action_mode, str) or action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {', '.join(ACTION_MODES)}; got {action_mode!r}")
+        for name, flag in (("gravity_compensation", gravity_compensation), ("terminate_on_success", terminate_on_success), ("substep_diagnostics", substep_diagnostics)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False; got {flag!r}")
+        if contact is not None and not isinstance(contact, ContactParams):
+            raise ValueError(f"contact must be None (the default contact) or a gddpg.tasks.ContactParams; got {contact!r}")
         self.geometry = task_geometry(task, clearance)
         self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
         self.hole_offset = _check_range("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, " m (the hole's half-width)")

@@ -3,7 +3,8 @@
 The deterministic policy (no exploration noise) runs ``K`` episodes reset
 from fixed seeds and prints the mean return, the success rate and (on the
 assembly tasks) the mean final insertion depth. TASK and env options default
-to the checkpoint's; ``--clearance`` and ``--hole-offset`` (m) are shortcuts
+to the checkpoint's (another ``--task`` keeps every other option of the
+checkpoint, e.g. its ``torque_scale``; ``--env`` overrides one); ``--clearance`` and ``--hole-offset`` (m) are shortcuts
 for the adaptability tests (paper Sec. IV-B.4; ``gddpg adapt`` runs the whole study).
 
 :func:`checkpoint_env` and :func:`evaluate_checkpoint` are the shared logic
@@ -44,10 +45,10 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
         options: env options (the env validates them: ValueError naming the option).
         scaling: the checkpoint's :class:`gddpg.rl.scaling.Scaling` (from :func:`gddpg.rl.trainer.load_agent`).
     """
-    from gddpg import make_env
     from gddpg.rl.scaling import Scaling
+    from gddpg.rl.trainer import make_task_env
 
-    env = make_env(task, **options)
+    env = make_task_env(task, options)
     if Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim or env.action_space.shape[0] != scaling.act_dim:
         env.close()
         raise ValueError(f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})")
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         check_episodes(args.episodes)
         agent, scaling, info = load_agent(args.checkpoint)
         task = args.task or info["task"]
-        options = {**(info["env_options"] if task == info["task"] else {}), **parse_env_options(args.env)}
+        options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
         options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
         env = checkpoint_env(task, options, scaling)
     except ValueError as e:

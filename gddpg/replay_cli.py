@@ -13,6 +13,14 @@ import sys
 from pathlib import Path
 
 
+def require_meshcat(what: str) -> None:
+    """ValueError saying that ``what`` needs meshcat, unless ``import meshcat`` works."""
+    try:
+        import meshcat  # noqa: F401
+    except ImportError as e:
+        raise ValueError(f"{what} needs the meshcat package, which cannot be imported here ({e}); install it with: pip install 'gddpg[viz]' (or pip install meshcat)") from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt")
     parser.add_argument("--out", type=Path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)")
@@ -21,14 +29,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gddpg import make_env
-    from gddpg.rl.trainer import _checkpoint_file, load_agent
+    from gddpg.rl.trainer import _checkpoint_file, load_agent, make_task_env
     from gddpg.train_cli import parse_env_options
     from gddpg.viz import record_replay
 
     try:
+        require_meshcat("replay")
         agent, scaling, info = load_agent(args.checkpoint)
-        env = make_env(info["task"], **{**info["env_options"], **parse_env_options(args.env)})
+        env = make_task_env(info["task"], {**info["env_options"], **parse_env_options(args.env)})
         if not hasattr(env.unwrapped, "is_seated"):
             raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
         out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"

@@ -214,8 +214,9 @@ def task_geometry(task: str, clearance: float) -> TaskGeometry:
     """The geometry of ``task`` (one of :data:`TASKS`) at total ``clearance`` (m)."""
     if task not in TASKS:
         raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
-    if not (isinstance(clearance, (int, float)) and 0.0 <= clearance <= 0.002):
+    if not (isinstance(clearance, (int, float, np.integer, np.floating)) and not isinstance(clearance, bool) and 0.0 <= clearance <= 0.002):
         raise ValueError(f"clearance must be a number in [0, 0.002] m; got {clearance!r}")
+    clearance = float(clearance)  # a numpy scalar too
     builders = {
         "lego-2x2": lambda: lego(2, 2, clearance),
         "lego-4x2": lambda: lego(4, 2, clearance),

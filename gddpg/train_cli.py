@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
 import types
 import typing
+from pathlib import Path
 from typing import Any
 
 from gddpg.rl.base import load_algorithms
@@ -36,14 +38,31 @@ def parse_value(text: str) -> Any:
     return text
 
 
+def _bool_env_options() -> set[str]:
+    """The assembly env's True/False options (their ``--env`` value may also be written 1 or 0)."""
+    import inspect
+
+    from gddpg.env import AssemblyEnv
+
+    return {p.name for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if isinstance(p.default, bool)}
+
+
 def parse_env_options(items: list[str] | None) -> dict[str, Any]:
-    """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``."""
+    """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``.
+
+    A True/False option of the assembly env takes ``true``/``false``/``1``/``0``;
+    any other value is left for the env to reject (a ValueError naming the option).
+    """
     out: dict[str, Any] = {}
+    flags = _bool_env_options() if items else set()
     for item in items or []:
         key, sep, value = item.partition("=")
-        if not sep or not key:
+        if not sep or not key.strip():
             raise ValueError(f"--env must be KEY=VALUE; got {item!r}")
-        out[key.strip()] = parse_value(value)
+        key = key.strip()
+        out[key] = parse_value(value)
+        if key in flags and type(out[key]) is int and out[key] in (0, 1):
+            out[key] = bool(out[key])
     return out
 
 
@@ -76,6 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="run directory: progress.csv and checkpoint.pt go here")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used)")
+    parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
@@ -104,17 +124,35 @@ def build(args: argparse.Namespace):
 
     tc_changes = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
     cfg_changes = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
+    if tc_changes.get("rollouts", 1) < 1:
+        raise ValueError(f"--rollouts must be an integer >= 1 (the number of training episodes); got {tc_changes['rollouts']}")
+    overwrite = getattr(args, "overwrite", False)
     if args.resume:
         from gddpg.rl.trainer import load_checkpoint
 
+        if overwrite:
+            raise ValueError("--resume continues the run in --out and --overwrite deletes it: give one of them")
+        if not (Path(args.out) / "checkpoint.pt").is_file():
+            raise ValueError(f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there without --resume")
         state = load_checkpoint(args.out)
         if cfg_changes:
             raise ValueError(f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}")
         if state["algo"] != args.algo:
             raise ValueError(f"--algo must match the checkpoint's ({state['algo']}) with --resume; got {args.algo!r}")
+        if state.get("policy_only"):
+            raise ValueError(f"--resume: {args.out}/checkpoint.pt is a policy-only export: it holds no replay buffer and cannot resume training")
         tc = dataclasses.replace(TrainConfig(**state["train_config"]), **tc_changes)
         tc.validate()
+        done = int(state["counters"]["rollout"])
+        if done >= tc.rollouts or (tc.max_env_steps and state["counters"]["env_steps"] >= tc.max_env_steps):
+            limit = f"--rollouts {tc.rollouts}" + ("" if "rollouts" in tc_changes else " (the run's own)")
+            if tc.max_env_steps and state["counters"]["env_steps"] >= tc.max_env_steps:
+                limit = f"--max-env-steps {tc.max_env_steps} (it has taken {state['counters']['env_steps']})"
+            raise ValueError(
+                f"--resume: the run in {args.out} already has {done} rollouts, which reaches {limit}: nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
+            )
         return Trainer.from_checkpoint(args.out, train=tc)
+    _check_fresh_out(Path(args.out), overwrite)
     agent_cls = load_algorithms()[args.algo]
     owned = {f.name for f in dataclasses.fields(agent_cls.config_cls)}
     foreign = sorted(set(cfg_changes) - owned)
@@ -125,18 +163,49 @@ def build(args: argparse.Namespace):
     return make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
 
 
+RUN_FILES = ("checkpoint.pt", "best.pt", "progress.csv")
+
+
+def _check_fresh_out(out: Path, overwrite: bool) -> None:
+    """ValueError if ``out`` already holds a run (naming it and the ways on); with ``overwrite``, delete that run's files."""
+    found = sorted({*(f for f in RUN_FILES if (out / f).exists()), *(p.name for p in out.glob("checkpoint_*.pt"))}) if out.is_dir() else []
+    if not found:
+        return
+    if overwrite:
+        for name in found:
+            (out / name).unlink()
+        return
+    from gddpg.rl.trainer import load_checkpoint
+
+    try:
+        state = load_checkpoint(out / "checkpoint.pt")
+        what = f"a {state['algo']} run on {state['task']} at rollout {state['counters']['rollout']} of {state['train_config']['rollouts']}"
+    except ValueError:
+        what = f"a run ({', '.join(found)})"
+    raise ValueError(f"--out {str(out)!r} already holds {what}; continue it with --resume (and its --algo), or give a new --out directory; --overwrite deletes it and starts anew")
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         trainer = build(args)
     except ValueError as e:
         print(f"gddpg train: error: {e}", file=sys.stderr)
         return 2
-    from gddpg.rl.trainer import NonFiniteError
+    from gddpg.rl.trainer import Interrupted, NonFiniteError
 
     try:
         rows = trainer.train()
-    except KeyboardInterrupt:
-        return 130
+    except Interrupted as e:
+        name = signal.Signals(e.signum).name
+        if e.checkpoint is None:
+            print(f"\ngddpg train: interrupted by {name}; no checkpoint kept", file=sys.stderr)
+        else:
+            print(
+                f"\ngddpg train: interrupted by {name}: checkpoint {e.checkpoint} saved after rollout {e.rollout} (the rollout in progress was dropped);"
+                f" continue with: gddpg train --algo {trainer.algo} --out {trainer.out_dir} --resume",
+                file=sys.stderr,
+            )
+        return 128 + e.signum
     except NonFiniteError as e:
         print(f"gddpg train: error: {e}", file=sys.stderr)
         return 1

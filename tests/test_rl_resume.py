@@ -1,4 +1,4 @@
-"""Checkpoints: resume continues bitwise exactly, same seed gives the same curve, NaN guard, KeyboardInterrupt."""
+"""Checkpoints: resume continues bitwise exactly, same seed gives the same curve, NaN guard, KeyboardInterrupt rolls back."""
 
 import csv
 
@@ -111,13 +111,15 @@ def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         tr.train()
     state = load_checkpoint(out)
-    assert state["interrupted"] and state["counters"]["rollout"] == 1 and state["counters"]["env_steps"] == 299
+    # rolled back to the end of rollout 1: the cut rollout's 99 steps, transitions and updates are dropped
+    assert state["interrupted"] and state["counters"]["rollout"] == 1 and state["counters"]["env_steps"] == 200
+    assert state["buffer"]["size"] == 200 and state["agent"]["updates"] == 200 - TINY["learning_starts"] + 1
     resumed = Trainer.from_checkpoint(out)
     rows = resumed.train()
-    assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 299 + 400
+    assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 600
 
 
-def test_interrupt_during_evaluation_logs_the_counted_rollout(tmp_path):
+def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
     out = tmp_path / "run"
     tr = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
 
@@ -127,12 +129,12 @@ def test_interrupt_during_evaluation_logs_the_counted_rollout(tmp_path):
     tr.evaluate = interrupted_evaluation
     with pytest.raises(KeyboardInterrupt):
         tr.train()
-    assert load_checkpoint(out)["counters"]["rollout"] == 2
+    assert load_checkpoint(out)["counters"]["rollout"] == 1  # rollout 2, whose evaluation was cut, is rolled back
     resumed = Trainer.from_checkpoint(out)
     resumed.train()
     logged = _rows(out / "progress.csv")
     assert [r["rollout"] for r in logged] == ["1", "2", "3"]  # no rollout missing from the log
-    assert logged[1]["eval_return"] == "" and logged[1]["return"] != "" and logged[2]["eval_return"] != ""  # the cut-off evaluation is left blank
+    assert logged[1]["eval_return"] != "" and logged[2]["eval_return"] != ""  # rollout 2 was redone with its evaluation
 
 
 def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):

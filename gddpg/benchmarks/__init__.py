@@ -12,6 +12,7 @@ import importlib
 
 BENCHMARKS = {
     "env": "control and physics steps/s of lego-2x2, overhead against raw mj_step",
+    "contact": "contact penetration pressing, pushing and hitting at the protective-stop limits (and beyond)",
     "rl": "gradient updates/s of gddpg's DDPG against Stable-Baselines3's",
     "updates": "ms per gradient update of DDPG, guided-DDPG, TD3 and SAC at their default configs, side by side",
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
@@ -24,7 +25,7 @@ BENCHMARKS = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", choices=sorted(BENCHMARKS), help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()))
+    parser.add_argument("name", choices=sorted(BENCHMARKS), help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()).replace("%", "%%"))
     parser.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark (see `gddpg bench NAME -- --help`)")
 
 

@@ -12,10 +12,13 @@ as the uninterrupted run would (bitwise, on CPU with the same thread count).
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import math
 import os
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -36,6 +39,79 @@ BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success"
 
 class NonFiniteError(RuntimeError):
     """Training produced a NaN or Inf; the last good checkpoint on disk was left untouched."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Training was stopped by SIGINT (Ctrl-C) or SIGTERM; ``signum`` says which, ``checkpoint`` where it was saved (or None)."""
+
+    def __init__(self, signum: int = signal.SIGINT, checkpoint: Path | None = None, rollout: int = 0):
+        super().__init__(signal.Signals(signum).name)
+        self.signum, self.checkpoint, self.rollout = int(signum), checkpoint, rollout
+
+
+class _JournaledBuffer(ReplayBuffer):
+    """A replay buffer that can be put back as it was at the last :meth:`mark` (the rows it overwrote are kept until then)."""
+
+    FIELDS = ("obs", "act", "rew", "next_obs", "done")
+
+    def mark(self) -> None:
+        self._journal: list[tuple[int, list[torch.Tensor]]] = []
+        self._mark = (self.pos, self.size)
+
+    def add(self, *args: Any, **kwargs: Any) -> None:
+        if self.size == self.capacity and getattr(self, "_journal", None) is not None:
+            self._journal.append((self.pos, [getattr(self, k)[self.pos].clone() for k in self.FIELDS]))
+        super().add(*args, **kwargs)
+
+    def rollback(self) -> None:
+        for i, rows in reversed(self._journal):
+            for k, v in zip(self.FIELDS, rows, strict=True):
+                getattr(self, k)[i] = v
+        self.pos, self.size = self._mark
+        self.mark()
+
+
+class _SignalGuard:
+    """While training: SIGINT and SIGTERM raise :class:`Interrupted`, except inside :meth:`deferred` blocks, after which they do.
+
+    A handler already set to ignore the signal (a sweep's worker ignores SIGINT) is left alone.
+    """
+
+    def __init__(self) -> None:
+        self.depth, self.pending, self.previous = 0, None, {}
+
+    def __enter__(self) -> _SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) not in (signal.SIG_IGN, None):
+                    self.previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, prev in self.previous.items():
+            signal.signal(sig, prev)
+        self.previous = {}
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.depth:
+            self.pending = self.pending or signum
+        else:
+            raise Interrupted(signum)
+
+    def deferred(self):
+        guard = self
+
+        class _Block:
+            def __enter__(self):
+                guard.depth += 1
+
+            def __exit__(self, *exc: Any) -> None:
+                guard.depth -= 1
+                if not guard.depth and guard.pending and exc[0] is None:
+                    signum, guard.pending = guard.pending, None
+                    raise Interrupted(signum)
+
+        return _Block()
 
 
 def episode_seed(seed: int, stream: int, index: int) -> int:
@@ -85,6 +161,47 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def env_option_names(task: str) -> list[str] | None:
+    """The keyword options ``gddpg.make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking ``**kwargs``)."""
+    import inspect
+
+    from gddpg.tasks import TASKS
+
+    if task in TASKS:
+        from gddpg.env import AssemblyEnv
+
+        return [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p not in ("self", "task")]
+    if task not in gym.registry:
+        return None
+    spec = gym.spec(task)
+    try:
+        creator = gym.envs.registration.load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
+        params = inspect.signature(creator).parameters.values()
+    except Exception:
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    make = [p.name for p in inspect.signature(gym.make).parameters.values() if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "id")]
+    return sorted({p.name for p in params if p.name != "self"} | set(spec.kwargs) | set(make))
+
+
+def make_task_env(task: str, options: dict[str, Any] | None = None) -> gym.Env:
+    """``gddpg.make_env(task, **options)``; an option the task does not have is a ValueError naming it and the options it has."""
+    from gddpg import make_env
+
+    options = dict(options or {})
+    if not isinstance(task, str):
+        raise ValueError(f"task must be a task name or a Gymnasium id (a string); got {task!r}")
+    allowed = env_option_names(task)
+    unknown = sorted(set(options) - set(allowed)) if allowed is not None else []
+    if unknown:
+        raise ValueError(f"env option {', '.join(map(str, unknown))} is not an option of task {task!r}; its options are {', '.join(allowed)}")
+    try:
+        return make_env(task, **options)
+    except TypeError as e:  # an env whose options could not be listed beforehand
+        raise ValueError(f"env options {', '.join(map(str, options))} do not fit task {task!r}: {e}") from e
+
+
 def make_trainer(
     algo: str, task: str, config: AgentConfig | None = None, train: TrainConfig | None = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None
 ) -> Trainer:
@@ -110,8 +227,6 @@ class Trainer:
     """
 
     def __init__(self, algo: str, task: str, config: AgentConfig | None = None, train: TrainConfig | None = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None):
-        from gddpg import make_env
-
         agent_cls = get_algorithm(algo)
         self.config = agent_cls.config_cls() if config is None else config
         if not isinstance(self.config, agent_cls.config_cls):
@@ -120,15 +235,15 @@ class Trainer:
         self.train_config = TrainConfig() if train is None else train
         self.train_config.validate()
         self.algo, self.task, self.env_options = algo, task, dict(env_options or {})
-        self.env = make_env(task, **self.env_options)
-        self.eval_env = make_env(task, **self.env_options)
+        self.env = make_task_env(task, self.env_options)
+        self.eval_env = make_task_env(task, self.env_options)
         self.scaling = Scaling(self.env.observation_space, self.env.action_space)
         seed = self.train_config.seed
         if self.train_config.threads:
             torch.set_num_threads(self.train_config.threads)
         torch.manual_seed(seed)
         self.agent = agent_cls(self.scaling.obs_dim, self.scaling.act_dim, self.config, seed=seed)
-        self.buffer = ReplayBuffer(self.scaling.obs_dim, self.scaling.act_dim, self.config.buffer_size)
+        self.buffer = _JournaledBuffer(self.scaling.obs_dim, self.scaling.act_dim, self.config.buffer_size)
         self.rng = np.random.default_rng([seed, 7])  # uniform actions before learning starts
         self.rollout, self.env_steps, self.wall_time = 0, 0, 0.0
         self.best: tuple[float, float] | None = None  # (eval success, eval return) of best.pt
@@ -201,47 +316,68 @@ class Trainer:
         """Run until ``train.rollouts`` rollouts (or ``max_env_steps``); returns this call's CSV rows.
 
         Raises :class:`NonFiniteError` on NaN/Inf (no checkpoint is written
-        then). On KeyboardInterrupt a checkpoint of the current state is saved
-        (a rollout cut off is not counted, resuming starts a new one; one
-        whose evaluation was cut off is counted and logged without the
-        evaluation) and the interrupt is re-raised.
+        then). On SIGINT (Ctrl-C, KeyboardInterrupt) or SIGTERM, at any moment,
+        the run is rolled back to the end of the last logged rollout
+        (counters, replay buffer, random generators, networks and optimizers:
+        the rollout or evaluation in progress is dropped), a checkpoint of that
+        state is saved, and :class:`Interrupted` (a KeyboardInterrupt) is
+        raised; resuming from it continues exactly as the uninterrupted run.
+        A signal that arrives while a row is logged or a checkpoint written
+        takes effect once that is done.
         """
         tc = self.train_config
         start_rows = len(self.rows)
         bar = tqdm(total=tc.rollouts, initial=self.rollout, disable=not tc.progress, desc=f"{self.algo} {self.task}", unit="rollout")
-        unlogged = None  # a rollout already counted whose row is not written yet (its evaluation may be running)
-        try:
-            while self.rollout < tc.rollouts and not (tc.max_env_steps and self.env_steps >= tc.max_env_steps):
-                t0 = time.perf_counter()
-                row = self.run_rollout()
-                self.rollout += 1
-                unlogged = (row, t0)
-                last = self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
-                if last or (tc.eval_every and self.rollout % tc.eval_every == 0):
-                    row["eval_return"], row["eval_success"] = self.evaluate()
-                    self._keep_best(row)
-                self.wall_time += time.perf_counter() - t0
-                row["wall_time"] = self.wall_time
-                self._log(row)
-                unlogged = None
-                if self.out_dir is not None and (last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)):
-                    self.save()
-                bar.set_postfix({"return": f"{row['return']:.3g}", **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {})}, refresh=False)
-                bar.update(1)
-        except KeyboardInterrupt:
-            if unlogged is not None:  # interrupted during the evaluation: the rollout counts, its row goes without it
-                row, t0 = unlogged
-                row.pop("eval_return", None), row.pop("eval_success", None)
-                self.wall_time += time.perf_counter() - t0
-                row["wall_time"] = self.wall_time
-                self._log(row)
-            if self.out_dir is not None and self.agent.all_finite():
-                self.save(interrupted=True)
-                print(f"\ninterrupted: checkpoint saved to {self.out_dir / 'checkpoint.pt'} after {self.rollout} rollouts")
-            raise
-        finally:
-            bar.close()
+        guard = _SignalGuard()
+        with guard:
+            try:
+                with guard.deferred():
+                    self._mark_boundary()
+                while self.rollout < tc.rollouts and not (tc.max_env_steps and self.env_steps >= tc.max_env_steps):
+                    t0 = time.perf_counter()
+                    row = self.run_rollout()
+                    self.rollout += 1
+                    last = self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
+                    if last or (tc.eval_every and self.rollout % tc.eval_every == 0):
+                        row["eval_return"], row["eval_success"] = self.evaluate()
+                        self._keep_best(row)
+                    self.wall_time += time.perf_counter() - t0
+                    row["wall_time"] = self.wall_time
+                    with guard.deferred():  # the rollout boundary: logged, checkpointed, marked, or none of it
+                        self._log(row)
+                        if self.out_dir is not None and (last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)):
+                            self.save()
+                        self._mark_boundary()
+                    bar.set_postfix({"return": f"{row['return']:.3g}", **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {})}, refresh=False)
+                    bar.update(1)
+            except KeyboardInterrupt as e:
+                guard.depth += 1  # a second signal cannot cut the roll-back or the checkpoint short
+                self._roll_back()
+                path = None
+                if self.out_dir is not None and self.agent.all_finite():
+                    path = self.save(interrupted=True)
+                raise Interrupted(getattr(e, "signum", signal.SIGINT), path, self.rollout) from None
+            finally:
+                bar.close()
         return self.rows[start_rows:]
+
+    def _mark_boundary(self) -> None:
+        """Remember the state at this rollout boundary (all but the replay buffer, which keeps a journal instead)."""
+        self._light = True
+        try:
+            snap = copy.deepcopy(self.state_dict())
+        finally:
+            self._light = False
+        self.buffer.mark()
+        self._snapshot = (snap, len(self.rows))
+
+    def _roll_back(self) -> None:
+        """Put the run back as it was at the last :meth:`_mark_boundary`."""
+        snap, n_rows = self._snapshot
+        self.buffer.rollback()
+        self.load_state_dict(snap)
+        del self.rows[n_rows:]
+        self._mark_boundary()
 
     def _keep_best(self, row: dict[str, Any]) -> None:
         """Save ``OUT/best.pt`` when this evaluation beats every earlier one (success rate first, then return).
@@ -279,7 +415,7 @@ class Trainer:
             "obs_dim": self.scaling.obs_dim,
             "act_dim": self.scaling.act_dim,
             "agent": self.agent.state_dict(),
-            "buffer": self.buffer.state_dict(),
+            "buffer": None if getattr(self, "_light", False) else self.buffer.state_dict(),
             "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
             "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time, "best": self.best},
             "interrupted": interrupted,
@@ -291,11 +427,9 @@ class Trainer:
             raise ValueError("out_dir is None: pass a path to save")
         path = Path(path) if path is not None else self.out_dir / "checkpoint.pt"
         state = self.state_dict(interrupted)
-        tmp = path.with_suffix(".tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, path)
+        atomic_save(state, path)
         if self.train_config.keep_checkpoints and self.out_dir is not None and path == self.out_dir / "checkpoint.pt":
-            torch.save(state, self.out_dir / f"checkpoint_{self.rollout:06d}.pt")
+            atomic_save(state, self.out_dir / f"checkpoint_{self.rollout:06d}.pt")
         return path
 
     @classmethod
@@ -326,7 +460,8 @@ class Trainer:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.agent.load_state_dict(state["agent"])
-        self.buffer.load_state_dict(state["buffer"])
+        if state["buffer"] is not None:  # None: a roll-back (the buffer rolls back by its journal)
+            self.buffer.load_state_dict(state["buffer"])
         torch.set_rng_state(state["rng"]["torch"])
         self.rng.bit_generator.state = state["rng"]["numpy"]
         self.rollout = int(state["counters"]["rollout"])
@@ -343,9 +478,24 @@ class Trainer:
             rows = list(csv.reader(f))
         if not rows:
             return
-        keep = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= self.rollout]
+        keep = [rows[0]] + [r for r in rows[1:] if len(r) == len(rows[0]) and r[0].isdigit() and int(r[0]) <= self.rollout]
         with open(path, "w", newline="") as f:
             csv.writer(f).writerows(keep)
+
+
+def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
+    """``torch.save`` to a temporary file beside ``path``, then rename it over ``path``: a kill never leaves a partial file."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def _checkpoint_file(path: str | os.PathLike) -> Path:
@@ -359,9 +509,21 @@ def _checkpoint_file(path: str | os.PathLike) -> Path:
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """Read a checkpoint written by :meth:`Trainer.save` (a file or a run directory). Only load files you trust."""
-    state = torch.load(_checkpoint_file(path), map_location="cpu", weights_only=False)
+    file = _checkpoint_file(path)
+    if file.stat().st_size == 0:
+        raise ValueError(f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote")
+    try:
+        state = torch.load(file, map_location="cpu", weights_only=False)
+    except Exception as e:  # truncated, text, flipped bytes: torch, pickle and zipfile raise anything
+        reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
+        raise ValueError(
+            f"checkpoint {str(file)!r} cannot be read ({type(e).__name__}: {reason}): it is truncated, corrupted or not a checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
+        ) from e
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"checkpoint {str(path)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
+        raise ValueError(f"checkpoint {str(file)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
+    missing = [k for k in ("algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters") if k not in state]
+    if missing:
+        raise ValueError(f"checkpoint {str(file)!r} lacks {', '.join(missing)}: it is damaged or not written by `gddpg train`")
     return state
 
 
@@ -379,17 +541,15 @@ def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
     keep = {k: v for k, v in state.items() if k not in ("buffer", "guided", "rng")}
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({**keep, "policy_only": True}, dst)
+    atomic_save({**keep, "policy_only": True}, dst)
     return dst
 
 
 def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]:
     """The trained agent of a checkpoint, its scaling and the checkpoint's run description (no buffer)."""
-    from gddpg import make_env
-
     state = load_checkpoint(path)
     agent_cls = get_algorithm(state["algo"])
-    env = make_env(state["task"], **state["env_options"])
+    env = make_task_env(state["task"], state["env_options"])
     scaling = Scaling(env.observation_space, env.action_space)
     env.close()
     agent = agent_cls(state["obs_dim"], state["act_dim"], agent_cls.config_cls.from_dict(state["config"]))
