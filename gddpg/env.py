@@ -45,6 +45,15 @@ from gddpg.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, tas
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
 ACTION_MODES = ("torque", "cartesian")
 SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
+# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; README,
+# "The physics"). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
+# power and force limiting. The speed limit is not UR's factory 1.5 m/s: an impact overshoots by about
+# speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
+# (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
+FORCE_LIMIT = 150.0  # N
+SPEED_LIMIT = 0.015  # m/s
+# Per-episode statistics in ``info`` (the trainers log them per rollout).
+EPISODE_STATS = ("peak_force", "peak_speed", "protective_stop")
 # A pose with the tool pointing down above the nominal hole; IK starts here.
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
 
@@ -80,6 +89,18 @@ class AssemblyEnv(gym.Env):
         lowlevel_dt: cartesian mode's low-level control period, s.
         substep_diagnostics: step physics one timestep at a time and report
             ``max_penetration`` over every substep (slow; for tests).
+        contact: part/fixture contact parameters (default :class:`ContactParams`).
+        force_limit: tool-force limit of the protective stop, N (None: not
+            monitored). The force is the wrist F/T reading, sampled every
+            ``lowlevel_dt`` as a UR controller samples its own.
+        speed_limit: TCP-speed limit of the protective stop, m/s, the part
+            frame's linear speed (None: not monitored).
+        protective_stop: end the episode (terminated) when a limit is crossed,
+            charging it the remaining horizon at the worse of the final and the
+            initial state's cost, so that a stop never pays. False (default):
+            the limits are only monitored (``info["peak_force"]``,
+            ``info["peak_speed"]``, ``info["protective_stop"]``); trajectory
+            optimization needs fixed-length episodes.
     """
 
     metadata = {"render_modes": []}
@@ -102,6 +123,9 @@ class AssemblyEnv(gym.Env):
         lowlevel_dt: float = 0.004,
         substep_diagnostics: bool = False,
         contact: ContactParams | None = None,
+        force_limit: float | None = FORCE_LIMIT,
+        speed_limit: float | None = SPEED_LIMIT,
+        protective_stop: bool = False,
     ):
         if not isinstance(task, str):
             raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
@@ -132,6 +156,11 @@ class AssemblyEnv(gym.Env):
             raise ValueError(f"lowlevel_dt must divide control_dt ({self.control_dt:g} s); got {lowlevel_dt!r}")
         self.terminate_on_success = bool(terminate_on_success)
         self.substep_diagnostics = bool(substep_diagnostics)
+        self.force_limit = None if force_limit is None else _check_range("force_limit", force_limit, 1.0, 1e4, " N (None: not monitored)")
+        self.speed_limit = None if speed_limit is None else _check_range("speed_limit", speed_limit, 1e-3, 10.0, " m/s (None: not monitored)")
+        if not isinstance(protective_stop, (bool, np.bool_)):
+            raise ValueError(f"protective_stop must be True or False; got {protective_stop!r}")
+        self.protective_stop = bool(protective_stop)
 
         self.torque_scale = _check_range("torque_scale", torque_scale, 1e-4, 1.0)
         self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
@@ -156,6 +185,8 @@ class AssemblyEnv(gym.Env):
         self.state_dim = 12 + 3 * len(self.point_sites) + 6
         self._t = 0
         self._last_action = np.zeros(n_act)
+        self._velocity = np.zeros(6)
+        self._peak_force, self._peak_speed, self._stop, self._start_cost = 0.0, 0.0, None, 0.0
 
     # ----- kinematics helpers -------------------------------------------------
     def _solve_ik(self, q0: np.ndarray, pos: np.ndarray, iters: int = 100) -> np.ndarray:
@@ -195,6 +226,8 @@ class AssemblyEnv(gym.Env):
         self.controller.reset(d)
         self._t = 0
         self._last_action = np.zeros(self.action_space.shape)
+        self._peak_force, self._peak_speed, self._stop = 0.0, 0.0, None
+        self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
         return self._observation(), self._info(0.0)
 
     def step(self, action):
@@ -209,29 +242,47 @@ class AssemblyEnv(gym.Env):
         max_pen = 0.0
         if self.action_mode == "torque":
             d.ctrl[:] = action
+        else:
+            velocity = action * self.max_velocity
+        # Physics in low-level periods: cartesian mode's controller runs between them, and the
+        # protective-stop limits are sampled after each, as a UR controller samples its own.
+        for _ in range(self.n_substeps // self.lowlevel_substeps):
+            if self.action_mode == "cartesian":
+                d.ctrl[:] = self.controller.ctrl(d, velocity, self.lowlevel_dt)
             if self.substep_diagnostics:
-                for _ in range(self.n_substeps):
+                for _ in range(self.lowlevel_substeps):
                     mujoco.mj_step(m, d)
                     max_pen = max(max_pen, self._penetration())
             else:
-                mujoco.mj_step(m, d, nstep=self.n_substeps)
-        else:
-            velocity = action * self.max_velocity
-            for _ in range(self.n_substeps // self.lowlevel_substeps):
-                d.ctrl[:] = self.controller.ctrl(d, velocity, self.lowlevel_dt)
-                if self.substep_diagnostics:
-                    for _ in range(self.lowlevel_substeps):
-                        mujoco.mj_step(m, d)
-                        max_pen = max(max_pen, self._penetration())
-                else:
-                    mujoco.mj_step(m, d, nstep=self.lowlevel_substeps)
+                mujoco.mj_step(m, d, nstep=self.lowlevel_substeps)
+            if self._monitor_limits() and self.protective_stop:
+                break  # a stop cuts the motion at once (UR stop category 0)
         self._t += 1
         errors = self._point_errors()
         reward = -assembly_cost(errors, action)
         info = self._info(max(max_pen, self._penetration()))
-        terminated = bool(self.terminate_on_success and info["success"])
+        stopped = self.protective_stop and self._stop is not None
+        if stopped:
+            # A stop must never pay: charge the rest of the horizon at the worse of the final
+            # state's and the initial state's cost, so ending early beats neither staying put nor going on.
+            reward -= (self.horizon - self._t) * max(assembly_cost(errors, np.zeros_like(action)), self._start_cost)
+        terminated = bool(stopped or (self.terminate_on_success and info["success"]))
         truncated = self._t >= self.horizon and not terminated
         return self._observation(), float(reward), terminated, truncated, info
+
+    def _monitor_limits(self) -> bool:
+        """Track the episode's peak tool force and TCP speed; True once a limit has been crossed."""
+        d, vel = self.data, self._velocity
+        force = math.hypot(*d.sensordata[:3].tolist())
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
+        speed = math.hypot(*vel[3:].tolist())
+        self._peak_force, self._peak_speed = max(self._peak_force, force), max(self._peak_speed, speed)
+        if self._stop is None:
+            for limit, value, bound in (("force_limit", force, self.force_limit), ("speed_limit", speed, self.speed_limit)):
+                if bound is not None and value > bound:
+                    self._stop = {"limit": limit, "value": value, "bound": bound, "step": self._t + 1}
+                    break
+        return self._stop is not None
 
     # ----- readouts -----------------------------------------------------------
     def _point_errors(self) -> np.ndarray:
@@ -297,6 +348,9 @@ class AssemblyEnv(gym.Env):
             "lateral_error": self.lateral_error(),
             "hole_offset": self.true_hole[:2] - self.nominal_hole[:2],
             "warnings": int(self.data.warning.number.sum()),
+            "peak_force": self._peak_force,
+            "peak_speed": self._peak_speed,
+            "protective_stop": dict(self._stop) if self._stop else None,
         }
 
 

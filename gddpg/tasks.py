@@ -242,7 +242,7 @@ class ContactParams:
     """
 
     solref: tuple[float, float] = (0.002, 1.0)
-    solimp: tuple[float, float, float] = (0.3, 0.99, 2e-5)
+    solimp: tuple[float, float, float] = (0.3, 0.99, 1e-5)
     friction: tuple[float, float, float] = (0.4, 0.005, 0.0001)
 
 
@@ -295,7 +295,8 @@ def build_model(geometry: TaskGeometry, timestep: float = 0.001, contact: Contac
 
     world = root.find("worldbody")
     ET.SubElement(world, "light", {"pos": "0.4 0.1 1.5", "dir": "0 0 -1", "directional": "true"})
-    ET.SubElement(world, "geom", {"name": "table", "type": "plane", "size": "1 1 0.01", "rgba": "0.85 0.82 0.75 1", "contype": "2", "conaffinity": "1"})
+    # the table collides like the fixture (as rigid), not with MuJoCo's default mm-soft contact
+    ET.SubElement(world, "geom", {"name": "table", "type": "plane", "size": "1 1 0.01", "rgba": "0.85 0.82 0.75 1", "class": "fixture"})
     stand_h = NOMINAL_HOLE_POS[2] - geometry.depth - 0.01
     fixture = ET.SubElement(world, "body", {"name": "fixture", "pos": _fmt(NOMINAL_HOLE_POS), "mocap": "true"})
     _add_prims(fixture, geometry.fixture, "fixture", FIXTURE_RGBA)

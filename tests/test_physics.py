@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from gddpg import make_env
+from gddpg.benchmarks import contact
+from gddpg.env import FORCE_LIMIT, SPEED_LIMIT
 from gddpg.scripted import ScriptedInsertion, run_episode
+from gddpg.tasks import TASKS
 
 # The scripted controller inserts at 2 mm/s (slow on purpose, so it also works
 # at zero clearance) and needs about 6 s; run it with a 10 s horizon.
@@ -119,3 +122,59 @@ def test_adaptability_shapes_are_insertable(task):
     env = make_env(task, horizon=HORIZON, substep_diagnostics=True)
     result = run_episode(env, ScriptedInsertion(env), seed=1)
     assert result.success and result.max_penetration < 0.05e-3
+
+
+# ----- contact at the protective-stop limits (gddpg bench contact prints the same rows) -----
+def _bound(clearance: float) -> float:
+    """Penetration allowed: 25 % of the clearance, and 10 um absolute at 10 um and below."""
+    return max(0.25 * clearance, 1e-5) if clearance > 1e-5 else 1e-5
+
+
+@pytest.mark.parametrize("offset", [1e-3, 3e-3])
+def test_pressing_the_rim_at_the_force_limit_stays_honest(offset):
+    r = contact.press(FORCE_LIMIT, offset)
+    assert r.peak_force > 0.95 * FORCE_LIMIT  # it really pressed that hard
+    assert r.max_penetration < _bound(1e-4)
+    # on the rim, not through it: its face centre (over the opening) tips down by the 20 um edge break,
+    # the contact's give and the wrist's compliance, 0.09 mm measured at 1 mm off
+    assert -0.05e-3 < r.final_depth < 0.2e-3 and not r.below_rim_outside
+
+
+@pytest.mark.parametrize("clearance", [0.0, 1e-6, 1e-4])
+def test_pushing_sideways_in_the_hole_at_the_force_limit_stays_honest(clearance):
+    r = contact.push(FORCE_LIMIT, clearance)
+    assert r.peak_force > 0.95 * FORCE_LIMIT
+    assert r.max_penetration < _bound(clearance)
+    assert not r.below_rim_outside
+
+
+@pytest.mark.parametrize("offset", [1e-3, 3e-3, 0.0])  # 0: onto the floor of the hole
+def test_impacts_at_the_speed_limit_stay_honest(offset):
+    r = contact.impact(SPEED_LIMIT, offset)
+    assert r.max_penetration < _bound(1e-4)
+    assert not r.below_rim_outside
+    if offset:
+        assert -0.05e-3 < r.final_depth < 0.1e-3  # stopped on the rim
+    else:
+        assert r.final_depth > 0.006 - 0.05e-3  # on the floor, at full depth
+
+
+def test_the_table_is_as_rigid_as_the_fixture():
+    pressed, hit = contact.table(force=FORCE_LIMIT), contact.table(speed=SPEED_LIMIT)
+    assert pressed.peak_force > 0.95 * FORCE_LIMIT
+    assert pressed.max_penetration < _bound(1e-4) and hit.max_penetration < _bound(1e-4)
+    # the same law as the rim: within a few micrometres of pressing the fixture with the same force
+    assert abs(pressed.max_penetration - contact.press(FORCE_LIMIT, 3e-3).max_penetration) < 5e-6
+
+
+def test_an_impact_beyond_the_speed_limit_is_what_the_stop_prevents():
+    # the measured reason for the limit: an impact overshoots by about speed x timestep
+    r = contact.impact(0.3, 3e-3)
+    assert r.max_penetration > 0.5 * 0.3 * 1e-3
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_random_full_torque_episodes_stop_before_any_dishonest_contact(task):
+    before, _, stops = contact.random_episodes(task, episodes=10, seed=1)
+    assert stops == 10  # uniform random full torques cross the speed limit in every episode
+    assert before < _bound(1e-4)

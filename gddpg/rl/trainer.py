@@ -34,7 +34,14 @@ from gddpg.rl.config import AgentConfig, TrainConfig
 from gddpg.rl.scaling import Scaling
 
 CHECKPOINT_FORMAT = 1
-BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success", "wall_time", "eval_return", "eval_success")
+# the last three: per-rollout safety statistics of envs that report them (gddpg.env.EPISODE_STATS)
+BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success", "wall_time", "eval_return", "eval_success", "peak_force", "peak_speed", "protective_stop")
+
+
+def episode_stats(info: dict[str, Any]) -> dict[str, Any]:
+    """A rollout's peak tool force (N), peak TCP speed (m/s) and the protective-stop limit it crossed first (blank: none), from its last ``info``."""
+    stop = info.get("protective_stop")
+    return {"peak_force": info.get("peak_force"), "peak_speed": info.get("peak_speed"), "protective_stop": stop["limit"] if stop else None}
 
 
 class NonFiniteError(RuntimeError):
@@ -290,6 +297,7 @@ class Trainer:
             what = f"non-finite {', '.join(bad)}" if bad else "non-finite network parameters"
             raise NonFiniteError(f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}")
         row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success") if "success" in info else None)
+        row.update(episode_stats(info))
         row["return"] = ret
         return row
 

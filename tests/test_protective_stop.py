@@ -1,0 +1,87 @@
+"""The protective stop: the limits end an episode, name themselves, and a stop never pays.
+
+Known answers: a press harder than the force limit crosses it and nothing
+else does; full joint torques cross the speed limit within one control step;
+a stopped episode's return is at most that of holding still at its start.
+"""
+
+import numpy as np
+import pytest
+
+from gddpg import make_env
+from gddpg.benchmarks import contact
+from gddpg.rl.trainer import episode_stats
+
+
+def _press_until_done(env, force: float, steps: int = 15):
+    ref = env.data.site_xpos[env.part_site].copy()
+    free = np.array([False, False, True])
+    for k in range(steps):
+        ctrl = contact._wrench_ctrl(env, np.array([0.0, 0.0, -force * min(1.0, (k + 1) / 5)]), free, ref)
+        _, reward, terminated, truncated, info = env.step(ctrl)
+        if terminated or truncated:
+            return k + 1, terminated, info
+    return steps, False, info
+
+
+def _on_the_rim(**options):
+    env = make_env("lego-2x2", start_radius=0.0, start_height=0.0, **options)
+    contact._place(env, env.true_hole + [3e-3, 0.0, 1e-5])
+    return env
+
+
+def test_pressing_past_the_force_limit_stops_the_episode_and_names_the_limit():
+    env = _on_the_rim(force_limit=60.0, protective_stop=True)
+    steps, terminated, info = _press_until_done(env, force=100.0)
+    assert terminated and steps < 15
+    stop = info["protective_stop"]
+    assert stop["limit"] == "force_limit" and stop["bound"] == 60.0 and 60.0 < stop["value"] < 100.0
+    assert info["peak_force"] == pytest.approx(stop["value"], rel=0.2)
+
+
+def test_a_press_below_the_force_limit_runs_on():
+    env = _on_the_rim(force_limit=60.0, protective_stop=True)
+    steps, terminated, info = _press_until_done(env, force=40.0)
+    assert not terminated and steps == 15 and info["protective_stop"] is None
+    assert 35.0 < info["peak_force"] < 60.0
+
+
+def test_full_torque_crosses_the_speed_limit_within_a_control_step():
+    env = make_env("lego-2x2", protective_stop=True)
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.ones(6))
+    assert terminated and info["protective_stop"]["limit"] == "speed_limit"
+    assert info["protective_stop"]["value"] > env.speed_limit and info["protective_stop"]["step"] == 1
+
+
+def test_without_the_stop_the_limits_are_only_monitored_and_logged():
+    env = make_env("lego-2x2")  # protective_stop=False by default
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(np.ones(6))
+    assert not terminated and not truncated
+    stats = episode_stats(info)
+    assert stats["protective_stop"] == "speed_limit" and stats["peak_speed"] > env.speed_limit
+    unmonitored = make_env("lego-2x2", speed_limit=None, force_limit=None)
+    unmonitored.reset(seed=0)
+    assert unmonitored.step(np.ones(6))[4]["protective_stop"] is None
+
+
+def _episode_return(env, policy, seed: int = 0) -> float:
+    env.reset(seed=seed)
+    total, done = 0.0, False
+    while not done:
+        _, r, terminated, truncated, _ = env.step(policy())
+        total, done = total + r, terminated or truncated
+    return total
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_stop_never_pays(seed):
+    env = make_env("lego-2x2", protective_stop=True)
+    down = np.array([0.0, 1.0, -1.0, 0.0, 0.0, 0.0])  # slam the brick down onto the fixture
+    crash = _episode_return(env, lambda: down, seed)
+    hover = _episode_return(env, lambda: np.zeros(6), seed)  # zero torque: gravity-compensated, it holds still
+    assert crash < hover
+    # holding still crosses no limit: the same return as with the stop off
+    no_stop = make_env("lego-2x2")
+    assert _episode_return(no_stop, lambda: np.zeros(6), seed) == pytest.approx(hover)
