@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -177,14 +176,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gddpg.rl.trainer import load_agent
 
-    try:
-        if args.episodes < 1:  # before loading the checkpoint: fail fast
-            raise ValueError(f"--episodes must be an integer >= 1; got {args.episodes}")
-        loaded = load_agent(args.checkpoint)
-        rows = adaptability_table(loaded, args.episodes, args.seed, args.offsets, args.clearances, args.shapes, progress=not args.no_progress)
-    except ValueError as e:
-        print(f"gddpg adapt: error: {e}", file=sys.stderr)
-        return 2
+    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
+    if args.episodes < 1:  # before loading the checkpoint: fail fast
+        raise ValueError(f"--episodes must be an integer >= 1; got {args.episodes}")
+    loaded = load_agent(args.checkpoint)
+    rows = adaptability_table(loaded, args.episodes, args.seed, args.offsets, args.clearances, args.shapes, progress=not args.no_progress)
     info = loaded[2]
     text = format_markdown(rows, f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} ({args.checkpoint})")
     print(text, end="")

@@ -14,7 +14,6 @@ for the adaptability tests (paper Sec. IV-B.4; ``gddpg adapt`` runs the whole st
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,18 +86,16 @@ def run(args: argparse.Namespace) -> int:
     from gddpg.rl.trainer import load_agent
     from gddpg.train_cli import parse_env_options
 
-    try:
-        check_episodes(args.episodes)
-        agent, scaling, info = load_agent(args.checkpoint)
-        task = args.task or info["task"]
-        options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
-        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
-        env = checkpoint_env(task, options, scaling)
-    except ValueError as e:
-        print(f"gddpg evaluate: error: {e}", file=sys.stderr)
-        return 2
+    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
+    check_episodes(args.episodes)
+    agent, scaling, info = load_agent(args.checkpoint)
+    task = args.task or info["task"]
+    options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
+    options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
+    env = checkpoint_env(task, options, scaling)
     result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
     print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
+    print(f"env options {', '.join(f'{k}={v}' for k, v in sorted(options.items())) or '(defaults)'}")
     print(f"mean_return {result.mean_return:.6g}")
     print(f"success_rate {'n/a' if result.success_rate is None else f'{result.success_rate:.3f}'}")
     if result.mean_depth_mm is not None:

@@ -9,7 +9,6 @@ checkpoint as ``replay.html`` unless ``--out`` says otherwise.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 
@@ -33,16 +32,13 @@ def run(args: argparse.Namespace) -> int:
     from gddpg.train_cli import parse_env_options
     from gddpg.viz import record_replay
 
-    try:
-        require_meshcat("replay")
-        agent, scaling, info = load_agent(args.checkpoint)
-        env = make_task_env(info["task"], {**info["env_options"], **parse_env_options(args.env)})
-        if not hasattr(env.unwrapped, "is_seated"):
-            raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
-        out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"
-    except ValueError as e:
-        print(f"gddpg replay: error: {e}", file=sys.stderr)
-        return 2
+    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
+    require_meshcat("replay")
+    agent, scaling, info = load_agent(args.checkpoint)
+    env = make_task_env(info["task"], {**info["env_options"], **parse_env_options(args.env)})
+    if not hasattr(env.unwrapped, "is_seated"):
+        raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
+    out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"
 
     def policy(obs):
         return scaling.action(agent.act(scaling.obs(obs), deterministic=True))

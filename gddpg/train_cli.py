@@ -180,17 +180,15 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
     try:
         state = load_checkpoint(out / "checkpoint.pt")
         what = f"a {state['algo']} run on {state['task']} at rollout {state['counters']['rollout']} of {state['train_config']['rollouts']}"
+        resume = f"--algo {state['algo']} --resume"
     except ValueError:
-        what = f"a run ({', '.join(found)})"
-    raise ValueError(f"--out {str(out)!r} already holds {what}; continue it with --resume (and its --algo), or give a new --out directory; --overwrite deletes it and starts anew")
+        what, resume = f"a run ({', '.join(found)})", "--resume"
+    raise ValueError(f"--out {str(out)!r} already holds {what}; continue it with {resume}, or give a new --out directory; --overwrite deletes it and starts anew")
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        trainer = build(args)
-    except ValueError as e:
-        print(f"gddpg train: error: {e}", file=sys.stderr)
-        return 2
+    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
+    trainer = build(args)
     from gddpg.rl.trainer import Interrupted, NonFiniteError
 
     try:
@@ -209,6 +207,8 @@ def run(args: argparse.Namespace) -> int:
     except NonFiniteError as e:
         print(f"gddpg train: error: {e}", file=sys.stderr)
         return 1
+    except ValueError as e:  # raised by the run, not by its options: a failed run (exit 1), not bad input
+        raise RuntimeError(f"training stopped: {e}") from e
     last = rows[-1] if rows else (trainer.rows[-1] if trainer.rows else None)
     if last is not None:
         ev = f", eval return {last['eval_return']:.4g}" if last.get("eval_return") is not None else ""

@@ -20,6 +20,7 @@ import os
 import signal
 import threading
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -521,9 +522,14 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     if file.stat().st_size == 0:
         raise ValueError(f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote")
     try:
+        if zipfile.is_zipfile(file):  # torch's format: every record carries a CRC32, which torch.load does not check
+            with zipfile.ZipFile(file) as z:
+                bad = z.testzip()
+            if bad is not None:
+                raise ValueError(f"record {bad} fails its CRC check")
         state = torch.load(file, map_location="cpu", weights_only=False)
     except Exception as e:  # truncated, text, flipped bytes: torch, pickle and zipfile raise anything
-        reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
+        reason = str(e).strip().splitlines()[0].split(". ")[0][:160] if str(e).strip() else "no message"
         raise ValueError(
             f"checkpoint {str(file)!r} cannot be read ({type(e).__name__}: {reason}): it is truncated, corrupted or not a checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
         ) from e
