@@ -127,6 +127,8 @@ def build(args: argparse.Namespace):
     if tc_changes.get("rollouts", 1) < 1:
         raise ValueError(f"--rollouts must be an integer >= 1 (the number of training episodes); got {tc_changes['rollouts']}")
     overwrite = getattr(args, "overwrite", False)
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out must be a directory (new, or holding a run to --resume); {args.out!r} is a file")
     if args.resume:
         from gddpg.rl.trainer import load_checkpoint
 
