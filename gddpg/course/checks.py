@@ -1,0 +1,584 @@
+"""Checks of the notebook exercises: randomized inputs where every term matters, compared with the reference.
+
+Each ``check_<name>(fn, ...)`` runs the learner's ``fn`` and raises
+:class:`~gddpg.course.ExerciseNotDone` when it is still the stub, or
+:class:`~gddpg.course.ExerciseWrong` naming the wrong term when its result
+matches a known mistake (or, failing that, saying which output differs). On
+success it prints and returns a one-line summary. ``tests/test_course.py``
+holds, per check, the wrong answers it must reject and the right one it accepts.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+
+from gddpg.course import ExerciseNotDone, ExerciseWrong
+from gddpg.course import solutions as ref
+from gddpg.env import SUCCESS_TOLERANCE
+
+
+def _call(fn: Callable, name: str, *args: Any) -> Any:
+    try:
+        return fn(*args)
+    except NotImplementedError as e:
+        raise ExerciseNotDone(f"exercise '{name}' is not written yet. {e}".strip()) from None
+
+
+def _as_np(x: Any) -> Any:
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu().numpy()
+    if isinstance(x, (tuple, list)):
+        return [_as_np(v) for v in x]
+    return x
+
+
+def _close(a: Any, b: Any, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
+    a, b = _as_np(a), _as_np(b)
+    if isinstance(a, list) or isinstance(b, list):
+        return isinstance(a, list) and isinstance(b, list) and len(a) == len(b) and all(_close(x, y, rtol, atol) for x, y in zip(a, b))
+    try:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+    except (TypeError, ValueError):
+        return False
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol, equal_nan=True))
+
+
+def _diagnose(name: str, got: Any, expected: Any, mistakes: list[tuple[str, Any]], otherwise: str, rtol: float = 1e-6, atol: float = 1e-9) -> None:
+    if _close(got, expected, rtol, atol):
+        return
+    for message, wrong in mistakes:
+        if _close(got, wrong, rtol, atol):
+            raise ExerciseWrong(f"{name}: {message}")
+    raise ExerciseWrong(f"{name}: {otherwise}")
+
+
+def _done(msg: str) -> str:
+    print("correct:", msg)
+    return msg
+
+
+# ----- 00 ---------------------------------------------------------------------------
+def check_seated(fn: Callable, geometry: Any, traces: list[dict] | tuple = (), n: int = 400, seed: int = 0) -> str:
+    """``fn(depth, lateral, geometry) -> bool`` on random points around both thresholds, then on recorded traces."""
+    rng = np.random.default_rng(seed)
+    D, W = geometry.depth, geometry.hole_half_width
+    depth = D - SUCCESS_TOLERANCE + rng.uniform(-1e-3, 1e-3, n)  # straddles the 0.5 mm tolerance
+    lateral = rng.uniform(0.0, 3.0 * W, n)  # off-centre and tilted parts: inside and outside the opening
+    got = np.array([bool(_call(fn, "seated", d, lat, geometry)) for d, lat in zip(depth, lateral)])
+    expected = np.array([ref.seated(d, lat, geometry) for d, lat in zip(depth, lateral)])
+    tol = depth >= D - SUCCESS_TOLERANCE
+    inside = lateral < W
+    mistakes = [
+        ("it leaves out the lateral test: a brick at full depth but outside the opening (lateral >= geometry.hole_half_width) is not seated", tol),
+        ("it leaves out the 0.5 mm tolerance: seated means depth >= geometry.depth - 0.5 mm (gddpg.env.SUCCESS_TOLERANCE)", (depth >= D) & inside),
+        ("its tolerance has the wrong sign: seated means depth >= geometry.depth - 0.5 mm, not + 0.5 mm", (depth >= D + SUCCESS_TOLERANCE) & inside),
+        ("it compares the lateral error with the full width: the limit is the half-width, geometry.hole_half_width", tol & (lateral < 2 * W)),
+    ]
+    if not np.array_equal(got, expected):
+        for message, wrong in mistakes:
+            if np.array_equal(got, wrong):
+                raise ExerciseWrong(f"seated: {message}")
+        i = int(np.flatnonzero(got != expected)[0])
+        raise ExerciseWrong(
+            f"seated: wrong at depth {depth[i] * 1e3:.3f} mm, lateral {lateral[i] * 1e3:.3f} mm (full depth {D * 1e3:.1f} mm, half-width {W * 1e3:.2f} mm): expected {bool(expected[i])}"
+        )
+    for k, trace in enumerate(traces):
+        mine = np.array([bool(fn(d, lat, geometry)) for d, lat in zip(trace["depth"], trace["lateral"])])
+        if not np.array_equal(mine, np.asarray(trace["success"], bool)):
+            t = int(np.flatnonzero(mine != np.asarray(trace["success"], bool))[0])
+            raise ExerciseWrong(f"seated: disagrees with the env's info['success'] on trace {k} at step {t}")
+    return _done(f"seated() agrees with the env's criterion on {n} random points and {len(traces)} recorded traces")
+
+
+# ----- 01 ---------------------------------------------------------------------------
+def check_critic_target(fn: Callable, seed: int = 0) -> str:
+    """``fn(rew, done, next_q, gamma)`` on random batches with terminal and non-terminal transitions."""
+    g = torch.Generator().manual_seed(seed)
+    n = 256
+    rew, next_q = torch.randn(n, generator=g), 2 + torch.randn(n, generator=g)
+    done = (torch.rand(n, generator=g) < 0.3).float()
+    gamma = 0.9 + 0.09 * float(torch.rand(1, generator=g))
+    got = _call(fn, "critic_target", rew, done, next_q, gamma)
+    expected = ref.critic_target(rew, done, next_q, gamma)
+    _diagnose(
+        "critic_target",
+        got,
+        expected,
+        [
+            ("it bootstraps through terminal transitions: multiply gamma Q' by (1 - done)", rew + gamma * next_q),
+            ("it multiplies the reward by (1 - done) too: a terminal step still earns its reward r_j", (1 - done) * (rew + gamma * next_q)),
+            ("it misses the discount gamma on Q'", rew + (1 - done) * next_q),
+            ("it bootstraps only at terminal states: use (1 - done), not done", rew + gamma * done * next_q),
+        ],
+        "differs from y = r + gamma (1 - done) Q' (eq. 2) on random batches",
+    )
+    return _done(f"y = r + gamma (1 - done) Q' on {n} random transitions (gamma {gamma:.3f})")
+
+
+class _Critic(torch.nn.Module):
+    def __init__(self, obs_dim: int, act_dim: int):
+        super().__init__()
+        self.net = torch.nn.Sequential(torch.nn.Linear(obs_dim + act_dim, 16), torch.nn.Tanh(), torch.nn.Linear(16, 1))
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, act], dim=-1)).squeeze(-1)
+
+
+def _actor_grads(loss_fn: Callable, seed: int) -> tuple[torch.Tensor, list[torch.Tensor | None], bool]:
+    torch.manual_seed(seed)
+    obs_dim, act_dim = 4, 2
+    actor = torch.nn.Sequential(torch.nn.Linear(obs_dim, 16), torch.nn.Tanh(), torch.nn.Linear(16, act_dim), torch.nn.Tanh())
+    critic = _Critic(obs_dim, act_dim)
+    with torch.no_grad():
+        critic.net[-1].bias.fill_(1.5)  # Q well away from 0, so a sum and a mean differ clearly
+    obs = torch.randn(64, obs_dim)
+    loss = loss_fn(critic, actor, obs)
+    if not isinstance(loss, torch.Tensor) or loss.dim() != 0:
+        raise ExerciseWrong(f"actor_loss: return a scalar tensor (a loss to minimize); got {type(loss).__name__} {getattr(loss, 'shape', '')}")
+    has_graph = loss.requires_grad
+    if has_graph:
+        loss.backward()
+    return loss.detach(), [p.grad for p in actor.parameters()], has_graph
+
+
+def check_actor_loss(fn: Callable, seed: int = 0) -> str:
+    """``fn(critic, actor, obs) -> loss``: its value and its gradient in the actor's parameters (eq. 4)."""
+    try:
+        got, grads, has_graph = _actor_grads(fn, seed)
+    except NotImplementedError as e:
+        raise ExerciseNotDone(f"exercise 'actor_loss' is not written yet. {e}") from None
+    expected, ref_grads, _ = _actor_grads(ref.actor_loss, seed)
+
+    def variant(f: Callable) -> torch.Tensor:
+        return _actor_grads(f, seed)[0]
+
+    _diagnose(
+        "actor_loss",
+        got,
+        expected,
+        [
+            ("its sign is wrong: the actor *ascends* Q (eq. 3), so the loss to minimize is -mean Q(s, u(s))", variant(lambda c, a, o: c(o, a(o)).mean())),
+            ("it sums over the batch: eq. (3) averages, (1/N) sum_j", variant(lambda c, a, o: -c(o, a(o)).sum())),
+        ],
+        "its value differs from -(1/N) sum_j Q(s_j, u_theta(s_j)) (eq. 3)",
+    )
+    if not has_graph or any(g is None for g in grads) or all(float(g.abs().sum()) == 0 for g in grads):
+        raise ExerciseWrong("actor_loss: no gradient reaches the actor: evaluate the critic at the actor's own action u_theta(s) (no .detach(), no torch.no_grad())")
+    if not all(torch.allclose(g, r, rtol=1e-5, atol=1e-8) for g, r in zip(grads, ref_grads)):
+        raise ExerciseWrong("actor_loss: right value, wrong gradient in the actor's parameters (eq. 4: grad_a Q grad_theta u)")
+    return _done("-mean Q(s, u(s)): value and actor gradient (eq. 4) match")
+
+
+def check_soft_update(fn: Callable, seed: int = 0) -> str:
+    """``fn(target, source, tau)`` must move the target lists in place by eq. (5)."""
+    g = torch.Generator().manual_seed(seed)
+    shapes = [(3, 4), (4,), (2, 2, 2)]
+    source = [torch.randn(s, generator=g) for s in shapes]
+    start = [torch.randn(s, generator=g) for s in shapes]
+    tau = 0.05 + 0.2 * float(torch.rand(1, generator=g))
+    target = [t.clone() for t in start]
+    returned = _call(fn, "soft_update", target, source, tau)
+    expected = [tau * s + (1 - tau) * t for s, t in zip(source, start)]
+    if all(torch.equal(t, s) for t, s in zip(target, start)):
+        hint = " (it returned new tensors: write into the target ones, e.g. t.mul_(1 - tau).add_(tau * s) or t.copy_(...))" if returned is not None else ""
+        raise ExerciseWrong(f"soft_update: the target tensors did not change: update them in place{hint}")
+    _diagnose(
+        "soft_update",
+        target,
+        expected,
+        [
+            ("tau and 1 - tau are swapped: target <- tau source + (1 - tau) target, with tau small", [(1 - tau) * s + tau * t for s, t in zip(source, start)]),
+            ("it copies the source (a hard update): eq. (5) moves the target only a fraction tau toward the source", source),
+        ],
+        "the target differs from tau source + (1 - tau) target (eq. 5)",
+    )
+    return _done(f"target <- tau source + (1 - tau) target, in place (tau {tau:.3f})")
+
+
+# ----- 02 ---------------------------------------------------------------------------
+def _spd(rng: np.random.Generator, n: int, floor: float = 0.5) -> np.ndarray:
+    a = rng.normal(size=(n, n))
+    return a @ a.T + floor * np.eye(n)
+
+
+def _lq_step(seed: int, dX: int = 3, dU: int = 2):
+    rng = np.random.default_rng(seed)
+    C = _spd(rng, dX + dU)
+    c = rng.normal(size=dX + dU)
+    F = rng.normal(size=(dX, dX + dU)) * 0.7
+    f = rng.normal(size=dX)
+    V_next, v_next = _spd(rng, dX), rng.normal(size=dX)
+    return C, c, F, f, V_next, v_next, dX
+
+
+def check_backward_step(fn: Callable, seed: int = 0) -> str:
+    """``fn(C, c, F, f, V_next, v_next, dX) -> (K, k, V, v)`` on a random step with nonzero c, f, v'."""
+    args = _lq_step(seed)
+    C, c, F, f, V_next, v_next, dX = args
+    got = _call(fn, "backward_step", *args)
+    if not isinstance(got, (tuple, list)) or len(got) != 4:
+        raise ExerciseWrong("backward_step: return the tuple (K, k, V, v)")
+    K, k, V, v = ref.backward_step(*args)
+    Q = C + F.T @ V_next @ F
+    q_no_Vf = c + F.T @ v_next
+    q_no_c = F.T @ (v_next + V_next @ f)
+    Quu, Qux = Q[dX:, dX:], Q[dX:, :dX]
+    names = ("K", "k", "V", "v")
+    mistakes = {
+        "k": [
+            ("your q misses the V'f term: q = c + F^T (v' + V' f)", -np.linalg.solve(Quu, q_no_Vf[dX:])),
+            ("your q misses the cost's linear term c: q = c + F^T (v' + V' f)", -np.linalg.solve(Quu, q_no_c[dX:])),
+            ("your k has the wrong sign: k = -Q_uu^-1 q_u", np.linalg.solve(Quu, (c + F.T @ (v_next + V_next @ f))[dX:])),
+        ],
+        "K": [("your K has the wrong sign: K = -Q_uu^-1 Q_ux", np.linalg.solve(Quu, Qux)), ("your Q misses the F^T V' F term: Q = C + F^T V' F", -np.linalg.solve(C[dX:, dX:], C[dX:, :dX]))],
+        "V": [("your V misses the Q_xu K term: V = Q_xx + Q_xu K", Q[:dX, :dX])],
+        "v": [
+            ("your v misses the Q_xu k term: v = q_x + Q_xu k", (c + F.T @ (v_next + V_next @ f))[:dX]),
+            ("your q misses the V'f term: q = c + F^T (v' + V' f)", q_no_Vf[:dX] + Q[:dX, dX:] @ (-np.linalg.solve(Quu, q_no_Vf[dX:]))),
+        ],
+    }
+    for name, mine, right in zip(names, got, (K, k, V, v)):
+        _diagnose(
+            "backward_step",
+            np.asarray(mine, float),
+            right,
+            mistakes.get(name, []),
+            f"your {name} differs from the backward pass (Q = C + F^T V' F, q = c + F^T (v' + V' f), ...)",
+            rtol=1e-7,
+            atol=1e-10,
+        )
+    return _done("K, k, V, v match on a random step with nonzero c, f and v'")
+
+
+def _kl_case(seed: int, dX: int = 3, dU: int = 2):
+    rng = np.random.default_rng(seed)
+    return (rng.normal(size=dX), _spd(rng, dX, 0.3), rng.normal(size=(dU, dX)), rng.normal(size=dU), _spd(rng, dU, 0.3), rng.normal(size=(dU, dX)), rng.normal(size=dU), _spd(rng, dU, 0.3))
+
+
+def check_step_kl(fn: Callable, seed: int = 0) -> str:
+    """``fn(mu_x, Sigma_x, K, k, cov, K_hat, k_hat, cov_hat) -> float`` on random controllers and state distributions."""
+    cases = [_kl_case(seed + i) for i in range(5)]
+    got = [float(_call(fn, "step_kl", *a)) for a in cases]
+    expected = [ref.step_kl(*a) for a in cases]
+
+    def without_sigma(mu, S, K, k, cov, Kh, kh, covh):
+        return ref.step_kl(mu, np.zeros_like(S), K, k, cov, Kh, kh, covh)
+
+    def no_logdet(mu, S, K, k, cov, Kh, kh, covh):
+        P = np.linalg.inv(covh)
+        dm = (K - Kh) @ mu + (k - kh)
+        return 0.5 * (np.trace(P @ cov) - len(k) + dm @ P @ dm + np.trace((K - Kh).T @ P @ (K - Kh) @ S))
+
+    def reversed_kl(mu, S, K, k, cov, Kh, kh, covh):
+        return ref.step_kl(mu, S, Kh, kh, covh, K, k, cov)
+
+    def no_dU(*a):
+        return ref.step_kl(*a) + 0.5 * len(a[3])
+
+    _diagnose(
+        "step_kl",
+        got,
+        expected,
+        [
+            ("it misses the state-spread term tr(dK^T P_hat dK Sigma_x): the gains differ, so the KL depends on the whole state distribution, not only its mean", [without_sigma(*a) for a in cases]),
+            ("it misses the log-determinant term log|cov_hat| - log|cov|", [no_logdet(*a) for a in cases]),
+            ("it computes KL(p_hat || p): eq. (13) is D_KL(p || p_hat), expectations under the new controller p, precision of p_hat", [reversed_kl(*a) for a in cases]),
+            ("it misses the -dU (the action dimension) inside the bracket", [no_dU(*a) for a in cases]),
+        ],
+        "differs from 1/2 [tr(P_hat S) - dU + log|S_hat|/|S| + dm^T P_hat dm + tr(dK^T P_hat dK Sigma_x)]",
+        rtol=1e-7,
+    )
+    return _done(f"E_x KL(p(u|x) || p_hat(u|x)) matches on {len(cases)} random steps")
+
+
+def check_eta_step(fn: Callable, seed: int = 0) -> str:
+    """``fn(eta, kl, kl_target, lo, hi) -> (eta, lo, hi)``: single steps, then a whole search on a monotone KL(eta)."""
+    rng = np.random.default_rng(seed)
+    steps = []
+    for _ in range(20):
+        lo, hi = 10 ** rng.uniform(-6, -1), 10 ** rng.uniform(1, 8)
+        eta = math.sqrt(lo * hi) * 10 ** rng.uniform(-0.5, 0.5)
+        kl, target = 10 ** rng.uniform(-1, 1), 1.0
+        steps.append((eta, kl, target, lo, hi))
+    got = [tuple(float(x) for x in _call(fn, "eta_step", *s)) for s in steps]
+    expected = [ref.eta_step(*s) for s in steps]
+
+    def swapped(eta, kl, target, lo, hi):
+        return ref.eta_step(eta, target, kl, lo, hi)
+
+    def arithmetic(eta, kl, target, lo, hi):
+        _, lo, hi = ref.eta_step(eta, kl, target, lo, hi)
+        return (lo + hi) / 2, lo, hi
+
+    def no_bracket_update(eta, kl, target, lo, hi):
+        return math.sqrt(lo * hi), lo, hi
+
+    _diagnose(
+        "eta_step",
+        [list(x) for x in got],
+        [list(x) for x in expected],
+        [
+            ("it moves eta the wrong way: the KL falls as eta grows, so KL above the target means eta is too *small* (lo = eta)", [list(swapped(*s)) for s in steps]),
+            ("it bisects eta linearly: eta spans many decades, so take the geometric mean sqrt(lo hi) (bisection in log eta)", [list(arithmetic(*s)) for s in steps]),
+            ("it never narrows the bracket: replace lo or hi by the current eta", [list(no_bracket_update(*s)) for s in steps]),
+        ],
+        "the new (eta, lo, hi) differ from one log-bisection step of the dual (14)",
+        rtol=1e-9,
+    )
+    # a whole dual search on KL(eta) = A / (1 + eta / b), decreasing in eta
+    A, b, target = 50.0, 3.0, 5.0
+    eta, lo, hi = 1.0, 1e-8, 1e16
+    for _ in range(80):
+        kl = A / (1 + eta / b)
+        if abs(kl - target) < 0.1 * target:
+            break
+        eta, lo, hi = fn(eta, kl, target, lo, hi)
+    kl = A / (1 + eta / b)
+    if abs(kl - target) >= 0.1 * target:
+        raise ExerciseWrong(f"eta_step: the search did not reach |KL - target| < 0.1 target in 80 steps (eta {eta:.3g}, KL {kl:.3g}, target {target})")
+    return _done(f"log bisection reaches KL {kl:.2f} for target {target} (eta {eta:.3g})")
+
+
+# ----- 03 ---------------------------------------------------------------------------
+def check_w_to(fn: Callable, seed: int = 0) -> str:
+    """``fn(c, n_roll) -> float`` against :func:`gddpg.guided.supervision_weight` on random c and N_roll."""
+    from gddpg.guided import supervision_weight
+
+    rng = np.random.default_rng(seed)
+    cs = [0.5, 1.0, 3.0, 10.0, 100.0, *rng.uniform(0.1, 200, 5)]
+    ns = [0, 1, 2, 7, 100, 1000, *rng.integers(0, 5000, 5)]
+    grid = [(float(c), int(n)) for c in cs for n in ns]
+    got = [float(_call(fn, "w_to", c, n)) for c, n in grid]
+    _diagnose(
+        "w_to",
+        got,
+        [supervision_weight(c, n) for c, n in grid],
+        [
+            ("it is c / (1 + N_roll): the denominator is c + N_roll", [c / (1 + n) for c, n in grid]),
+            ("it is 1 / (c + N_roll): the numerator is c, so that w_to = 1 at the first actor rollout", [1 / (c + n) for c, n in grid]),
+            ("it is off by one: the first actor rollout has N_roll = 0 and w_to = 1", [c / (c + n + 1) for c, n in grid]),
+        ],
+        "differs from w_to = c / (c + N_roll)",
+    )
+    return _done(f"w_to = c / (c + N_roll) on {len(grid)} (c, N_roll) pairs")
+
+
+def _critic_batch(seed: int):
+    g = torch.Generator().manual_seed(seed)
+    n_dd, n_to = 48, 32
+    q_dd, y = torch.randn(n_dd, generator=g), torch.randn(n_dd, generator=g) - 1
+    q_sup = torch.randn(n_to, generator=g)
+    q_to = q_sup + 1.5 * torch.randn(n_to, generator=g)  # targets on both sides of the critic
+    return q_dd, y, q_sup, q_to, 0.3 + 0.5 * float(torch.rand(1, generator=g))
+
+
+def _critic_mistakes(args, printed: bool) -> list[tuple[str, Any]]:
+    q_dd, y, q_sup, q_to, w = args
+    ddpg = ((y - q_dd) ** 2).mean()
+    reg = ((q_sup - q_to) ** 2).mean()
+    below = (torch.relu(q_to - q_sup) ** 2).mean()
+    above = (torch.relu(q_sup - q_to) ** 2).mean()
+    out = [
+        ("it returns only the DDPG term: add w_to times the supervision term over R1's samples", ddpg),
+        ("it misses the weight w_to on the supervision term", ddpg + (reg if printed else below)),
+        ("it sums the supervision term over the batch: (1/N_to) sum_i, a mean", ddpg + w * (((q_sup - q_to) ** 2).sum() if printed else (torch.relu(q_to - q_sup) ** 2).sum())),
+    ]
+    if printed:
+        out.append(("that is gddpg's one-sided variant max(0, Q^to - Q)^2: eq. (15) as printed regresses both ways, (Q(s_i, a_i) - Q_i^to)^2", ddpg + w * below))
+    else:
+        out += [
+            ("that is eq. (15) as printed (two-sided): the lower-bound variant keeps only max(0, Q^to - Q)^2, where the critic is *below* Q^to", ddpg + w * reg),
+            ("it penalizes the wrong side: the term is max(0, Q^to - Q)^2 (the critic below the supervisor's value), not max(0, Q - Q^to)^2", ddpg + w * above),
+            ("it misses the square on max(0, Q^to - Q)", ddpg + w * torch.relu(q_to - q_sup).mean()),
+        ]
+    return out
+
+
+def _check_critic(fn: Callable, name: str, reference: Callable, printed: bool, seed: int) -> None:
+    for s in (seed, seed + 1):
+        args = _critic_batch(s)
+        got = _call(fn, name, *args)
+        _diagnose(name, got, reference(*args), _critic_mistakes(args, printed), "differs from the reference loss on a random batch", rtol=1e-5, atol=1e-7)
+
+
+def check_critic_loss_printed(fn: Callable, seed: int = 0) -> str:
+    """``fn(q_dd, y, q_sup, q_to, w_to)``: eq. (15) as printed, targets on both sides of the critic."""
+    _check_critic(fn, "critic_loss_printed", ref.critic_loss_printed, True, seed)
+    return _done("eq. (15) as printed: mean (y - Q)^2 + w_to mean (Q(s_i, a_i) - Q^to_i)^2")
+
+
+def check_critic_loss_lower_bound(fn: Callable, seed: int = 0) -> str:
+    """``fn(q_dd, y, q_sup, q_to, w_to)``: gddpg's lower-bound variant, against :func:`gddpg.guided.critic_supervision_loss` too."""
+    from gddpg.guided import critic_supervision_loss
+
+    _check_critic(fn, "critic_loss_lower_bound", ref.critic_loss_lower_bound, False, seed)
+    q_dd, y, q_sup, q_to, w = _critic_batch(seed + 2)
+    package = ((y - q_dd) ** 2).mean() + w * critic_supervision_loss(q_sup, q_to, "lower_bound")
+    _diagnose("critic_loss_lower_bound", fn(q_dd, y, q_sup, q_to, w), package, [], "differs from gddpg.guided's critic loss (DDPG term + w_to critic_supervision_loss)", rtol=1e-5, atol=1e-7)
+    return _done("mean (y - Q)^2 + w_to mean max(0, Q^to - Q)^2, as gddpg.guided computes it")
+
+
+def check_guided_actor_loss(fn: Callable, seed: int = 0) -> str:
+    """``fn(q_pi, u_sup, a_sup, w_to)``: eq. (16) as a loss, sign corrected."""
+    from gddpg.guided import actor_supervision_loss
+
+    for s in (seed, seed + 1):
+        g = torch.Generator().manual_seed(s)
+        q_pi = torch.randn(48, generator=g) - 1.0
+        u_sup, a_sup = torch.rand(32, 6, generator=g) * 2 - 1, torch.rand(32, 6, generator=g) * 2 - 1
+        w = 0.3 + 0.5 * float(torch.rand(1, generator=g))
+        got = _call(fn, "guided_actor_loss", q_pi, u_sup, a_sup, w)
+        bc = actor_supervision_loss(u_sup, a_sup)
+        _diagnose(
+            "guided_actor_loss",
+            got,
+            -q_pi.mean() + w * bc,
+            [
+                (
+                    "it keeps the paper's printed sign: + w_to ||u - a||^2 inside the argmax pushes the actor *away* from a_i; as a loss to minimize it is + w_to (1/N_to) sum ||u(s_i) - a_i||^2",
+                    -q_pi.mean() - w * bc,
+                ),
+                ("its Q term has the wrong sign: the actor ascends Q, so the loss starts with -mean Q(s_j, u(s_j))", q_pi.mean() + w * bc),
+                ("it averages over the action dimensions: ||u - a||^2 sums the squares over the 6 joints, then averages over the samples", -q_pi.mean() + w * ((u_sup - a_sup) ** 2).mean()),
+                ("it misses the square: ||u - a||^2, not ||u - a||", -q_pi.mean() + w * (u_sup - a_sup).norm(dim=1).mean()),
+                ("it misses the weight w_to on the behaviour-cloning term", -q_pi.mean() + bc),
+            ],
+            "differs from -mean Q(s_j, u(s_j)) + w_to (1/N_to) sum_i ||u(s_i) - a_i||^2",
+            rtol=1e-5,
+            atol=1e-7,
+        )
+    return _done("eq. (16), sign corrected: -mean Q + w_to mean ||u - a||^2")
+
+
+# ----- 04 ---------------------------------------------------------------------------
+def synthetic_log(seed: int = 0) -> list[dict]:
+    """A progress.csv-like log of a guided run: supervisor phases interleaved with actor rollouts."""
+    rng = np.random.default_rng(seed)
+    rows, n = [], 0
+    for epoch in range(4):
+        for phase in ["trajopt0", "trajopt1", "final"] + ["ddpg"] * int(rng.integers(2, 6)):
+            rows.append({"rollout": n, "epoch": epoch, "phase": phase})
+            n += 1
+    return rows
+
+
+def check_w_to_from_log(fn: Callable, rows: list[dict] | None = None, c: float | None = None, logged: list[float] | None = None, seed: int = 0) -> str:
+    """``fn(rows, c) -> list``: on a synthetic log (random c), and on ``rows`` with the ``logged`` weights when given."""
+    rng = np.random.default_rng(seed)
+    syn, c_syn = synthetic_log(seed), float(rng.uniform(2, 20))
+    got = _call(fn, "w_to_from_log", syn, c_syn)
+    actor = [r for r in syn if r["phase"] == "ddpg"]
+    n_all = [i for i, r in enumerate(syn) if r["phase"] == "ddpg"]
+    _diagnose(
+        "w_to_from_log",
+        list(map(float, got)) if isinstance(got, (list, tuple, np.ndarray)) else got,
+        ref.w_to_from_log(syn, c_syn),
+        [
+            ("it counts the supervisor's rollouts in N_roll: only earlier actor rollouts (phase 'ddpg') advance it", [c_syn / (c_syn + i) for i in n_all]),
+            ("it counts the current rollout in N_roll: the first actor rollout has N_roll = 0 (w_to = 1)", [c_syn / (c_syn + k + 1) for k in range(len(actor))]),
+            ("it returns a weight for every row: one per actor rollout (phase 'ddpg') only", [c_syn / (c_syn + i) for i in range(len(syn))]),
+        ],
+        "differs from c / (c + N_roll), N_roll the actor rollouts before this one",
+    )
+    extra = ""
+    if rows is not None:
+        mine = fn(rows, c)
+        if logged is not None and not (len(mine) == len(logged) > 0 and np.allclose(mine, logged)):
+            raise ExerciseWrong(f"w_to_from_log: disagrees with the logged w_to column of the run (first values {list(np.round(mine[:4], 4))} against {list(np.round(logged[:4], 4))})")
+        extra = f", and on the run's {len(mine)} actor rollouts (w_to {mine[0]:.3f} to {mine[-1]:.3g})"
+    return _done(f"w_to per actor rollout on a synthetic log (c = {c_syn:.2f}){extra}")
+
+
+# ----- 05 ---------------------------------------------------------------------------
+def check_median_over_seeds(fn: Callable, cases: list[tuple[list, list]] | None = None, seed: int = 0) -> str:
+    """``fn(values, ran) -> (median, is_lower_bound)`` against :class:`gddpg.analysis.Spread`, hand-made and random cases."""
+    from gddpg.analysis import Spread
+
+    rng = np.random.default_rng(seed)
+    fixed = [
+        ([100, None, 300], [600] * 3),
+        ([None, None, 200], [600] * 3),
+        ([100, None], [600] * 2),
+        ([100, 200, None, None], [600] * 4),
+        ([40, 80, 20, 60], [600] * 4),
+        ([None], [8]),
+        ([300, 400, None], [600, 600, 200]),
+    ]
+    rand = []
+    for _ in range(30):
+        k = int(rng.integers(1, 6))
+        ran = [int(x) for x in rng.choice([200, 600], k)]
+        values = [None if rng.random() < 0.4 else int(rng.integers(20, r)) for r in ran]
+        rand.append((values, ran))
+    all_cases = fixed + rand + list(cases or [])
+
+    def spread(values, ran):
+        s = Spread(values, [r if v is None else v for v, r in zip(values, ran)])
+        return [float(s.median), float(s.median_beyond)]
+
+    got = []
+    for values, ran in all_cases:
+        out = _call(fn, "median_over_seeds", values, ran)
+        got.append([float(out[0]), float(bool(out[1]))] if isinstance(out, (tuple, list)) and len(out) == 2 else [math.nan, math.nan])
+    expected = [spread(v, r) for v, r in all_cases]
+
+    def dropped(values, ran):
+        kept = [v for v in values if v is not None]
+        return [float(statistics.median(kept)) if kept else math.nan, 0.0]
+
+    _diagnose(
+        "median_over_seeds",
+        got,
+        expected,
+        [
+            ("it drops the unreached seeds: count each at the rollouts it ran (its lower bound), never leave it out", [dropped(v, r) for v, r in all_cases]),
+            (
+                "it never reports a lower bound: where the median depends on an unreached seed it is only a lower bound (compare with the median with those seeds at infinity)",
+                [[e[0], 0.0] for e in expected],
+            ),
+            (
+                "it calls every median with an unreached seed a lower bound: it is exact where the median is the same with those seeds at infinity",
+                [[e[0], float(any(v is None for v in vals))] for e, (vals, _) in zip(expected, all_cases)],
+            ),
+            ("it counts unreached seeds at the budget of the others: a run stopped early only bounds its own value, at the rollouts it ran", [spread(v, [max(r)] * len(r)) for v, r in all_cases]),
+        ],
+        "differs from summarize's Spread (median with unreached seeds at the rollouts they ran, lower bound where it depends on them)",
+        atol=0,
+    )
+    return _done(f"{len(all_cases)} cases agree with Spread, e.g. [300, 400, None] having run [600, 600, 200] -> {tuple(fn([300, 400, None], [600, 600, 200]))}")
+
+
+# ----- 06 ---------------------------------------------------------------------------
+def check_offset_zero_row(fn: Callable, agent: Any, scaling: Any, info: dict, episodes: int, table_row: Any = None) -> str:
+    """``fn(agent, scaling, info, episodes) -> (success_rate, mean_depth_mm)``: the adaptability table's offset-0 row, exactly."""
+    try:
+        got = fn(agent, scaling, info, episodes)
+    except NotImplementedError as e:
+        raise ExerciseNotDone(f"exercise 'offset_zero_row' is not written yet. {e}") from None
+    except ValueError as e:
+        if "action" in str(e) and "shape" in str(e):
+            raise ExerciseWrong(
+                f"offset_zero_row: the env rejected the policy's action ({e}): build it with the checkpoint's options, "
+                f"gddpg.make_env(info['task'], **{{**info['env_options'], 'hole_offset': 0.0}}) (it was trained with {info['env_options']})"
+            ) from None
+        raise
+    expected = ref.offset_zero_row(agent, scaling, info, episodes)
+    if not (isinstance(got, (tuple, list)) and len(got) == 2):
+        raise ExerciseWrong("offset_zero_row: return (success_rate, mean_depth_mm)")
+    success, depth = float(got[0]), float(got[1])
+    if success == expected[0] and abs(depth - expected[1]) <= 1e-9 * max(1.0, abs(expected[1])):
+        if table_row is not None and not (table_row.success_rate == expected[0] and abs(table_row.mean_depth_mm - expected[1]) <= 1e-6):
+            raise ExerciseWrong(f"offset_zero_row: right, but the table row differs ({table_row.success_rate}, {table_row.mean_depth_mm}): was it computed with seed 0?")
+        return _done(f"success rate {success:.3f}, mean depth {depth:.6f} mm, as the table's offset-0 row")
+    if abs(depth - 1e3 * expected[1]) < 1e-6 or abs(depth - 1e-3 * expected[1]) < 1e-9:
+        raise ExerciseWrong("offset_zero_row: the depth is in the wrong unit: info['insertion_depth'] is in metres, the row is in mm")
+    raise ExerciseWrong(
+        f"offset_zero_row: ({success:.3f}, {depth:.6f} mm) differs from the table's ({expected[0]:.3f}, {expected[1]:.6f} mm): "
+        "the episodes must be evaluate_policy's with seed 0 (the table's), on the checkpoint's env options with hole_offset 0"
+    )

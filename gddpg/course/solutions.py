@@ -1,0 +1,130 @@
+"""Reference solutions of the notebook exercises (loaded only with GDDPG_SOLUTIONS=1, see :func:`gddpg.course.attempt`).
+
+Try the exercise in its notebook before reading these. Equation numbers are
+the paper's (Fan, Luo, Tomizuka, ICRA 2019). The guided losses of eqs.
+(15)-(16) as pure functions of tensors live here until the package has them
+as public functions of its own (they match :func:`gddpg.guided.critic_supervision_loss`
+and :func:`gddpg.guided.actor_supervision_loss`).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from typing import Any
+
+import numpy as np
+import torch
+
+from gddpg.env import SUCCESS_TOLERANCE
+
+
+# ----- 00: the task ---------------------------------------------------------------
+def seated(depth: float, lateral: float, geometry: Any) -> bool:
+    """Seated: the leading face within 0.5 mm of full depth *and* inside the opening."""
+    return bool(depth >= geometry.depth - SUCCESS_TOLERANCE and lateral < geometry.hole_half_width)
+
+
+# ----- 01: DDPG, eqs. (2)-(5) -------------------------------------------------------
+def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float) -> torch.Tensor:
+    """Eq. (2): y = r + gamma (1 - done) Q'(s', u'(s'))."""
+    return rew + gamma * (1.0 - done) * next_q
+
+
+def actor_loss(critic: Any, actor: Any, obs: torch.Tensor) -> torch.Tensor:
+    """Eq. (3) as a loss to minimize: -(1/N) sum_j Q(s_j, u_theta(s_j)); its gradient is eq. (4)."""
+    return -critic(obs, actor(obs)).mean()
+
+
+def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: float) -> None:
+    """Eq. (5), in place: target <- tau source + (1 - tau) target."""
+    with torch.no_grad():
+        for t, s in zip(target, source):
+            t.mul_(1.0 - tau).add_(tau * s)
+
+
+# ----- 02: GPS trajectory optimization, eqs. (13)-(14) ------------------------------
+def backward_step(C, c, F, f, V_next, v_next, dX):
+    """One LQR backward step: returns (K, k, V, v)."""
+    Q = C + F.T @ V_next @ F
+    q = c + F.T @ (v_next + V_next @ f)
+    Quu, Qux = Q[dX:, dX:], Q[dX:, :dX]
+    K = -np.linalg.solve(Quu, Qux)
+    k = -np.linalg.solve(Quu, q[dX:])
+    V = Q[:dX, :dX] + Q[:dX, dX:] @ K
+    v = q[:dX] + Q[:dX, dX:] @ k
+    return K, k, 0.5 * (V + V.T), v
+
+
+def step_kl(mu_x, Sigma_x, K, k, cov, K_hat, k_hat, cov_hat) -> float:
+    """E_{x ~ N(mu_x, Sigma_x)} KL(N(K x + k, cov) || N(K_hat x + k_hat, cov_hat)): one step of eq. (13)'s KL."""
+    P_hat = np.linalg.inv(cov_hat)
+    dK, dk = K - K_hat, k - k_hat
+    dm = dK @ mu_x + dk
+    dU = len(k)
+    logdet = np.linalg.slogdet(cov_hat)[1] - np.linalg.slogdet(cov)[1]
+    return float(0.5 * (np.trace(P_hat @ cov) - dU + logdet + dm @ P_hat @ dm + np.trace(dK.T @ P_hat @ dK @ Sigma_x)))
+
+
+def eta_step(eta: float, kl: float, kl_target: float, lo: float, hi: float) -> tuple[float, float, float]:
+    """One bisection step of the dual (14) in log eta: returns (next eta, lo, hi).
+
+    The KL falls as eta grows: KL above the target means eta is too small (raise the floor), below it too large.
+    """
+    if kl > kl_target:
+        lo = eta
+    else:
+        hi = eta
+    return math.sqrt(lo * hi), lo, hi
+
+
+# ----- 03: guided-DDPG, eqs. (15)-(16) ----------------------------------------------
+def w_to(c: float, n_roll: int) -> float:
+    """w_to = c / (c + N_roll), N_roll the actor's rollouts so far."""
+    return c / (c + n_roll)
+
+
+def critic_loss_printed(q_dd, y, q_sup, q_to, w_to):
+    """Eq. (15) as printed: (1/N_dd) sum (y - Q)^2 + w_to (1/N_to) sum (Q(s_i, a_i) - Q_i^to)^2."""
+    return ((y - q_dd) ** 2).mean() + w_to * ((q_sup - q_to) ** 2).mean()
+
+
+def critic_loss_lower_bound(q_dd, y, q_sup, q_to, w_to):
+    """gddpg's default variant of eq. (15): the supervision term only where the critic is below Q^to."""
+    return ((y - q_dd) ** 2).mean() + w_to * (torch.relu(q_to - q_sup) ** 2).mean()
+
+
+def guided_actor_loss(q_pi, u_sup, a_sup, w_to):
+    """Eq. (16), sign corrected, as a loss: -(1/N_dd) sum Q(s_j, u(s_j)) + w_to (1/N_to) sum ||u(s_i) - a_i||^2."""
+    return -q_pi.mean() + w_to * ((u_sup - a_sup) ** 2).sum(dim=1).mean()
+
+
+# ----- 04: ablations ----------------------------------------------------------------
+def w_to_from_log(rows: list[dict], c: float) -> list[float]:
+    """One w_to per actor rollout (phase "ddpg"), N_roll counting only the actor's earlier rollouts."""
+    weights, n_roll = [], 0
+    for row in rows:
+        if row["phase"] == "ddpg":
+            weights.append(c / (c + n_roll))
+            n_roll += 1
+    return weights
+
+
+# ----- 05: Table I ------------------------------------------------------------------
+def median_over_seeds(values: list, ran: list) -> tuple[float, bool]:
+    """Median of rollouts-to-threshold, unreached seeds (None) at their ``ran``: (median, is only a lower bound)."""
+    low = statistics.median([r if v is None else v for v, r in zip(values, ran)])
+    high = statistics.median([math.inf if v is None else v for v in values])
+    return low, low < high
+
+
+# ----- 06: adaptability -------------------------------------------------------------
+def offset_zero_row(agent: Any, scaling: Any, info: dict, episodes: int) -> tuple[float, float]:
+    """The adaptability table's offset-0 row: (success rate, mean final depth in mm), seed 0, the checkpoint's options."""
+    import gddpg
+    from gddpg.rl.trainer import evaluate_policy
+
+    env = gddpg.make_env(info["task"], **{**info["env_options"], "hole_offset": 0.0})
+    finals: list[dict] = []
+    _, success = evaluate_policy(agent, env, scaling, episodes, 0, final_infos=finals)
+    return success, 1e3 * float(np.mean([f["insertion_depth"] for f in finals]))
