@@ -81,6 +81,12 @@ class AssemblyEnv(gym.Env):
             a disc of this radius (m).
         start_height: height of the part's leading face above the opening (m).
         gravity_compensation: compensate gravity inside MuJoCo (default on).
+        clearance_range: (low, high) m: each episode draws its clearance
+            uniformly in this range (overrides ``clearance``; the fixture's
+            boxes are moved and resized in place). None: fixed ``clearance``.
+        hole_estimate_noise: std (m) of the lateral error of a hole-pose
+            estimate drawn per episode (as from a camera); the observation's
+            hole frame is that estimate. None (default): the nominal hole.
         torque_scale: torque mode: an action of +-1 commands this fraction of
             the joint torque limits, in (0, 1] (default 1, the full limits;
             learning on the insertion wants finer resolution near zero).
@@ -126,6 +132,8 @@ class AssemblyEnv(gym.Env):
         force_limit: float | None = FORCE_LIMIT,
         speed_limit: float | None = SPEED_LIMIT,
         protective_stop: bool = False,
+        clearance_range: tuple[float, float] | None = None,
+        hole_estimate_noise: float | None = None,
     ):
         if not isinstance(task, str):
             raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
@@ -136,6 +144,16 @@ class AssemblyEnv(gym.Env):
                 raise ValueError(f"{name} must be True or False; got {flag!r}")
         if contact is not None and not isinstance(contact, ContactParams):
             raise ValueError(f"contact must be None (the default contact) or a gddpg.tasks.ContactParams; got {contact!r}")
+        if clearance_range is not None:
+            if not (isinstance(clearance_range, (tuple, list)) and len(clearance_range) == 2):
+                raise ValueError(f"clearance_range must be None or (low, high) in [0, 0.002] m; got {clearance_range!r}")
+            lo, hi = (_check_range("clearance_range", c, 0.0, 0.002, " m") for c in clearance_range)
+            if lo > hi:
+                raise ValueError(f"clearance_range must be (low, high) with low <= high; got {clearance_range!r}")
+            clearance, self.clearance_range = lo, (lo, hi)  # built at the tightest: hole_offset is bounded by it
+        else:
+            self.clearance_range = None
+        self.hole_estimate_noise = None if hole_estimate_noise is None else _check_range("hole_estimate_noise", hole_estimate_noise, 0.0, 0.01, " m (None: the nominal hole)")
         self.geometry = task_geometry(task, clearance)
         self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
         self.hole_offset = _check_range("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, " m (the hole's half-width)")
@@ -176,6 +194,9 @@ class AssemblyEnv(gym.Env):
         self._part_bodies = (self.part_body, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool"))
         self.nominal_hole = np.array(NOMINAL_HOLE_POS)
         self.true_hole = self.nominal_hole.copy()
+        self.hole_estimate = self.nominal_hole.copy()  # where the policy believes the hole is (its observation's frame)
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "fixture")
+        self._fixture_geoms = np.flatnonzero(m.geom_bodyid == body)[: len(self.geometry.fixture)]
         self.controller = CartesianController(m, self.part_site)
         self._home = self._solve_ik(HOME_QPOS, self.nominal_hole + np.array([0.0, 0.0, self.start_height]))
 
@@ -205,6 +226,17 @@ class AssemblyEnv(gym.Env):
             raise RuntimeError(f"inverse kinematics did not converge (error {np.max(np.abs(err)):.2e})")
         return d.qpos.copy()
 
+    def _set_clearance(self, clearance: float) -> None:
+        """Rebuild the fixture's geoms in place at ``clearance`` (the same primitives, moved and resized)."""
+        geometry = task_geometry(self.task, clearance)
+        m = self.model
+        for g, prim in zip(self._fixture_geoms, geometry.fixture, strict=True):
+            m.geom_size[g, : len(prim.size)] = prim.size
+            m.geom_pos[g], m.geom_quat[g] = prim.pos, prim.quat
+            m.geom_rbound[g] = np.linalg.norm(prim.size) if prim.kind == "box" else math.hypot(*prim.size[:2])
+            m.geom_aabb[g] = np.concatenate([np.zeros(3), prim.size if prim.kind == "box" else (prim.size[0], prim.size[0], prim.size[1])])
+        self.geometry, self.clearance = geometry, clearance
+
     def targets(self) -> np.ndarray:
         """World positions (P, 3) of the cost points when seated in the true hole."""
         return self.true_hole + np.array([0.0, 0.0, -self.geometry.depth]) + self.geometry.target_points
@@ -219,6 +251,11 @@ class AssemblyEnv(gym.Env):
         # and the same offset direction at every offset radius
         start = self.nominal_hole + np.append(_disc(rng, self.start_radius), self.start_height)
         self.true_hole = self.nominal_hole + np.append(_disc(rng, self.hole_offset), 0.0)
+        if self.clearance_range is not None:  # drawn after the start and the offset: the same seed, the same start
+            self._set_clearance(float(rng.uniform(*self.clearance_range)))
+        self.hole_estimate = self.nominal_hole.copy()
+        if self.hole_estimate_noise is not None:
+            self.hole_estimate[:2] = self.true_hole[:2] + rng.normal(0.0, self.hole_estimate_noise, 2)
         d.mocap_pos[0] = self.true_hole
         d.qpos[:] = self._solve_ik(self._home, start, iters=30)
         d.qvel[:] = 0.0
@@ -328,7 +365,7 @@ class AssemblyEnv(gym.Env):
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
         raw = np.concatenate(
             [
-                d.site_xpos[self.part_site] - self.nominal_hole,
+                d.site_xpos[self.part_site] - self.hole_estimate,
                 orientation_error(d, self.part_site),
                 vel[3:],
                 vel[:3],

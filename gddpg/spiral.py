@@ -1,6 +1,6 @@
 """An industrial baseline: force-guided spiral search, as commercial insertion skills do it.
 
-It knows only the *nominal* hole (a taught position), its own kinematics and
+It knows only the *nominal* hole (a taught position; the env's ``hole_estimate``), its own kinematics and
 its wrist F/T sensor, as a robot program would. Phases:
 
 1. ``approach``: move above the nominal hole and descend at ``approach_speed``
@@ -108,7 +108,7 @@ class SpiralSearch:
         if a * self.theta > p.max_radius:
             self.theta = 0.0
         r = a * self.theta
-        return self.env.nominal_hole[:2] + r * np.array([math.cos(self.theta), math.sin(self.theta)])
+        return self.env.hole_estimate[:2] + r * np.array([math.cos(self.theta), math.sin(self.theta)])
 
     def velocity(self) -> np.ndarray:
         """The part velocity command for this control step (world frame, m/s)."""
@@ -124,7 +124,7 @@ class SpiralSearch:
             if pos[2] > self.contact_z - p.engaged and self.insert_steps * env.control_dt > p.insert_timeout:
                 self.phase = "search"  # a false drop: tipped on the rim, not in the opening
         if self.phase == "approach":
-            xy = p.kp * (env.nominal_hole[:2] - pos[:2])
+            xy = p.kp * (env.hole_estimate[:2] - pos[:2])
             vz = -p.approach_speed
         else:
             xy = p.kp * (self._spiral_point() - pos[:2]) if self.phase == "search" else np.zeros(2)
