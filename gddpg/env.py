@@ -53,7 +53,7 @@ SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside th
 FORCE_LIMIT = 150.0  # N
 SPEED_LIMIT = 0.015  # m/s
 # Per-episode statistics in ``info`` (the trainers log them per rollout).
-EPISODE_STATS = ("peak_force", "peak_speed", "protective_stop")
+EPISODE_STATS = ("peak_force", "peak_speed", "protective_stop", "time_to_seat")
 # A pose with the tool pointing down above the nominal hole; IK starts here.
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
 
@@ -207,7 +207,7 @@ class AssemblyEnv(gym.Env):
         self._t = 0
         self._last_action = np.zeros(n_act)
         self._velocity = np.zeros(6)
-        self._peak_force, self._peak_speed, self._stop, self._start_cost = 0.0, 0.0, None, 0.0
+        self._peak_force, self._peak_speed, self._stop, self._start_cost, self._seated_at = 0.0, 0.0, None, 0.0, None
 
     # ----- kinematics helpers -------------------------------------------------
     def _solve_ik(self, q0: np.ndarray, pos: np.ndarray, iters: int = 100) -> np.ndarray:
@@ -263,7 +263,7 @@ class AssemblyEnv(gym.Env):
         self.controller.reset(d)
         self._t = 0
         self._last_action = np.zeros(self.action_space.shape)
-        self._peak_force, self._peak_speed, self._stop = 0.0, 0.0, None
+        self._peak_force, self._peak_speed, self._stop, self._seated_at = 0.0, 0.0, None, None
         self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
         return self._observation(), self._info(0.0)
 
@@ -377,8 +377,11 @@ class AssemblyEnv(gym.Env):
         return raw / OBS_SCALE
 
     def _info(self, max_penetration: float) -> dict:
+        seated = self.is_seated()
+        if seated and self._seated_at is None:
+            self._seated_at = self._t * self.control_dt
         return {
-            "success": self.is_seated(),
+            "success": seated,
             "insertion_depth": self.insertion_depth(),
             "max_penetration": max_penetration,
             "contact_force": float(np.linalg.norm(self.contact_force())),
@@ -388,6 +391,7 @@ class AssemblyEnv(gym.Env):
             "peak_force": self._peak_force,
             "peak_speed": self._peak_speed,
             "protective_stop": dict(self._stop) if self._stop else None,
+            "time_to_seat": self._seated_at,
         }
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from gddpg import make_env
+from gddpg.scripted import ScriptedInsertion
 from gddpg.spiral import SpiralParams, SpiralSearch
 
 
@@ -46,3 +47,17 @@ def test_bad_parameters_name_themselves():
     env = make_env("lego-2x2")
     with pytest.raises(ValueError, match="SpiralParams.pitch"):
         SpiralSearch(env, SpiralParams(pitch=0.0))
+
+
+def test_info_reports_the_time_of_first_seating():
+    env = make_env("lego-2x2", horizon=250)
+    policy = ScriptedInsertion(env)
+    obs, info = env.reset(seed=0)
+    policy.reset()
+    first = None
+    assert info["time_to_seat"] is None
+    for t in range(env.horizon):
+        obs, _, _, _, info = env.step(policy(obs))
+        if info["success"] and first is None:
+            first = (t + 1) * env.control_dt
+    assert first is not None and info["time_to_seat"] == pytest.approx(first)
