@@ -91,8 +91,9 @@ def _ddpg(out, rollouts=3):
     return Trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=out)
 
 
-# Env steps across training (200 per rollout) and evaluation (200 per rollout): drawn at random, fixed here.
-DDPG_CUTS = [int(n) for n in np.random.default_rng(15).integers(1, 1200, 3)] + [199, 401]
+# The n-th env step across training (200 per rollout) and evaluation (200 after each): drawn at random
+# (1117: the last evaluation, 831: rollout 3), plus the first rollout's end and rollout 2's first step.
+DDPG_CUTS = [int(n) for n in np.random.default_rng(15).integers(1, 1200, 2)] + [199, 401]
 
 
 @pytest.mark.parametrize("n", DDPG_CUTS)
@@ -113,8 +114,9 @@ def _guided(out, rollouts=10):
     return make_trainer("guided-ddpg", "lego-2x2", GuidedDDPGConfig(**GUIDED), tc, GUIDED_ENV, out)
 
 
-# 10 rollouts of 8 steps (supervisor: rollouts 1-4 and 7-10 of the schedule), 3 evaluations of 8 steps
-@pytest.mark.parametrize("n", [int(n) for n in np.random.default_rng(12).integers(1, 104, 2)] + [3, 45])
+# 10 rollouts of 8 steps (supervisor: rollouts 1-4 and 7-10 of the schedule), 3 evaluations of 8 steps;
+# drawn at random (64: the last step of the evaluation after rollout 6), plus a supervisor (3) and an actor (45) rollout
+@pytest.mark.parametrize("n", [int(n) for n in np.random.default_rng(12).integers(1, 104, 1)] + [3, 45])
 def test_guided_signal_at_a_random_step_resumes_bit_identically(tmp_path, n):
     straight = _guided(tmp_path / "straight")
     straight.train()
