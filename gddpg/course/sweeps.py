@@ -1,0 +1,87 @@
+"""Sweep plumbing shared by notebooks 04 and 05: where a sweep lives, its settings, the command, a tiny fast-mode sweep."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from gddpg.course import repo_root
+
+# fast mode only: smaller runs under unchanged labels (N_trajopt = 1, 2 samples per supervisor stage, N_ddpg = 2)
+TINY_GUIDED = dict(n_ddpg=2, trajopt_samples=2, n_trajopt=1, hidden_sizes=(64, 64), batch_size=32)
+TINY_OTHER = dict(hidden_sizes=(64, 64), batch_size=32, learning_starts=40)
+# the README's Table I measurement, used where a shipped sweep has no sweep.json
+FULL_SETTINGS = {"env_options": {"torque_scale": 0.01}, "seeds": [0, 1, 2], "rollouts": 600, "eval_every": 20, "eval_episodes": 10}
+FAST_SETTINGS = {"env_options": {"horizon": 20}, "seeds": [0], "rollouts": 8, "eval_every": 2, "eval_episodes": 1}
+
+
+@dataclasses.dataclass
+class Sweep:
+    """One sweep directory: where it is, its settings (recorded ones win), the manifest, and the command that makes it."""
+
+    task: str
+    labels: list[str]
+    out: Path
+    settings: dict[str, Any]
+    recorded: dict[str, Any]
+
+    @property
+    def shown(self) -> Path:
+        """``out`` relative to the repository root when inside it (the command runs from the root)."""
+        root = repo_root()
+        return self.out.relative_to(root) if self.out.is_relative_to(root) else self.out
+
+    @property
+    def command(self) -> str:
+        s = self.settings
+        return (
+            f"python -m gddpg sweep --algos {','.join(self.labels)} --task {self.task} --seeds {','.join(map(str, s['seeds']))} --rollouts {s['rollouts']} "
+            + "".join(f"--env {k}={v} " for k, v in s["env_options"].items())
+            + f"--eval-every {s['eval_every']} --eval-episodes {s['eval_episodes']} --out {self.shown}"
+        )
+
+    def describe(self) -> str:
+        lines = []
+        if not self.recorded and self.out.is_relative_to(repo_root()):
+            lines.append(f"{self.task}: shipped sweep {self.shown}" if self.out.is_dir() else f"{self.task}: {self.shown} is missing (set RERUN = True to train it)")
+        if self.recorded:
+            lines.append(f"{self.task}: shipped sweep {self.shown}, machine {self.recorded.get('platform')}, {self.recorded.get('cpu_count')} CPUs")
+            lines += [f"  recorded command: {cmd}" for cmd in self.recorded.get("commands", [self.recorded.get("command")])]
+        lines.append(f"  {self.task}, from a shell: {self.command}")
+        return "\n".join(lines)
+
+
+def sweep(task: str, labels: list[str], fast: bool, tmp: Path | None = None) -> Sweep:
+    """The shipped sweep ``results/<task>`` (settings from its sweep.json), or in fast mode a tiny one under ``tmp``."""
+    if fast:
+        out = (tmp or Path(tempfile.mkdtemp(prefix="gddpg_course_"))) / task
+        return Sweep(task, labels, out, {"task": task, **FAST_SETTINGS}, {})
+    out = repo_root() / "results" / task
+    manifest = out / "sweep.json"
+    recorded = json.loads(manifest.read_text()) if manifest.is_file() else {}
+    settings = {"task": task, **FULL_SETTINGS}
+    settings.update({k: recorded[k] for k in settings if k in recorded})  # a rerun must match the shipped sweep to resume it
+    return Sweep(task, labels, out, settings, recorded)
+
+
+def shrink(spec: Any) -> Any:
+    """A run spec with the tiny fast-mode config, under its unchanged label."""
+    return dataclasses.replace(spec, overrides={**spec.overrides, **(TINY_GUIDED if spec.algo == "guided-ddpg" else TINY_OTHER)})
+
+
+def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
+    """Train whatever the sweeps still lack (finished runs skipped, interrupted ones resumed), all in one run_sweep call."""
+    from gddpg.sweep import format_summary, plan, run_sweep
+
+    specs = []
+    for sw in sweeps:
+        s = sw.settings
+        specs += plan(sw.labels, s["seeds"], sw.task, s["rollouts"], sw.out, s["env_options"], s["eval_every"], s["eval_episodes"], checkpoint_every=0 if tiny else 25)
+    specs = [shrink(sp) for sp in specs] if tiny else specs
+    results = run_sweep(specs, workers=2 if tiny else None, report_every=1e9 if tiny else 300, command=command)
+    if not all(r.status in ("done", "skipped") for r in results):
+        raise RuntimeError("some sweep runs failed:\n" + format_summary(results))
+    return results
