@@ -488,8 +488,15 @@ class Trainer:
         if not rows:
             return
         keep = [rows[0]] + [r for r in rows[1:] if len(r) == len(rows[0]) and r[0].isdigit() and int(r[0]) <= self.rollout]
-        with open(path, "w", newline="") as f:
-            csv.writer(f).writerows(keep)
+        if len(keep) == len(rows):
+            return
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # a kill while cutting the log leaves the old one
+        try:
+            with open(tmp, "w", newline="") as f:
+                csv.writer(f).writerows(keep)
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
