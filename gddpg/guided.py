@@ -23,6 +23,7 @@ run continues exactly.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,14 +31,19 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from gddpg.gps import QuadraticCost, Samples, TrajectoryOptimizer, TrustRegion, fit_dynamics, linearize_policy, sample_data, supervision_q_values
-from gddpg.gps.policy import ActorController
-from gddpg.gps.trajopt import state_without_wrench
+from gddpg.gps import AssemblyCost, QuadraticCost, Samples, TrajectoryOptimizer, TrustRegion, fit_dynamics, linearize_policy, sample_data, supervision_q_values
+from gddpg.gps.cost import SUPERVISOR_L2
+from gddpg.gps.dynamics import LinearGaussianDynamics
+from gddpg.gps.policy import ActorController, LinearGaussianPolicy
+from gddpg.gps.supervision import monte_carlo_q_values
+from gddpg.gps.trajopt import action_std, state_without_wrench
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import check_number
 from gddpg.rl.ddpg import DDPG, DDPGConfig
 from gddpg.rl.trainer import Trainer, episode_seed
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -66,12 +72,21 @@ class GuidedDDPGConfig(DDPGConfig):
         trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
         q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
         trajopt_noise: std of the exploration noise added to the actor when the
-            supervisor samples it (normalized action units): the covariance
-            that :func:`gddpg.gps.linearize_policy` needs for a deterministic actor.
-            It also sets how far the KL bound lets each trajectory update move
-            the mean. Measured (lego-2x2, torque mode, ``torque_scale=0.01``,
-            seed 0): at 0.05 the supervisor's cost went 4.57 -> 4.38 in three
-            sub-iterations, at 1.0 4.91 -> 3.01.
+            supervisor samples it, as a fraction of the actuator limits
+            (:func:`gddpg.gps.trajopt.action_std`): in torque mode 0.01 is
+            1.5 N m on the UR5's first three joints and 0.28 N m on the
+            wrist whatever the env's ``torque_scale`` (an action std of 1.0 at
+            ``torque_scale=0.01``, 0.01 at the default 1.0); in cartesian
+            mode a fraction of ``max_velocity``. It is the covariance that
+            :func:`gddpg.gps.linearize_policy` needs for a deterministic
+            actor, and it sets how far the KL bound lets each trajectory
+            update move the mean. Until issue 12 this was in action units
+            with default 1.0: at full torque a 150 N m std, with which the
+            supervisor seated no sample (README, "Guided-DDPG, measured").
+        trajopt_l2: the quadratic point term of the supervisor's cost, 1/m
+            (:class:`gddpg.gps.AssemblyCost` ``l2``; 0 is the paper's cost as
+            printed). It shapes only what the trajectory optimizer minimizes:
+            Q^to is computed on the paper's cost, in the critic's reward scale.
         base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
         wrench_in_state: keep the wrist wrench in the supervisor's state (the
             paper does; measured here, linear models of contact forces blow up
@@ -92,7 +107,8 @@ class GuidedDDPGConfig(DDPGConfig):
     actor_guidance: bool = True
     trajopt: bool = True
     q_method: str = "quadratic"
-    trajopt_noise: float = 1.0
+    trajopt_noise: float = 0.01
+    trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
     wrench_in_state: bool = False
 
@@ -106,6 +122,7 @@ class GuidedDDPGConfig(DDPGConfig):
         check_number("supervision_batch", self.supervision_batch, 1, 1 << 20, integer=True)
         check_number("c", self.c, 0.0, 1e12)
         check_number("trajopt_noise", self.trajopt_noise, 0.0, 10.0, lo_open=True)
+        check_number("trajopt_l2", self.trajopt_l2, 0.0, 1e9)
         check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
         if self.critic_target not in CRITIC_TARGETS:
             raise ValueError(f"critic_target must be one of {', '.join(CRITIC_TARGETS)}; got {self.critic_target!r}")
@@ -145,7 +162,11 @@ class SupervisionBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, act: np.ndarray, q: np.ndarray) -> None:
-        """Add n transitions: ``obs`` (n, dO), ``act`` (n, dU), ``q`` (n,)."""
+        """Add n transitions: ``obs`` (n, dO), ``act`` (n, dU), ``q`` (n,) (finite and within float32, else ValueError and nothing added)."""
+        q = np.asarray(q, dtype=float)
+        bad = ~np.isfinite(q) | (np.abs(q) > np.finfo(np.float32).max)
+        if bad.any():
+            raise ValueError(f"supervision values must be finite float32 numbers; {int(bad.sum())} of {q.size} are not (e.g. {q[bad][0]:.3g})")
         for o, a, v in zip(obs, act, q, strict=True):
             self.obs[self.pos] = torch.as_tensor(o, dtype=torch.float32)
             self.act[self.pos] = torch.as_tensor(a, dtype=torch.float32)
@@ -182,6 +203,64 @@ def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
     """
     k = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(cost.T)
     return dataclasses.replace(cost, C_final=cost.C_final * k, c_final=cost.c_final * k, const_final=cost.const_final * k)
+
+
+ABSURD_Q_FACTOR = 100.0  # a Q^to this many times beyond the largest Monte Carlo value of its samples is rejected
+
+
+def closed_loop_growth(dynamics: LinearGaussianDynamics, policy: LinearGaussianPolicy) -> tuple[float, int]:
+    """Largest spectral radius over t of the fitted closed loop A_t + B_t K_t, and its t.
+
+    A quadratic value function propagated through the closed loop grows like
+    the product of these matrices squared; a radius well above 1 at many
+    steps makes the backward pass of :func:`gddpg.gps.reward_q_function` explode.
+
+    Args:
+        dynamics: fitted dynamics (F_t = [A_t, B_t]).
+        policy: the controller (gains K_t).
+    """
+    dX = dynamics.dX
+    radii = [float(np.max(np.abs(np.linalg.eigvals(dynamics.F[t][:, :dX] + dynamics.F[t][:, dX:] @ policy.K[t])))) for t in range(dynamics.T)]
+    t = int(np.argmax(radii))
+    return radii[t], t
+
+
+def implausible_supervision(q: np.ndarray, rewards: np.ndarray, gamma: float, dynamics: LinearGaussianDynamics | None = None, policy: LinearGaussianPolicy | None = None) -> str | None:
+    """Why the supervision values ``q`` (N, T) cannot be used, or None when they can.
+
+    Rejected: a non-finite value, or one more than :data:`ABSURD_Q_FACTOR`
+    times the largest magnitude of the samples' own discounted returns (with
+    the stationary tail; at least 1). Measured (issue 12: full torque,
+    ``trajopt_noise`` 0.01 in action units, rollout 273): the fitted
+    quadratic Q reached -7e147 where the real return was -24, and the float32
+    buffer could not hold it. The cause is named in the message when
+    ``dynamics`` and ``policy`` are given: the closed loop of the final
+    controller's gains under the model fitted to its 5 samples.
+
+    Args:
+        q: the values, (N, T).
+        rewards: the samples' rewards, (N, T).
+        gamma: the critic's discount (< 1).
+        dynamics, policy: for the diagnosis (optional).
+    """
+    q = np.asarray(q, float)
+    mc = monte_carlo_q_values(np.asarray(rewards, float), gamma, stationary_tail=gamma < 1.0)
+    bound = ABSURD_Q_FACTOR * max(1.0, float(np.max(np.abs(mc))))
+    finite = np.isfinite(q)
+    if finite.all() and float(np.max(np.abs(q))) <= bound:
+        return None
+    worst = float(q[finite][np.argmax(np.abs(q[finite]))]) if finite.any() else float("nan")
+    what = (
+        f"{int((~finite).sum())} non-finite Q^to values" if not finite.all() else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value {bound / ABSURD_Q_FACTOR:.3g}"
+    )
+    why = ""
+    if dynamics is not None and policy is not None:
+        try:
+            radius, t = closed_loop_growth(dynamics, policy)
+            why = f" (the fitted closed loop A_t + B_t K_t has spectral radius up to {radius:.3g}, at t={t}: the model does not hold the final controller's gains)"
+        except np.linalg.LinAlgError:
+            why = ""
+    return what + why
 
 
 # ----- the guided losses, eqs. (15)-(16) ------------------------------------------
@@ -290,7 +369,7 @@ class GuidedTrainer(Trainer):
     ``terminate_on_success=False``): trajectory optimization needs them.
     """
 
-    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult")
+    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error")
 
     def __init__(self, *args: Any, **kwargs: Any):
         super().__init__(*args, **kwargs)
@@ -300,7 +379,14 @@ class GuidedTrainer(Trainer):
         self.schedule = Schedule(n_ddpg=c.n_ddpg, stage="trajopt" if c.trajopt and c.epochs > 0 else "ddpg")
         seed = self.train_config.seed
         self.state_fn = _full_state if c.wrench_in_state else state_without_wrench
-        self.gps = TrajectoryOptimizer(self.env, n_samples=c.trajopt_samples, trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn) if c.trajopt else None
+        self.gps = (
+            TrajectoryOptimizer(
+                self.env, n_samples=c.trajopt_samples, cost_model=AssemblyCost(l2=c.trajopt_l2), trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn
+            )
+            if c.trajopt
+            else None
+        )
+        self.noise_cov = np.diag(action_std(self.env, c.trajopt_noise) ** 2)  # trajopt_noise in action units^2
         self.gps_rng = np.random.default_rng([seed, 11])
         self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
         self.supervisor_steps = 0  # env steps of the supervisor's rollouts (learning_starts does not count them)
@@ -352,7 +438,7 @@ class GuidedTrainer(Trainer):
     def _controller(self):
         s = self.schedule
         if s.stage == "trajopt" and s.iteration == 0:  # line 4: p_prev <- u_theta (with exploration noise)
-            return ActorController(self._actor_mean, np.eye(self.scaling.act_dim) * self.config.trajopt_noise**2)
+            return ActorController(self._actor_mean, self.noise_cov)
         return self.gps.policy  # p_prev <- p (line 9), or the final p (line 11)
 
     def _actor_mean(self, obs: np.ndarray) -> np.ndarray:
@@ -369,19 +455,29 @@ class GuidedTrainer(Trainer):
                 with torch.no_grad():
                     mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
                 actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
-                reference = linearize_policy(S.X[:, :-1], actions, np.eye(S.U.shape[2]) * c.trajopt_noise**2)
-            log = self.gps.update(S, reference=reference, adapt=s.iteration > 0)  # line 9
-            return {"trajopt_cost": log.sample_cost, "trajopt_success": log.success_rate, "eta": log.eta, "kl": log.kl, "kl_target": log.kl_target, "step_mult": log.step_mult}
+                reference = linearize_policy(S.X[:, :-1], actions, self.noise_cov)
+            entry = self.gps.update(S, reference=reference, adapt=s.iteration > 0)  # line 9
+            return {"trajopt_cost": entry.sample_cost, "trajopt_success": entry.success_rate, "eta": entry.eta, "kl": entry.kl, "kl_target": entry.kl_target, "step_mult": entry.step_mult}
         # line 11: R_1 <- (s, a, Q^to) of the final trajectory distribution p
         dynamics, cost = None, None
         if c.q_method == "quadratic":
             if self.gps.prior is not None:
                 self.gps.prior.update(S.X, S.U)
-            dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), stationary_tail(self.gps.cost_model.expand(S.X, S.U), c.gamma)
+            # Q^to on the paper's cost (the critic's reward scale), not the supervisor's shaped one
+            paper_cost = dataclasses.replace(self.gps.cost_model, l2=0.0) if isinstance(self.gps.cost_model, AssemblyCost) else self.gps.cost_model
+            dynamics, cost = fit_dynamics(S.X, S.U, self.gps.prior), stationary_tail(paper_cost.expand(S.X, S.U), c.gamma)
         q = supervision_q_values(S, c.q_method, dynamics, cost, self.gps.policy, discount=c.gamma, stationary_tail=True)
+        row = {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
+        error = implausible_supervision(q, S.R, c.gamma, dynamics, self.gps.policy)
+        if error is not None:
+            # a failure of this epoch's supervision, not of the run: R_1 keeps its earlier targets
+            message = f"epoch {s.epoch}: supervision skipped, R_1 not updated: {error}"
+            log.warning("guided-DDPG %s", message)
+            row["supervision_error"] = message
+            return row
         obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
         self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
-        return {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
+        return row
 
     def _advance(self) -> None:
         """Move the schedule on by one rollout (Alg. 1's loops)."""
@@ -435,4 +531,18 @@ def _concat(samples: list[Samples]) -> Samples:
     return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")))
 
 
-__all__ = ["CRITIC_TARGETS", "VARIANTS", "GuidedDDPG", "GuidedDDPGConfig", "GuidedTrainer", "Schedule", "SupervisionBuffer", "actor_supervision_loss", "critic_supervision_loss", "supervision_weight"]
+__all__ = [
+    "ABSURD_Q_FACTOR",
+    "CRITIC_TARGETS",
+    "VARIANTS",
+    "GuidedDDPG",
+    "GuidedDDPGConfig",
+    "GuidedTrainer",
+    "Schedule",
+    "SupervisionBuffer",
+    "actor_supervision_loss",
+    "closed_loop_growth",
+    "critic_supervision_loss",
+    "implausible_supervision",
+    "supervision_weight",
+]

@@ -140,3 +140,55 @@ def test_failed_update_keeps_controller_and_shrinks_trust_region(cartesian_sampl
     assert opt.policy is policy and not entry.converged
     assert opt.trust_region.step_mult == opt.trust_region.min_mult
     assert "keeping the sampled controller" in caplog.text
+
+
+def test_l2_term_adds_gps_quadratic_to_cost_and_its_expansion(cartesian_samples):
+    _, _, s = cartesian_samples
+    X, U = s.X[:1], s.U[:1]
+    paper, shaped = AssemblyCost(), AssemblyCost(l2=1000.0)
+    e = X[0, :, 12:21].reshape(-1, 3, 3)
+    # known answer: 1/2 l2 sum_p |e_p|^2 on top of the paper's smoothed cost, the action part unchanged
+    np.testing.assert_allclose(shaped.evaluate(X, U) - paper.evaluate(X, U), 500.0 * (e * e).sum(axis=(1, 2))[None], rtol=1e-10)
+    qp, qs = paper.expand(X, U), shaped.expand(X, U)
+    np.testing.assert_allclose(qs.C[:, 12:21, 12:21] - qp.C[:, 12:21, 12:21], np.broadcast_to(1000.0 * np.eye(9), (20, 9, 9)), atol=1e-9)
+    np.testing.assert_allclose(qs.C_final[12:21, 12:21] - qp.C_final[12:21, 12:21], 1000.0 * np.eye(9), atol=1e-9)
+    np.testing.assert_allclose(qs.evaluate(X, U), shaped.evaluate(X, U), rtol=1e-10)  # exact at the expansion point
+    np.testing.assert_array_equal(qs.action_const, qp.action_const)
+    with pytest.raises(ValueError, match="l2 must be"):
+        AssemblyCost(l2=-1.0)
+
+
+def test_action_std_is_a_fraction_of_the_limits_at_any_torque_scale():
+    from gddpg.gps.trajopt import action_std
+
+    np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5), 0.01), np.full(6, 0.01))
+    np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.01), 0.01), np.full(6, 1.0))  # 1.5 N m on the big joints either way
+    np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, action_mode="cartesian"), 0.1), np.full(3, 0.1))
+    env = gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.5)
+    opt = TrajectoryOptimizer(env, init_std=0.01, seed=0)
+    np.testing.assert_allclose(np.sqrt(np.diagonal(opt.policy.cov[0])), np.full(6, 0.02))
+    with pytest.raises(ValueError, match="fraction must be"):
+        action_std(env, 0.0)
+
+
+def test_point_velocity_state_matches_finite_differences_of_the_point_errors():
+    import mujoco
+
+    from gddpg.gps.trajopt import state_with_point_velocities
+
+    env = gddpg.make_env("lego-2x2", horizon=5)
+    env.reset(seed=0)
+    u = env.unwrapped
+    u.data.qvel[:] = np.array([0.01, -0.02, 0.015, 0.03, -0.01, 0.02])
+    mujoco.mj_forward(u.model, u.data)
+    x = state_with_point_velocities(env)
+    assert x.shape == (30,)
+    np.testing.assert_array_equal(x[:21], u.get_state()[:21])
+    h = 1e-6  # move the joints along qvel for h seconds: the points move by h * their velocity
+    qpos = u.data.qpos.copy()
+    mujoco.mj_integratePos(u.model, u.data.qpos, u.data.qvel, h)
+    mujoco.mj_forward(u.model, u.data)
+    fd = (u.get_state()[12:21] - x[12:21]) / h
+    u.data.qpos[:] = qpos
+    np.testing.assert_allclose(x[21:30], fd, rtol=1e-3, atol=1e-9)
+    assert np.abs(x[21:30]).max() > 1e-3

@@ -160,3 +160,57 @@ def test_cli_trains_evaluates_and_replays(tmp_path, capsys):
     assert main(["replay", str(out), "--out", str(tmp_path / "replay.html")]) == 0
     html = (tmp_path / "replay.html").read_text()
     assert "<html" in html.lower() and len(html) > 10_000
+
+
+def test_supervision_buffer_rejects_non_finite_and_overflowing_values():
+    from gddpg.guided import SupervisionBuffer
+
+    buf = SupervisionBuffer(3, 2, 10)
+    for bad in (np.nan, np.inf, -7e147):
+        with pytest.raises(ValueError, match="supervision values must be finite float32"):
+            buf.add(np.zeros((2, 3)), np.zeros((2, 2)), np.array([-1.0, bad]))
+    assert len(buf) == 0  # nothing half-added
+    buf.add(np.zeros((2, 3)), np.zeros((2, 2)), np.array([-1.0, -24.0]))
+    assert len(buf) == 2 and buf.q[:2].tolist() == [-1.0, -24.0]
+
+
+def test_implausible_supervision_known_cases():
+    from gddpg.gps import LinearGaussianDynamics, LinearGaussianPolicy
+    from gddpg.guided import ABSURD_Q_FACTOR, closed_loop_growth, implausible_supervision
+
+    R = -np.full((2, 4), 0.24)  # return with the stationary tail at gamma 0.99: -24 at t = 0
+    q = np.full((2, 4), -24.0)
+    assert implausible_supervision(q, R, 0.99) is None
+    assert implausible_supervision(q * ABSURD_Q_FACTOR * 0.99, R, 0.99) is None
+    assert "Q^to reached -7e+147" in implausible_supervision(np.where(q < 0, -7e147, q), R, 0.99)
+    assert "1 non-finite" in implausible_supervision(np.where(np.arange(8).reshape(2, 4) == 3, np.nan, q), R, 0.99)
+    # the diagnosis: x' = 3 x + u under u = 0.5 x is a closed loop of radius 3.5
+    dyn = LinearGaussianDynamics.time_invariant(np.array([[3.0]]), np.array([[1.0]]), 4)
+    pol = LinearGaussianPolicy(np.full((4, 1, 1), 0.5), np.zeros((4, 1)), np.ones((4, 1, 1)))
+    assert closed_loop_growth(dyn, pol) == pytest.approx((3.5, 0))
+    assert "spectral radius up to 3.5" in implausible_supervision(np.full((2, 4), np.inf), R, 0.99, dyn, pol)
+
+
+def test_absurd_supervision_is_a_logged_failure_of_the_epoch_not_a_crash(tmp_path, monkeypatch, caplog):
+    import gddpg.guided as guided
+
+    monkeypatch.setattr(guided, "supervision_q_values", lambda *a, **k: np.full((2, ENV["horizon"]), -7e147))
+    trainer = tiny_trainer(tmp_path, rollouts=17)
+    with caplog.at_level("WARNING", logger="gddpg.guided"):
+        rows = trainer.train()
+    assert len(rows) == 17 and len(trainer.r1) == 0  # both epochs ran; R_1 got nothing
+    failed = [r for r in rows if r.get("supervision_error")]
+    assert [r["epoch"] for r in failed] == [0, 1] and all(r["phase"] == "final" for r in failed)
+    assert "epoch 0: supervision skipped" in failed[0]["supervision_error"] and "-7e+147" in failed[0]["supervision_error"]
+    assert sum("supervision skipped" in m for m in caplog.messages) == 2
+    with open(tmp_path / "progress.csv") as f:
+        logged = list(csv.DictReader(f))
+    assert sum(bool(r["supervision_error"]) for r in logged) == 2
+
+
+def test_trajopt_noise_is_a_fraction_of_the_limits():
+    trainer = tiny_trainer(rollouts=1)  # ENV torque_scale 0.01: 0.01 of the limits is an action std of 1
+    np.testing.assert_allclose(trainer.noise_cov, np.eye(6))
+    full = make_trainer("guided-ddpg", "lego-2x2", GuidedDDPGConfig(**TINY), TrainConfig(rollouts=1, eval_every=0, progress=False), {"horizon": 8}, None)
+    np.testing.assert_allclose(full.noise_cov, np.eye(6) * 1e-4)
+    assert full.gps.cost_model.l2 == GuidedDDPGConfig().trajopt_l2 == 1000.0

@@ -2,14 +2,22 @@
 
 Guided-DDPG can learn from its supervisor only what the supervisor can do.
 This runs :class:`gddpg.gps.TrajectoryOptimizer` (fitted dynamics, KL-
-constrained LQG, the wrench left out of its state as in guided-DDPG) from a
-zero-mean controller of variance ``--init-var`` (1.0: the exploration noise
-guided-DDPG's supervisor starts from, ``trajopt_noise``), N = 5 rollouts per
-iteration, on lego-2x2 in torque mode, for ``--seeds`` seeds. Per seed it
-prints each iteration's mean episode cost and the fraction of its rollouts
-seated at the end, then the rollouts until that fraction first reaches
-``--threshold``. Last line: ``supervisor_median_rollouts_to_threshold <n>``
-(``> budget`` where the median seed never got there).
+constrained LQG) from a zero-mean controller whose std is ``--init-std``
+of the actuator limits (0.01: 1.5 N m on the UR5's big joints, 0.28 N m on
+the wrist, at any ``torque_scale``; :func:`gddpg.gps.trajopt.action_std`),
+N = 5 rollouts per iteration, on lego-2x2 in torque mode at the env's
+default full joint torques (the paper's regime), for ``--seeds`` seeds.
+The supervisor's cost is the paper's plus ``--l2`` times the GPS reference's
+quadratic point term (:class:`gddpg.gps.AssemblyCost`; ``--l2 0`` is the
+paper's cost as printed), its state ``--state`` (default: without the wrench,
+as guided-DDPG's). Per seed it prints each iteration's mean episode cost,
+the fraction of its rollouts seated at the end and the trust region's
+multiplier, then the rollouts until that fraction first reaches
+``--threshold`` and the mean seated fraction over the iterations after that
+one. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
+``-`` where never reached or reached at the last iteration) and
+``supervisor_median_rollouts_to_threshold <n>`` (``> budget`` where the
+median seed never got there).
 """
 
 from __future__ import annotations
@@ -19,51 +27,87 @@ import time
 
 from gddpg.analysis import Spread
 
-DEFAULT_ENV = ("torque_scale=0.01",)
+DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2", help="gddpg task (default lego-2x2)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help=f"env option, repeatable (default {' '.join(DEFAULT_ENV)}: the Table I setting)")
+    parser.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of the shipped sweeps is torque_scale=0.01)"
+    )
     parser.add_argument("--seeds", type=int, default=3, help="seeds 0..n-1 (default 3)")
     parser.add_argument("--iterations", type=int, default=30, help="iterations per seed (default 30: 150 rollouts)")
     parser.add_argument("--samples", type=int, default=5, help="rollouts per iteration N (default 5, guided-DDPG's trajopt_samples)")
-    parser.add_argument("--init-var", type=float, default=1.0, help="variance of the initial controller, normalized action units (default 1.0)")
+    parser.add_argument("--init-std", type=float, default=0.01, help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the big joints)")
+    parser.add_argument("--init-var", type=float, default=None, help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale times the limits)")
+    parser.add_argument(
+        "--l2", type=float, default=None, help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)"
+    )
+    parser.add_argument("--state", default="no-wrench", choices=("no-wrench", "point-velocities", "full"), help="the supervisor's state (default no-wrench; full keeps the wrench, as the paper)")
+    parser.add_argument("--fixed-start", action="store_true", help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc")
     parser.add_argument("--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)")
 
 
 def run(args: argparse.Namespace) -> int:
     import gddpg
-    from gddpg.gps import TrajectoryOptimizer, state_without_wrench
+    from gddpg.gps import AssemblyCost, TrajectoryOptimizer
+    from gddpg.gps.cost import SUPERVISOR_L2
+    from gddpg.gps.trajopt import STATE_FUNCTIONS
     from gddpg.train_cli import parse_env_options
 
     for name, v, lo in (("seeds", args.seeds, 1), ("iterations", args.iterations, 1), ("samples", args.samples, 2)):
         if v < lo:
             raise ValueError(f"--{name} must be >= {lo}; got {v}")
-    if not 0.0 < args.init_var <= 10.0:
+    if not 0.0 < args.init_std <= 10.0:
+        raise ValueError(f"--init-std must be in (0, 10]; got {args.init_std}")
+    if args.init_var is not None and not 0.0 < args.init_var <= 10.0:
         raise ValueError(f"--init-var must be in (0, 10]; got {args.init_var}")
+    if args.l2 is not None and not 0.0 <= args.l2 < 1e9:
+        raise ValueError(f"--l2 must be in [0, 1e9); got {args.l2}")
     if not 0.0 < args.threshold <= 1.0:
         raise ValueError(f"--threshold must be in (0, 1]; got {args.threshold}")
     env_options = parse_env_options(args.env if args.env else list(DEFAULT_ENV))
     budget = args.iterations * args.samples
-    print(f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples}, init_var {args.init_var}")
+    cost_model = AssemblyCost(l2=SUPERVISOR_L2 if args.l2 is None else args.l2)
+    print(
+        f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples},"
+        + (f" init_var {args.init_var:g} (action units)" if args.init_var is not None else f" init_std {args.init_std:g} of the limits")
+        + f", cost l2 {cost_model.l2:g}, state {args.state}{', fixed start' if args.fixed_start else ''}"
+    )
     reached: list[int | None] = []
+    after: list[float | None] = []
     for seed in range(args.seeds):
         env = gddpg.make_env(args.task, **env_options)
-        opt = TrajectoryOptimizer(env, init_var=args.init_var, n_samples=args.samples, seed=seed, state_fn=state_without_wrench)
+        opt = TrajectoryOptimizer(
+            env,
+            init_std=None if args.init_var is not None else args.init_std,
+            init_var=1.0 if args.init_var is None else args.init_var,
+            n_samples=args.samples,
+            seed=seed,
+            cost_model=cost_model,
+            state_fn=STATE_FUNCTIONS[args.state],
+            reset_seed=1000 + seed if args.fixed_start else None,
+        )
         t0, first = time.perf_counter(), None
         for it in range(args.iterations):
             log = opt.iterate()
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
             print(
-                f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost {log.sample_cost:.3f}, seated {log.success_rate:.1f}" + (f", {log.error}" if log.error else ""), flush=True
+                f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost {log.sample_cost:.3f}, seated {log.success_rate:.1f}, step_mult {log.step_mult:.3f}"
+                + (f", {log.error}" if log.error else ""),
+                flush=True,
             )
         env.close()
         reached.append(first)
+        rest = [] if first is None else [h.success_rate for h in opt.history[first // args.samples :]]
+        after.append(sum(rest) / len(rest) if rest else None)
+        mean_all = sum(h.success_rate for h in opt.history) / len(opt.history)
         print(
-            f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f}, {time.perf_counter() - t0:.0f} s"
+            f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
+            f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
+    print("supervisor_mean_seated_after_threshold " + " ".join("-" if a is None else f"{a:.2f}" for a in after))
     spread = Spread(reached, [budget if r is None else r for r in reached])  # an unreached seed: beyond the budget
     print(f"supervisor_median_rollouts_to_threshold {'> ' if spread.median_beyond else ''}{spread.median:g}")
     return 0

@@ -90,11 +90,32 @@ class QuadraticCost:
         return np.concatenate([step, final[:, None]], axis=1)
 
 
+SUPERVISOR_L2 = 1000.0  # 1/m: the trajectory optimizer's default quadratic point weight (see AssemblyCost)
+
+
 @dataclass(frozen=True)
 class AssemblyCost:
     """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.cost.smooth_cost` (with its own ``alpha``).
 
-    cost_t = sum_p sqrt(||x[points]_p||^2 + alpha) + action_weight sqrt(||u_t||^2 + alpha).
+    cost_t = sum_p [sqrt(||x[points]_p||^2 + alpha) + 1/2 l2 ||x[points]_p||^2] + action_weight sqrt(||u_t||^2 + alpha).
+
+    The l2 term is the quadratic half of the GPS reference's l1-l2 point
+    penalty (cbfinn/gps ``cost_fk``/``evall1l2term``: 1/2 l2 d^2 + l1 sqrt(alpha + d^2),
+    l1 = 0.1, l2 = 10 in ``experiments/mjc_example/hyperparams.py``); the
+    env's reward (the paper's Sec. IV-A cost) does not have it, so it only
+    shapes what the trajectory optimizer minimizes. Why it matters: the
+    Hessian of sqrt(d^2 + alpha) along the direction to the target is
+    alpha / (d^2 + alpha)^(3/2), 0.03 /m at d = 3 mm (alpha = 1e-6), so far
+    from the hole the quadratic expansion is almost linear in the approach
+    direction. LQR on a linear cost wants an unbounded step: only the KL bound
+    stops it, the predicted improvement overshoots what the samples then
+    show, and the trust region shrinks (measured: step_mult at its 0.01 floor
+    by iteration 21-29 at full torque). A quadratic term gives the model a
+    minimum at the target and curvature l2 in every direction; the
+    controller covariance Q_uu^-1 then also narrows as the cost-to-go grows
+    steeper. With l2 = 1000 /m the l1 term (gradient 1) dominates below
+    1/l2 = 1 mm, the scale of the start disc, so the sub-millimetre end is
+    still the paper's norm; see README "bench supervisor" for measurements.
 
     Args:
         point_slice: where the stacked point errors (P x 3, m) sit in the state (env: 12:21).
@@ -108,22 +129,26 @@ class AssemblyCost:
             Q at t=0 -1.78 against a Monte Carlo return of -1.07 with 1e-8;
             success 0.6 and -0.89 against -0.93 with 1e-6. The GPS reference
             smooths with 1e-5.
+        l2: weight of the quadratic term, 1/m (0: the paper's cost as printed, smoothed).
     """
 
     point_slice: slice = field(default_factory=lambda: slice(12, 21))
     alpha: float = 1e-6
+    l2: float = 0.0
 
     def __post_init__(self) -> None:
         check_positive("alpha", self.alpha, 0.0)
+        check_positive("l2", self.l2, 0.0, inclusive_lo=True)
         n = self.point_slice.stop - self.point_slice.start
         if n <= 0 or n % 3 or (self.point_slice.step not in (None, 1)):
             raise ValueError(f"point_slice must be a contiguous slice of 3P coordinates; got {self.point_slice!r}")
 
     def state_cost(self, X: np.ndarray) -> np.ndarray:
-        """sum_p sqrt(||e_p||^2 + alpha) for states X (..., dX)."""
+        """sum_p sqrt(||e_p||^2 + alpha) + 1/2 l2 ||e_p||^2 for states X (..., dX)."""
         e = np.asarray(X)[..., self.point_slice]
         e = e.reshape(*e.shape[:-1], -1, 3)
-        return np.sqrt((e * e).sum(axis=-1) + self.alpha).sum(axis=-1)
+        d2 = (e * e).sum(axis=-1)
+        return (np.sqrt(d2 + self.alpha) + 0.5 * self.l2 * d2).sum(axis=-1)
 
     def action_cost(self, U: np.ndarray) -> np.ndarray:
         """action_weight sqrt(||u||^2 + alpha) for actions U (..., dU)."""
@@ -168,6 +193,9 @@ class AssemblyCost:
                 x = X[n, t]
                 u = U[n, t] if t < T else zeros_u
                 _, l_d, l_dd, l_u, l_uu = smooth_cost(x[sl].reshape(P, 3), u, self.alpha)
+                if self.l2:
+                    l_d = l_d + self.l2 * x[sl]
+                    l_dd = l_dd + self.l2 * np.eye(3 * P)
                 ls = float(self.state_cost(x))
                 # state part, absolute coordinates
                 e = x[sl]

@@ -76,6 +76,55 @@ def state_without_wrench(env: Any) -> np.ndarray:
     return env.unwrapped.get_state()[:21]
 
 
+def state_with_point_velocities(env: Any) -> np.ndarray:
+    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; point errors at [12:21], their velocities at [21:30]).
+
+    GPS puts end-effector points *and their velocities* in the state
+    (cbfinn/gps ``END_EFFECTOR_POINT_VELOCITIES`` in ``experiments/mjc_example/hyperparams.py``).
+    Here the point velocities are J_p(q) qdot, which the joint velocities
+    already determine up to the (slowly varying) Jacobian, so they add no
+    information to a Markov state, only a linear coordinate in which the
+    fitted model can write x_{t+1} of the points directly.
+    """
+    import mujoco
+
+    u = env.unwrapped
+    vel = np.empty(6)
+    pv = []
+    for site in u.point_sites:
+        mujoco.mj_objectVelocity(u.model, u.data, mujoco.mjtObj.mjOBJ_SITE, int(site), vel, 0)
+        pv.append(vel[3:].copy())
+    return np.concatenate([u.get_state()[:-6], *pv])
+
+
+STATE_FUNCTIONS: dict[str, Callable[[Any], np.ndarray]] = {
+    "no-wrench": state_without_wrench,
+    "point-velocities": state_with_point_velocities,
+    "full": _default_state,
+}
+
+
+def action_std(env: Any, fraction: float) -> np.ndarray:
+    """Normalized action std that is ``fraction`` of the actuator limits, per action dimension, (dU,).
+
+    In torque mode an action of 1 is ``torque_scale`` of each joint's torque
+    limit (UR5 model: 150 N m on the first three joints, 28 N m on the
+    wrist), so a std of ``fraction`` of the limits is ``fraction / torque_scale``
+    in action units: fraction 0.01 is 1.5 N m / 0.28 N m at any torque
+    scale. In cartesian mode an action of 1 is ``max_velocity`` (the limit),
+    so it is ``fraction`` itself. Used to state the supervisor's noise in
+    physical units (:class:`TrajectoryOptimizer` ``init_std``, guided-DDPG's ``trajopt_noise``).
+
+    Args:
+        env: the assembly env (or a wrapper of it).
+        fraction: std as a fraction of the limits, > 0.
+    """
+    fraction = check_positive("fraction", fraction, 0.0)
+    u = env.unwrapped
+    scale = float(getattr(u, "torque_scale", 1.0)) if getattr(u, "action_mode", "torque") == "torque" else 1.0
+    return np.full(int(np.prod(env.action_space.shape)), fraction / scale)
+
+
 def sample_data(
     env: Any,
     controller: Controller,
@@ -169,6 +218,9 @@ class TrajectoryOptimizer:
         env: the env (e.g. ``gddpg.make_env("lego-2x2", horizon=50)``).
         policy: the initial controller; default N(0, init_var I) at every step.
         init_var: variance of the default initial controller (normalized action units^2).
+        init_std: if given, overrides ``init_var``: the default initial
+            controller's std as a fraction of the actuator limits (see
+            :func:`action_std`; 0.01 = 1.5 N m on the UR5's big joints at any ``torque_scale``).
         n_samples: rollouts per iteration (N), >= 2.
         cost_model: expands the cost around samples (default :class:`~gddpg.gps.cost.AssemblyCost`).
         trust_region: the adaptive epsilon (default :class:`~gddpg.gps.lqr.TrustRegion`).
@@ -185,6 +237,7 @@ class TrajectoryOptimizer:
     env: Any
     policy: LinearGaussianPolicy | None = None
     init_var: float = 1e-4
+    init_std: float | None = None
     n_samples: int = 5
     cost_model: AssemblyCost = field(default_factory=AssemblyCost)
     trust_region: TrustRegion = field(default_factory=TrustRegion)
@@ -206,7 +259,8 @@ class TrajectoryOptimizer:
         if self.policy is None:
             self.env.reset(seed=self.seed)
             dX = np.asarray(self.state_fn(self.env)).size
-            self.policy = LinearGaussianPolicy.constant(self.T, dX, self.dU, self.init_var)
+            var = self.init_var if self.init_std is None else action_std(self.env, self.init_std) ** 2
+            self.policy = LinearGaussianPolicy.constant(self.T, dX, self.dU, var)
         if self.use_prior and self.prior is None:
             self.prior = DynamicsPrior()
         self._prev: tuple[LinearGaussianPolicy, LinearGaussianDynamics, QuadraticCost] | None = None
