@@ -21,13 +21,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-DEFAULT_OFFSETS_MM = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
-DEFAULT_CLEARANCES = (1e-4, 1e-5, 1e-6, 0.0)  # the training clearance first: the sweep reads on its own
-DEFAULT_SHAPES = ("lego-4x2", "lego-4x2-incomplete", "lego-cylinder")
+DEFAULT_OFFSETS_MM = tuple(0.5 * i for i in range(11))  # 0 to 5 mm in 0.5 mm steps
+DEFAULT_CLEARANCES = (1e-4, 1e-5, 5e-6, 1e-6, 0.0)  # the training clearance first: the sweep reads on its own
+DEFAULT_SHAPES = ("lego-4x2", "lego-4x2-incomplete", "lego-cylinder", "ujoint")
 # study -> section heading, in the order the table lists them (the paper's order)
 STUDIES = {
     "reference": "Reference: the training condition",
     "offset": "Unknown hole offset (radius of the disc the true hole moves in)",
+    "grid": "Unknown hole offset (radius of the disc the true hole moves in) x clearance",
     "shape": "Shapes of brick and hole (Fig. 9)",
     "clearance": "Clearance",
 }
@@ -46,37 +47,48 @@ class AdaptRow:
     mean_depth_mm: float | None
     mean_return: float
     final_infos: list[dict] = field(default_factory=list, repr=False)  # each episode's last info (e.g. its ``hole_offset``)
+    mean_time_to_seat_s: float | None = None  # over the episodes that seated
+    median_peak_force: float | None = None  # median of the episodes' peak wrist force, N
 
 
 def _um(clearance: float) -> str:
     return f"{clearance * 1e6:g} µm" if clearance else "0"
 
 
-def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str]) -> list[tuple[str, str, str, dict[str, Any]]]:
-    """(study, condition, task, env options) of every row, each checked by building its env (errors name the option)."""
+def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
+    """The condition's env: the checkpoint's sizes checked, or (a baseline: ``scaling`` None) as it stands."""
     from gddpg.evaluate_cli import checkpoint_env
+    from gddpg.rl.trainer import make_task_env
+
+    return make_task_env(task, options) if scaling is None else checkpoint_env(task, options, scaling)
+
+
+def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str], grid: bool = False) -> list[tuple[str, str, str, dict[str, Any]]]:
+    """(study, condition, task, env options) of every row, each checked by building its env (errors name the option)."""
     from gddpg.tasks import TASKS
 
     task, base = info["task"], dict(info["env_options"])
     if task not in TASKS:
         raise ValueError(f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}")
-    env = checkpoint_env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
+    env = _env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
     ref = f"{task} (training: clearance {_um(env.clearance)}, offset radius {1e3 * env.hole_offset:g} mm)"
     env.close()
     for name, values in (("offsets", offsets_mm), ("clearances", clearances)):
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):  # before the labels format them
             raise ValueError(f"{name} must be numbers; got {list(values)!r}")
-    cases = [("reference", ref, task, base)]
-    cases += [("offset", f"offset radius {float(mm):g} mm", task, {**base, "hole_offset": float(mm) / 1000}) for mm in offsets_mm]
+    offsets = [("offset", f"offset radius {float(mm):g} mm", task, {**base, "hole_offset": float(mm) / 1000}) for mm in offsets_mm]
     for shape in shapes:
         if shape not in TASKS:
             raise ValueError(f"shapes must be gddpg tasks ({', '.join(TASKS)}); got {shape!r}")
-        cases.append(("shape", shape, shape, base))
-    cases += [("clearance", f"clearance {_um(c)}", task, {**base, "clearance": c}) for c in clearances]
-    option = {"offset": "offsets", "shape": "shapes", "clearance": "clearances", "reference": "checkpoint"}
-    for study, condition, t, opts in cases:
+    shaped = [("shape", shape, shape, base) for shape in shapes]
+    clears = [("clearance", f"clearance {_um(c)}", task, {**base, "clearance": c}) for c in clearances]
+    # every offset at every clearance: the figure's lines
+    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, {**base, "hole_offset": float(mm) / 1000, "clearance": c}) for c in clearances for mm in offsets_mm]
+    cases = [("reference", ref, task, base), *(pairs if grid else offsets), *shaped, *([] if grid else clears)]
+    option = {"offset": "offsets", "grid": "offsets/clearances", "shape": "shapes", "clearance": "clearances", "reference": "checkpoint"}
+    for study, condition, t, opts in [*offsets, *clears, *cases]:  # each offset and clearance alone first: the error names which
         try:
-            checkpoint_env(t, opts, scaling).close()
+            _env(t, opts, scaling).close()
         except (ValueError, TypeError) as e:  # the env's own message, prefixed by the option it came from
             raise ValueError(f"{option[study]}: {condition}: {e}") from e
     return cases
@@ -90,6 +102,9 @@ def adaptability_table(
     clearances: Sequence[float] = DEFAULT_CLEARANCES,
     shapes: Sequence[str] = DEFAULT_SHAPES,
     progress: bool = False,
+    grid: bool = False,
+    task: str = "lego-2x2",
+    env_options: dict[str, Any] | None = None,
 ) -> list[AdaptRow]:
     """Evaluate a checkpoint's deterministic policy under the training condition and each adaptability condition.
 
@@ -97,36 +112,47 @@ def adaptability_table(
     episode runs, so a bad value fails at once with ValueError naming it.
 
     Args:
-        checkpoint: a checkpoint file, a run directory, or what :func:`gddpg.rl.trainer.load_agent` returned.
+        checkpoint: a checkpoint file, a run directory, what :func:`gddpg.rl.trainer.load_agent`
+            returned, or the name of a baseline controller (:data:`gddpg.evaluate_cli.BASELINES`,
+            e.g. ``"spiral"``), which then runs on ``task`` with ``env_options``.
         episodes: episodes per condition, >= 1 (the same reset seeds for every condition).
         seed: seed of the episodes' resets (as ``gddpg evaluate --seed``).
         offsets_mm: radii of the unknown hole offset, mm, each in [0, the hole's half-width].
         clearances: clearances, m, each in the env's range [0, 2e-3].
         shapes: other tasks (``gddpg.tasks.TASKS``) with the checkpoint's observation/action sizes.
         progress: show a tqdm bar over the conditions.
+        grid: every offset at every clearance (study "grid") in place of the
+            offsets at the training clearance and the clearances at its offset.
+        task, env_options: the training condition of a baseline controller
+            (ignored for a checkpoint, whose own task and options are used).
 
     Returns:
-        one :class:`AdaptRow` per condition: the reference, then the offsets,
-        the shapes and the clearances, each in the order given.
+        one :class:`AdaptRow` per condition: the reference, then the offsets
+        (or the grid), the shapes and the clearances, each in the order given.
     """
     from tqdm.auto import tqdm
 
-    from gddpg.evaluate_cli import check_episodes, checkpoint_env, evaluate_checkpoint
+    from gddpg.evaluate_cli import BASELINES, check_episodes, evaluate_baseline, evaluate_checkpoint
     from gddpg.rl.trainer import load_agent
 
     check_episodes(episodes)
-    agent, scaling, info = checkpoint if isinstance(checkpoint, tuple) else load_agent(checkpoint)
+    baseline = checkpoint if isinstance(checkpoint, str) and checkpoint in BASELINES else None
+    if baseline:
+        agent, scaling, info = None, None, {"task": task, "env_options": dict(env_options or {})}
+    else:
+        agent, scaling, info = checkpoint if isinstance(checkpoint, tuple) else load_agent(checkpoint)
     rows = []
-    for study, condition, task, opts in tqdm(_cases(info, scaling, offsets_mm, clearances, shapes), desc="adapt", unit="case", disable=not progress):
-        env = checkpoint_env(task, opts, scaling)
-        r = evaluate_checkpoint(agent, scaling, env, episodes, seed)
+    for study, condition, t, opts in tqdm(_cases(info, scaling, offsets_mm, clearances, shapes, grid), desc="adapt", unit="case", disable=not progress):
+        env = _env(t, opts, scaling)
+        r = evaluate_baseline(baseline, env, episodes, seed) if baseline else evaluate_checkpoint(agent, scaling, env, episodes, seed)
         env.close()
-        rows.append(AdaptRow(study, condition, task, opts, episodes, r.success_rate, r.mean_depth_mm, r.mean_return, r.final_infos))
+        rows.append(AdaptRow(study, condition, t, opts, episodes, r.success_rate, r.mean_depth_mm, r.mean_return, r.final_infos, r.mean_time_to_seat_s, r.median_peak_force))
     return rows
 
 
 def format_markdown(rows: Sequence[AdaptRow], title: str | None = None) -> str:
-    """The rows as Markdown: a section per study (in the rows' order), columns condition / success rate / mean depth mm / episodes.
+    """The rows as Markdown: a section per study (in the rows' order), columns condition / success rate /
+    mean time to seat s / median peak force N / mean depth mm / episodes ("n/a" where not reported).
 
     Args:
         rows: from :func:`adaptability_table`.
@@ -137,11 +163,40 @@ def format_markdown(rows: Sequence[AdaptRow], title: str | None = None) -> str:
     for r in rows:
         if r.study != study:
             study = r.study
-            lines += ([""] if lines and lines[-1] else []) + [f"## {STUDIES[study]}", "", "| condition | success rate | mean depth mm | episodes |", "|---|---|---|---|"]
-        rate = "n/a" if r.success_rate is None else f"{r.success_rate:.3f}"
-        depth = "n/a" if r.mean_depth_mm is None else f"{r.mean_depth_mm:.3f}"
-        lines.append(f"| {r.condition} | {rate} | {depth} | {r.episodes} |")
+            lines += ([""] if lines and lines[-1] else []) + [
+                f"## {STUDIES[study]}",
+                "",
+                "| condition | success rate | mean time to seat s | median peak force N | mean depth mm | episodes |",
+                "|---|---|---|---|---|---|",
+            ]
+
+        def fmt(v: float | None, spec: str) -> str:
+            return "n/a" if v is None else format(v, spec)
+
+        lines.append(f"| {r.condition} | {fmt(r.success_rate, '.3f')} | {fmt(r.mean_time_to_seat_s, '.2f')} | {fmt(r.median_peak_force, '.1f')} | {fmt(r.mean_depth_mm, '.3f')} | {r.episodes} |")
     return "\n".join(lines) + "\n"
+
+
+def plot_grid(rows: Sequence[AdaptRow], title: str | None = None, ax=None):
+    """Success rate against the offset radius, one line per clearance, from the rows of study "grid"; returns the axes."""
+    import matplotlib.pyplot as plt
+
+    grid = [r for r in rows if r.study == "grid"]
+    if not grid:
+        raise ValueError("plot_grid needs the rows of study 'grid' (adaptability_table(..., grid=True))")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4))
+    for c in dict.fromkeys(r.env_options["clearance"] for r in grid):
+        line = [r for r in grid if r.env_options["clearance"] == c]
+        ax.plot([1e3 * r.env_options["hole_offset"] for r in line], [r.success_rate for r in line], marker="o", label=f"clearance {_um(c)}")
+    ax.set_xlabel("offset radius of the unknown hole, mm")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
 
 
 def _floats(option: str):
@@ -157,35 +212,59 @@ def _floats(option: str):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task)")
+    parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task); or 'spiral', the spiral-search baseline (on --task with --env)")
     parser.add_argument("--episodes", type=int, default=20, help="episodes per condition (default 20)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
     parser.add_argument(
-        "--offsets", type=_floats("--offsets"), default=list(DEFAULT_OFFSETS_MM), help="hole offset radii in mm, comma-separated, each in [0, the hole's half-width] (default 0,1,2,3,4,5; '' for none)"
+        "--offsets",
+        type=_floats("--offsets"),
+        default=list(DEFAULT_OFFSETS_MM),
+        help="hole offset radii in mm, comma-separated, each in [0, the hole's half-width] (default 0 to 5 in 0.5 steps; '' for none)",
     )
     parser.add_argument(
-        "--clearances", type=_floats("--clearances"), default=list(DEFAULT_CLEARANCES), help="clearances in m, comma-separated, each in [0, 0.002] (default 1e-4,1e-5,1e-6,0; '' for none)"
+        "--clearances", type=_floats("--clearances"), default=list(DEFAULT_CLEARANCES), help="clearances in m, comma-separated, each in [0, 0.002] (default 1e-4,1e-5,5e-6,1e-6,0; '' for none)"
     )
+    parser.add_argument("--no-grid", action="store_true", help="offsets at the training clearance and clearances at its offset, not every pair")
+    parser.add_argument("--task", default="lego-2x2", help="the baseline's task (default lego-2x2; a checkpoint uses its own)")
+    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="the baseline's env option, repeatable (a checkpoint uses its own)")
     parser.add_argument(
         "--shapes", type=lambda s: [v.strip() for v in s.split(",") if v.strip()], default=list(DEFAULT_SHAPES), help=f"other tasks, comma-separated (default {','.join(DEFAULT_SHAPES)}; '' for none)"
     )
-    parser.add_argument("--out", type=Path, default=None, help="also write the Markdown table to this file")
+    parser.add_argument("--out", type=Path, default=None, help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
+    from gddpg.evaluate_cli import BASELINES
     from gddpg.rl.trainer import load_agent
+    from gddpg.train_cli import parse_env_options
 
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
     if args.episodes < 1:  # before loading the checkpoint: fail fast
         raise ValueError(f"--episodes must be an integer >= 1; got {args.episodes}")
-    loaded = load_agent(args.checkpoint)
-    rows = adaptability_table(loaded, args.episodes, args.seed, args.offsets, args.clearances, args.shapes, progress=not args.no_progress)
-    info = loaded[2]
-    text = format_markdown(rows, f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} ({args.checkpoint})")
+    grid = not args.no_grid
+    if str(args.checkpoint) in BASELINES:
+        options = parse_env_options(args.env)
+        rows = adaptability_table(str(args.checkpoint), args.episodes, args.seed, args.offsets, args.clearances, args.shapes, not args.no_progress, grid, args.task, options)
+        setting = ", ".join(f"{k}={v}" for k, v in sorted(options.items())) or "default options"
+        title = f"Adaptability of the {args.checkpoint} baseline on {args.task} ({setting})"
+    else:
+        loaded = load_agent(args.checkpoint)
+        rows = adaptability_table(loaded, args.episodes, args.seed, args.offsets, args.clearances, args.shapes, progress=not args.no_progress, grid=grid)
+        info = loaded[2]
+        title = f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} ({args.checkpoint})"
+    text = format_markdown(rows, title)
     print(text, end="")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text, encoding="utf-8")
         print(f"wrote {args.out}")
+        if grid and args.offsets and args.clearances:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            ax = plot_grid(rows, title)
+            figure = args.out.with_suffix(".png")
+            ax.figure.savefig(figure, dpi=120, bbox_inches="tight")
+            print(f"wrote {figure}")
     return 0

@@ -17,16 +17,31 @@ import argparse
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+BASELINES = ("spiral",)  # controllers that `evaluate` and `adapt` run in place of a checkpoint
+
 
 @dataclass
 class Evaluation:
-    """What ``gddpg evaluate`` reports for one env: mean return, success rate, mean final depth."""
+    """What ``gddpg evaluate`` reports for one env: mean return, success rate, mean final depth, time to seat, peak force."""
 
     episodes: int
     mean_return: float
     success_rate: float | None  # None when the env does not report success
     mean_depth_mm: float | None  # None when the env does not report insertion_depth
     final_infos: list[dict] = field(default_factory=list, repr=False)  # each episode's last info
+    mean_time_to_seat_s: float | None = None  # over the episodes that seated (None: none did, or not reported)
+    median_peak_force: float | None = None  # median over episodes of each one's peak wrist force, N
+
+
+def summarize(episodes: int, mean_return: float, success: float | None, finals: list[dict]) -> Evaluation:
+    """An :class:`Evaluation` from the episodes' last infos (the assembly env's episode statistics where present)."""
+    first = finals[0] if finals else {}
+    depth = 1e3 * sum(f["insertion_depth"] for f in finals) / len(finals) if "insertion_depth" in first else None
+    seated = [f["time_to_seat"] for f in finals if f.get("time_to_seat") is not None]
+    force = float(np.median([f["peak_force"] for f in finals])) if "peak_force" in first else None
+    return Evaluation(episodes, mean_return, success, depth, finals, float(np.mean(seated)) if seated else None, force)
 
 
 def check_episodes(episodes: Any) -> int:
@@ -68,12 +83,39 @@ def evaluate_checkpoint(agent: Any, scaling: Any, env: Any, episodes: int, seed:
 
     finals: list[dict] = []
     mean_return, success = evaluate_policy(agent, env, scaling, check_episodes(episodes), seed, final_infos=finals)
-    depth = 1e3 * sum(f["insertion_depth"] for f in finals) / len(finals) if finals and "insertion_depth" in finals[0] else None
-    return Evaluation(episodes, mean_return, success, depth, finals)
+    return summarize(episodes, mean_return, success, finals)
+
+
+def make_baseline(name: str, env: Any) -> Any:
+    """The controller ``name`` (one of :data:`BASELINES`) for ``env``: a callable obs -> action with ``reset()``."""
+    if name == "spiral":
+        from gddpg.spiral import SpiralSearch
+
+        return SpiralSearch(env.unwrapped)
+    raise ValueError(f"baseline must be one of {', '.join(BASELINES)}; got {name!r}")
+
+
+def evaluate_baseline(name: str, env: Any, episodes: int, seed: int) -> Evaluation:
+    """Like :func:`evaluate_checkpoint` for a baseline controller: the same episode seeds, reset with every episode."""
+    from gddpg.rl.trainer import episode_seed
+
+    policy = make_baseline(name, env)
+    returns, finals = [], []
+    for i in range(check_episodes(episodes)):
+        obs, info = env.reset(seed=episode_seed(seed, 1, i))
+        policy.reset()
+        ret, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(obs))
+            ret, done = ret + float(r), term or trunc
+        returns.append(ret)
+        finals.append(info)
+    success = float(np.mean([bool(f["success"]) for f in finals])) if "success" in finals[0] else None
+    return summarize(episodes, float(np.mean(returns)), success, finals)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt")
+    parser.add_argument("checkpoint", help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)")
     parser.add_argument("--task", default=None, help="task name or Gymnasium id (default: the checkpoint's)")
     parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
@@ -88,16 +130,28 @@ def run(args: argparse.Namespace) -> int:
 
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
     check_episodes(args.episodes)
-    agent, scaling, info = load_agent(args.checkpoint)
-    task = args.task or info["task"]
-    options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
-    options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
-    env = checkpoint_env(task, options, scaling)
-    result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
-    print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
+    if str(args.checkpoint) in BASELINES:
+        from gddpg.rl.trainer import make_task_env
+
+        task, options = args.task or "lego-2x2", parse_env_options(args.env)
+        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
+        env = make_task_env(task, options)
+        result = evaluate_baseline(str(args.checkpoint), env, args.episodes, args.seed)
+        print(f"{args.checkpoint} baseline on {task}, {args.episodes} episodes")
+    else:
+        agent, scaling, info = load_agent(args.checkpoint)
+        task = args.task or info["task"]
+        options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
+        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
+        env = checkpoint_env(task, options, scaling)
+        result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
+        print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
     print(f"env options {', '.join(f'{k}={v}' for k, v in sorted(options.items())) or '(defaults)'}")
     print(f"mean_return {result.mean_return:.6g}")
     print(f"success_rate {'n/a' if result.success_rate is None else f'{result.success_rate:.3f}'}")
     if result.mean_depth_mm is not None:
         print(f"mean_insertion_depth_mm {result.mean_depth_mm:.3f}")
+    if result.median_peak_force is not None:
+        print(f"mean_time_to_seat_s {'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}")
+        print(f"median_peak_force_n {result.median_peak_force:.1f}")
     return 0

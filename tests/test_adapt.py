@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gddpg.adapt import AdaptRow, adaptability_table, format_markdown
+from gddpg.adapt import AdaptRow, adaptability_table, format_markdown, plot_grid
 from gddpg.cli import main
 from gddpg.rl import TrainConfig
 from gddpg.rl.trainer import load_agent, make_trainer
@@ -82,16 +82,41 @@ def test_needs_an_assembly_checkpoint(checkpoint):
 
 
 def test_format_markdown_known_answer():
-    rows = [AdaptRow("reference", "ref", "lego-2x2", {}, 2, 0.5, 5.9876, -1.0), AdaptRow("offset", "offset radius 1 mm", "lego-2x2", {}, 2, 1.0, 6.0, -1.0)]
+    rows = [
+        AdaptRow("reference", "ref", "lego-2x2", {}, 2, 0.5, 5.9876, -1.0, mean_time_to_seat_s=1.234, median_peak_force=20.06),
+        AdaptRow("offset", "offset radius 1 mm", "lego-2x2", {}, 2, 1.0, 6.0, -1.0),
+    ]
+    head = "| condition | success rate | mean time to seat s | median peak force N | mean depth mm | episodes |\n|---|---|---|---|---|---|\n"
     assert format_markdown(rows, "T") == (
-        "# T\n\n## Reference: the training condition\n\n| condition | success rate | mean depth mm | episodes |\n|---|---|---|---|\n| ref | 0.500 | 5.988 | 2 |\n\n"
-        "## Unknown hole offset (radius of the disc the true hole moves in)\n\n| condition | success rate | mean depth mm | episodes |\n|---|---|---|---|\n| offset radius 1 mm | 1.000 | 6.000 | 2 |\n"
+        f"# T\n\n## Reference: the training condition\n\n{head}| ref | 0.500 | 1.23 | 20.1 | 5.988 | 2 |\n\n"
+        f"## Unknown hole offset (radius of the disc the true hole moves in)\n\n{head}| offset radius 1 mm | 1.000 | n/a | n/a | 6.000 | 2 |\n"
     )
+
+
+def test_the_grid_runs_every_offset_at_every_clearance_and_draws_a_line_per_clearance(checkpoint):
+    rows = adaptability_table(checkpoint, episodes=1, offsets_mm=[0, 2], clearances=[1e-4, 0.0], shapes=[], grid=True)
+    assert [(r.study, r.env_options.get("hole_offset"), r.env_options.get("clearance")) for r in rows[1:]] == [
+        ("grid", 0.0, 1e-4),
+        ("grid", 0.002, 1e-4),
+        ("grid", 0.0, 0.0),
+        ("grid", 0.002, 0.0),
+    ]
+    assert all(r.median_peak_force is not None for r in rows)
+    ax = plot_grid(rows)
+    assert [line.get_label() for line in ax.get_lines()] == ["clearance 100 µm", "clearance 0"]
+    np.testing.assert_allclose(ax.get_lines()[0].get_xdata(), [0.0, 2.0])
+
+
+def test_the_spiral_baseline_runs_through_the_same_table():
+    rows = adaptability_table("spiral", episodes=2, offsets_mm=[0], clearances=[1e-4], shapes=[], grid=True, env_options={"action_mode": "cartesian", "horizon": 100})
+    assert [r.study for r in rows] == ["reference", "grid"]
+    assert rows[0].success_rate == 1.0 and 1.0 < rows[0].mean_time_to_seat_s < 4.0  # it seats the brick from the nominal hole
+    assert rows[0].mean_return == rows[1].mean_return  # the same condition, the same seeded episodes
 
 
 def test_cli_writes_markdown(checkpoint, tmp_path, capsys):
     md = tmp_path / "out" / "adapt.md"
-    argv = ["adapt", checkpoint, "--episodes", "1", "--offsets", "0,2", "--clearances", "1e-6", "--shapes", "lego-4x2-incomplete", "--out", str(md), "--no-progress"]
+    argv = ["adapt", checkpoint, "--episodes", "1", "--offsets", "0,2", "--clearances", "1e-6", "--shapes", "lego-4x2-incomplete", "--out", str(md), "--no-progress", "--no-grid"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     text = md.read_text(encoding="utf-8")
@@ -118,3 +143,11 @@ def test_cli_rejects_non_numbers(checkpoint, capsys):
     with pytest.raises(SystemExit) as e:  # argparse's own error, exit status 2
         main(["adapt", checkpoint, "--offsets", "1,a"])
     assert e.value.code == 2 and "--offsets must be comma-separated numbers" in capsys.readouterr().err
+
+
+def test_cli_grid_writes_the_figure_next_to_the_table(checkpoint, tmp_path, capsys):
+    md = tmp_path / "adapt.md"
+    assert main(["adapt", checkpoint, "--episodes", "1", "--offsets", "0,1", "--clearances", "1e-4,0", "--shapes", "", "--out", str(md), "--no-progress"]) == 0
+    assert md.with_suffix(".png").stat().st_size > 0
+    rows = [line.split(" | ")[0] for line in md.read_text(encoding="utf-8").splitlines() if line.startswith("| offset")]
+    assert rows == ["| offset radius 0 mm, clearance 100 µm", "| offset radius 1 mm, clearance 100 µm", "| offset radius 0 mm, clearance 0", "| offset radius 1 mm, clearance 0"]

@@ -61,3 +61,13 @@ def test_info_reports_the_time_of_first_seating():
         if info["success"] and first is None:
             first = (t + 1) * env.control_dt
     assert first is not None and info["time_to_seat"] == pytest.approx(first)
+
+
+def test_gddpg_evaluate_runs_the_baseline_by_name(capsys):
+    from gddpg.cli import main
+
+    assert main(["evaluate", "spiral", "--episodes", "2", "--env", "horizon=100"]) == 0
+    out = capsys.readouterr().out
+    assert "spiral baseline on lego-2x2" in out and "success_rate 1.000" in out
+    seat = float(out.split("mean_time_to_seat_s ")[1].split()[0])
+    assert 0.5 < seat < 4.0  # the descent from 4 mm at 5 mm/s, then the force loop
