@@ -31,6 +31,7 @@ over the three cost points; reward = -l.
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
@@ -404,8 +405,15 @@ def _disc(rng: np.random.Generator, radius: float) -> np.ndarray:
 
 
 def make_env(task: str = "lego-2x2", **options) -> gym.Env:
-    """An assembly env by task name (:data:`TASKS`), or any registered Gymnasium id."""
+    """An assembly env by task name (:data:`TASKS`), or any registered Gymnasium id.
+
+    An option the assembly env does not have is a ValueError naming it and the options it has.
+    """
     if task in TASKS:
+        names = [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p not in ("self", "task")]
+        unknown = sorted(set(options) - set(names))
+        if unknown:
+            raise ValueError(f"env option {', '.join(unknown)} is not an option of task {task!r}; its options are {', '.join(names)}")
         return AssemblyEnv(task, **options)
     if task in gym.registry:
         return gym.make(task, **options)

@@ -190,3 +190,8 @@ def test_torque_scale_scales_the_motor_torque():
     torque = {id(env): env.data.actuator_force * env.model.actuator_gear[:, 0] for env in (full, scaled)}
     np.testing.assert_allclose(torque[id(full)], 0.5 * np.array([150, 150, 150, 28, 28, 28]), rtol=1e-12)
     np.testing.assert_allclose(torque[id(scaled)], 0.1 * torque[id(full)], rtol=1e-12)
+
+
+def test_an_unknown_option_is_named_by_make_env_itself():
+    with pytest.raises(ValueError, match="env option foo is not an option of task 'lego-2x2'; its options are clearance, "):
+        make_env("lego-2x2", foo=1)
