@@ -222,6 +222,10 @@ class TrajectoryOptimizer:
             controller's std as a fraction of the actuator limits (see
             :func:`action_std`; 0.01 = 1.5 N m on the UR5's big joints at any ``torque_scale``).
         n_samples: rollouts per iteration (N), >= 2.
+        reject_factor: when the samples of an update's controller cost more
+            than this many times the samples it was computed from, the update
+            is rejected and redone with a tenth of the trust region (see
+            :meth:`_reject`); None never rejects (GPS's behaviour).
         cost_model: expands the cost around samples (default :class:`~gddpg.gps.cost.AssemblyCost`).
         trust_region: the adaptive epsilon (default :class:`~gddpg.gps.lqr.TrustRegion`).
         use_prior: fit the dynamics with the GMM prior (:class:`~gddpg.gps.dynamics.DynamicsPrior`).
@@ -239,6 +243,7 @@ class TrajectoryOptimizer:
     init_var: float = 1e-4
     init_std: float | None = None
     n_samples: int = 5
+    reject_factor: float | None = 2.0
     cost_model: AssemblyCost = field(default_factory=AssemblyCost)
     trust_region: TrustRegion = field(default_factory=TrustRegion)
     use_prior: bool = True
@@ -264,6 +269,9 @@ class TrajectoryOptimizer:
         if self.use_prior and self.prior is None:
             self.prior = DynamicsPrior()
         self._prev: tuple[LinearGaussianPolicy, LinearGaussianDynamics, QuadraticCost] | None = None
+        self._prev_sample_cost = float("inf")  # mean cost of the samples _prev was fitted to
+        if self.reject_factor is not None:
+            check_positive("reject_factor", self.reject_factor, 1.0)
         self.dynamics: LinearGaussianDynamics | None = None  # fitted to the last samples
         self.cost: QuadraticCost | None = None  # expanded at the last samples
         self.sampled_policy: LinearGaussianPolicy | None = None  # the controller that produced the last samples
@@ -284,6 +292,9 @@ class TrajectoryOptimizer:
                 guided-DDPG epoch, whose samples come from the actor).
         """
         sampled = self.policy if reference is None else reference
+        sample_cost = float(-samples.returns.mean())
+        if self.reject_factor is not None and reference is None and adapt and self._prev is not None and sample_cost > self.reject_factor * self._prev_sample_cost:
+            return self._reject(samples, sample_cost)
         if self.prior is not None:
             self.prior.update(samples.X, samples.U)
         dyn = fit_dynamics(samples.X, samples.U, self.prior)
@@ -318,10 +329,41 @@ class TrajectoryOptimizer:
             error=error,
         )
         self._prev = (sampled, dyn, cost)
+        self._prev_sample_cost = sample_cost
         self.dynamics, self.cost, self.samples, self.sampled_policy = dyn, cost, samples, sampled
         self.policy, self.eta = res.policy, res.eta
         self.history.append(entry)
         log.info("%s", entry)
+        return entry
+
+    def _reject(self, samples: Samples, sample_cost: float) -> IterationLog:
+        """The last update made the real system much worse: shrink the trust region tenfold and redo the update from the previous samples.
+
+        A backtracking step on epsilon. GPS itself has none: its trust region
+        only shrinks at the next adaptation, from a model refitted to the bad
+        samples. Measured at full torque (lego-2x2, seed 4, ``bench
+        supervisor`` with l2 = 1000): one update took the mean cost from 1.47
+        to 193 (the arm left by about 1.2 m) and the optimizer never came back
+        in 25 more iterations: the cost expansion 1 m from the hole, where the
+        l2 term pushes in proportion to the distance, and a prior filled with
+        those samples. The rejected samples go neither into the prior nor
+        into the fit.
+        """
+        prev_policy, prev_dyn, prev_cost = self._prev
+        tr = self.trust_region
+        tr.step_mult = max(tr.min_mult, 0.1 * tr.step_mult)
+        kl_target = tr.kl_target(self.T)
+        error = f"step rejected: sample cost {sample_cost:.3g} > {self.reject_factor:g} x the previous {self._prev_sample_cost:.3g}; update redone with step_mult {tr.step_mult:.3g}"
+        try:
+            res = constrained_update(prev_dyn, prev_cost, prev_policy, kl_target, eta=self.eta)
+            self.policy, self.eta = res.policy, res.eta
+            kl, converged = res.kl, res.converged
+        except QuuNotPositiveDefinite as e:
+            self.policy, kl, converged = prev_policy, 0.0, False
+            error += f"; that update failed too, previous controller restored: {e}"
+        log.warning("trajectory optimizer: %s", error)
+        entry = IterationLog(len(self.history), sample_cost, float(samples.success.mean()), float("nan"), None, None, tr.step_mult, kl_target, kl, self.eta, converged, error)
+        self.history.append(entry)
         return entry
 
     def iterate(self) -> IterationLog:
