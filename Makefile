@@ -30,7 +30,7 @@ format: $(STAMP)
 test: $(STAMP) lint
 	bash tests/ensure_chromium.sh
 	$(PY) -m pytest tests
-	FAST=1 $(PY) -m pytest --nbmake --nbmake-timeout=600 notebooks
+	FAST=1 GDDPG_SOLUTIONS=1 $(PY) -m pytest --nbmake --nbmake-timeout=600 notebooks
 
 bench: $(STAMP)
 	$(PY) -m gddpg bench env

@@ -322,3 +322,41 @@ def test_offset_zero_row_accepts_the_reference_and_stops_at_the_stub(cartesian_a
     assert "mean depth" in checks.check_offset_zero_row(sol.offset_zero_row, *cartesian_agent, 2)
     with pytest.raises(ExerciseNotDone, match="offset_zero_row"):
         checks.check_offset_zero_row(_stub, *cartesian_agent, 2)
+
+
+# ----- the notebooks' exercise cells ------------------------------------------------------
+NOTEBOOKS = __import__("pathlib").Path(__file__).resolve().parents[1] / "notebooks"
+EXERCISES = {"00": 1, "01": 3, "02": 3, "03": 4, "04": 1, "05": 1, "06": 1}
+
+
+def _cells(prefix):
+    import json
+
+    (path,) = NOTEBOOKS.glob(f"{prefix}_*.ipynb")
+    return json.loads(path.read_text())["cells"]
+
+
+@pytest.mark.parametrize(("prefix", "count"), list(EXERCISES.items()))
+def test_notebook_exercises_are_stubs_followed_by_checks(prefix, count):
+    import inspect
+    import re
+
+    cells = _cells(prefix)
+    tags = [c.get("metadata", {}).get("tags", []) for c in cells]
+    stubs = [i for i, t in enumerate(tags) if "exercise" in t]
+    assert len(stubs) == count
+    for i in stubs:
+        source = "".join(cells[i]["source"])
+        namespace = {}
+        exec(source, namespace)  # a stub only defines the function
+        (fn,) = [v for k, v in namespace.items() if callable(v) and not k.startswith("__")]
+        with pytest.raises(NotImplementedError, match="^exercise: "):
+            fn(*[None] * len(inspect.signature(fn).parameters))
+        check = "".join(cells[i + 1]["source"])
+        assert "check" in tags[i + 1] and f"{fn.__name__} = course.attempt({fn.__name__}, " in check and "checks.check_" in check
+    code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
+    assert not re.search(r"\b(agent|trainer|env)\._[a-z]", code), "a notebook uses only public attributes"
+    text = "".join(cells[0]["source"])
+    assert "**What you will learn.**" in text and "**Prerequisites.**" in text and "**Run time**" in text
+    assert "__FAST" not in text and "__FULL" not in text
+    assert "".join(cells[-1]["source"]).startswith("## Summary") and "**Read next:**" in "".join(cells[-1]["source"])
