@@ -360,3 +360,23 @@ def test_notebook_exercises_are_stubs_followed_by_checks(prefix, count):
     assert "**What you will learn.**" in text and "**Prerequisites.**" in text and "**Run time**" in text
     assert "__FAST" not in text and "__FULL" not in text
     assert "".join(cells[-1]["source"]).startswith("## Summary") and "**Read next:**" in "".join(cells[-1]["source"])
+
+
+def test_fast_mode_stamps_every_new_figure(monkeypatch, capsys):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gddpg import course
+
+    monkeypatch.setattr(plt, "figure", plt.figure)  # restored after the test
+    monkeypatch.setitem(course._STAMPING, "on", False)
+    monkeypatch.setenv("FAST", "1")
+    assert course.setup() is True
+    fig, _ = plt.subplots()
+    fig2 = plt.figure()
+    assert [t.get_text() for t in fig.texts] == [course.FAST_STAMP] == [t.get_text() for t in fig2.texts]
+    plt.close("all")
+    monkeypatch.setenv("FAST", "0")
+    assert course.setup() is False and "full mode" in capsys.readouterr().out

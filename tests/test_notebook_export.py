@@ -115,7 +115,6 @@ def test_exported_equations_are_typeset_offline(exported, prefix, tmp_path):
     assert text.mathjax >= min(maths, 1), f"MathJax typeset {text.mathjax} elements for {maths} equations in the markdown"
     raw = RAW_MATH.findall(" ".join(text.parts))
     assert not raw, f"raw LaTeX left in the page: {raw[:5]}"
-    assert "FAST mode" in source or prefix == "00", "the fast-mode figures carry their stamp"
 
 
 @pytest.mark.parametrize("prefix", ["00"])  # 03 and 06 embed the same replay page (one screenshot keeps the test short)
