@@ -29,6 +29,7 @@ format: $(STAMP)
 
 test: $(STAMP) lint
 	bash tests/ensure_chromium.sh
+	bash tests/ensure_mathjax.sh
 	$(PY) -m pytest tests
 	FAST=1 GDDPG_SOLUTIONS=1 $(PY) -m pytest --nbmake --nbmake-timeout=600 notebooks
 

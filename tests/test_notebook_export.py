@@ -86,7 +86,7 @@ def play_once(replay: str) -> str:
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    assert local_mathjax() is not None, "no local MathJax: apt-get install libjs-mathjax (or set GDDPG_MATHJAX)"
+    assert local_mathjax() is not None, "no local MathJax: run `bash tests/ensure_mathjax.sh` (make test does; it needs root and apt-get) or set GDDPG_MATHJAX"
     mp = pytest.MonkeyPatch()
     mp.setenv("FAST", "1")
     mp.setenv("GDDPG_SOLUTIONS", "1")
