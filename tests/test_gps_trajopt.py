@@ -194,7 +194,7 @@ def test_point_velocity_state_matches_finite_differences_of_the_point_errors():
     assert np.abs(x[21:30]).max() > 1e-3
 
 
-def test_an_update_whose_samples_cost_twice_as_much_is_rejected_and_redone_smaller():
+def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_smaller():
     import dataclasses
 
     env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=10)
@@ -202,13 +202,13 @@ def test_an_update_whose_samples_cost_twice_as_much_is_rejected_and_redone_small
     first = opt.iterate()
     good_policy, prior_size, mult = opt.policy, opt.prior.X.shape[0], opt.trust_region.step_mult
     s = opt.evaluate(3)
-    bad = dataclasses.replace(s, R=s.R * (2.5 * first.sample_cost / -s.returns.mean()))  # 2.5 x the previous samples' cost
+    bad = dataclasses.replace(s, R=s.R * (6.0 * first.sample_cost / -s.returns.mean()))  # 6 x the previous samples' cost
     entry = opt.update(bad)
-    assert entry.error is not None and entry.error.startswith("step rejected: sample cost") and entry.sample_cost == pytest.approx(2.5 * first.sample_cost)
+    assert entry.error is not None and entry.error.startswith("step rejected: sample cost") and entry.sample_cost == pytest.approx(6.0 * first.sample_cost)
     assert opt.trust_region.step_mult == pytest.approx(0.1 * mult) and entry.kl_target == pytest.approx(0.2 * 0.1 * mult * 10)
     assert opt.prior.X.shape[0] == prior_size and len(opt.history) == 2  # the rejected samples are logged, not fitted
     assert opt.policy is not good_policy and abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target  # a smaller step from the same samples
-    ok = opt.update(dataclasses.replace(s, R=s.R * (1.5 * first.sample_cost / -s.returns.mean())))  # 1.5 x: accepted
+    ok = opt.update(dataclasses.replace(s, R=s.R * (4.0 * first.sample_cost / -s.returns.mean())))  # 4 x: accepted
     assert ok.error is None and opt.prior.X.shape[0] > prior_size
     with pytest.raises(ValueError, match="reject_factor must be"):
         TrajectoryOptimizer(env, reject_factor=0.5)

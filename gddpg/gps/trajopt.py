@@ -225,7 +225,12 @@ class TrajectoryOptimizer:
         reject_factor: when the samples of an update's controller cost more
             than this many times the samples it was computed from, the update
             is rejected and redone with a tenth of the trust region (see
-            :meth:`_reject`); None never rejects (GPS's behaviour).
+            :meth:`_reject`); None never rejects (GPS's behaviour). Default 5:
+            at full torque on lego-2x2 (``bench supervisor``, 5 seeds x 30
+            iterations) the mean cost of consecutive iterations that did not
+            diverge changed by up to 2.4x (samples seated or on the rim),
+            while a divergence multiplied it by 9 to 130; a factor of 2
+            rejected ordinary noise and pinned the trust region at its floor.
         cost_model: expands the cost around samples (default :class:`~gddpg.gps.cost.AssemblyCost`).
         trust_region: the adaptive epsilon (default :class:`~gddpg.gps.lqr.TrustRegion`).
         use_prior: fit the dynamics with the GMM prior (:class:`~gddpg.gps.dynamics.DynamicsPrior`).
@@ -243,7 +248,7 @@ class TrajectoryOptimizer:
     init_var: float = 1e-4
     init_std: float | None = None
     n_samples: int = 5
-    reject_factor: float | None = 2.0
+    reject_factor: float | None = 5.0
     cost_model: AssemblyCost = field(default_factory=AssemblyCost)
     trust_region: TrustRegion = field(default_factory=TrustRegion)
     use_prior: bool = True
