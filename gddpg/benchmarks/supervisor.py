@@ -9,7 +9,8 @@ N = 5 rollouts per iteration, on lego-2x2 in torque mode at the env's
 default full joint torques (the paper's regime), for ``--seeds`` seeds.
 The supervisor's cost is the paper's plus ``--l2`` times the GPS reference's
 quadratic point term (:class:`gddpg.gps.AssemblyCost`; ``--l2 0`` is the
-paper's cost as printed), its state ``--state`` (default: without the wrench,
+paper's cost as printed), updates that make the samples ``--reject-factor``
+times costlier are redone smaller (0: never, as GPS), its state ``--state`` (default: without the wrench,
 as guided-DDPG's). Per seed it prints each iteration's mean episode cost,
 the fraction of its rollouts seated at the end and the trust region's
 multiplier, then the rollouts until that fraction first reaches
@@ -43,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--l2", type=float, default=None, help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)"
     )
+    parser.add_argument("--reject-factor", type=float, default=5.0, help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: never, GPS's behaviour)")
     parser.add_argument("--state", default="no-wrench", choices=("no-wrench", "point-velocities", "full"), help="the supervisor's state (default no-wrench; full keeps the wrench, as the paper)")
     parser.add_argument("--fixed-start", action="store_true", help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc")
     parser.add_argument("--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)")
@@ -64,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--init-var must be in (0, 10]; got {args.init_var}")
     if args.l2 is not None and not 0.0 <= args.l2 < 1e9:
         raise ValueError(f"--l2 must be in [0, 1e9); got {args.l2}")
+    if args.reject_factor != 0.0 and not 1.0 <= args.reject_factor < 1e9:
+        raise ValueError(f"--reject-factor must be 0 (off) or in [1, 1e9); got {args.reject_factor}")
     if not 0.0 < args.threshold <= 1.0:
         raise ValueError(f"--threshold must be in (0, 1]; got {args.threshold}")
     env_options = parse_env_options(args.env if args.env else list(DEFAULT_ENV))
@@ -72,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples},"
         + (f" init_var {args.init_var:g} (action units)" if args.init_var is not None else f" init_std {args.init_std:g} of the limits")
-        + f", cost l2 {cost_model.l2:g}, state {args.state}{', fixed start' if args.fixed_start else ''}"
+        + f", cost l2 {cost_model.l2:g}, reject_factor {args.reject_factor:g}, state {args.state}{', fixed start' if args.fixed_start else ''}"
     )
     reached: list[int | None] = []
     after: list[float | None] = []
@@ -83,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
             init_std=None if args.init_var is not None else args.init_std,
             init_var=1.0 if args.init_var is None else args.init_var,
             n_samples=args.samples,
+            reject_factor=args.reject_factor or None,
             seed=seed,
             cost_model=cost_model,
             state_fn=STATE_FUNCTIONS[args.state],
