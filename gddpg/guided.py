@@ -41,7 +41,7 @@ from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import check_number
 from gddpg.rl.ddpg import DDPG, DDPGConfig
-from gddpg.rl.trainer import Trainer, episode_seed
+from gddpg.rl.trainer import Trainer, episode_seed, episode_stats
 
 log = logging.getLogger(__name__)
 
@@ -88,12 +88,21 @@ class GuidedDDPGConfig(DDPGConfig):
             printed). It shapes only what the trajectory optimizer minimizes:
             Q^to is computed on the paper's cost, in the critic's reward scale.
         base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
+        noise_sigma: the actor's exploration noise (DDPG's OU σ, normalized action
+            units), 0.01 here, not DDPG's 0.2: at full joint torques 0.2 is a
+            30 N m std that throws the arm (a zero actor with it moved the brick
+            a median 0.96 m; every supervisor epoch after the first then started
+            from a discarded arm, cost 131-140 against 1.5 at the start), and
+            0.01 is the std the supervisor assumes for the actor when it
+            linearizes it (``trajopt_noise`` at ``torque_scale=1``). The gentle
+            regime's shipped runs used 0.2 (``--noise-sigma 0.2``).
         wrench_in_state: keep the wrist wrench in the supervisor's state (the
             paper does; measured here, linear models of contact forces blow up
             over the horizon, see :func:`gddpg.gps.trajopt.state_without_wrench`).
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
+    noise_sigma: float = 0.01
     epochs: int = 100
     n_ddpg: int = 21
     n_inc: int = 15
@@ -431,6 +440,7 @@ class GuidedTrainer(Trainer):
         self.supervisor_steps += T
         self.pending.append(S)
         row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
+        row.update(episode_stats(S.finals[0]))  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
         if len(self.pending) == c.trajopt_samples:
             row.update(self._finish_stage())
         return row
@@ -528,7 +538,7 @@ def _full_state(env: Any) -> np.ndarray:
 
 
 def _concat(samples: list[Samples]) -> Samples:
-    return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")))
+    return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")), [f for s in samples for f in s.finals])
 
 
 __all__ = [

@@ -214,3 +214,11 @@ def test_trajopt_noise_is_a_fraction_of_the_limits():
     full = make_trainer("guided-ddpg", "lego-2x2", GuidedDDPGConfig(**TINY), TrainConfig(rollouts=1, eval_every=0, progress=False), {"horizon": 8}, None)
     np.testing.assert_allclose(full.noise_cov, np.eye(6) * 1e-4)
     assert full.gps.cost_model.l2 == GuidedDDPGConfig().trajopt_l2 == 1000.0
+
+
+def test_every_rollout_logs_its_peak_force_and_speed_supervisor_and_actor_alike():
+    rows = tiny_trainer(rollouts=8).train()
+    assert {r["phase"] for r in rows} == {"trajopt0", "trajopt1", "final", "ddpg"}
+    for r in rows:
+        assert r["peak_force"] > 0.0 and r["peak_speed"] > 0.0  # the tool's weight and the arm's motion at least
+        assert r["protective_stop"] in (None, "force_limit", "speed_limit")

@@ -44,6 +44,8 @@ class Samples:
         obs: (N, T+1, dO) observations (what an actor sees at each x_t).
         R: (N, T) rewards (r_t = -cost of (u_t, x_{t+1})).
         success: (N,) the env's ``info["success"]`` at the last step.
+        finals: each rollout's last ``info`` (its episode statistics, e.g. the
+            peak force), or empty where samples were built by hand.
     """
 
     X: np.ndarray
@@ -51,6 +53,7 @@ class Samples:
     obs: np.ndarray
     R: np.ndarray
     success: np.ndarray
+    finals: list[dict] = field(default_factory=list)
 
     @property
     def returns(self) -> np.ndarray:
@@ -148,7 +151,7 @@ def sample_data(
         state_fn: reads the Markov state from the env (default ``env.unwrapped.get_state()``).
     """
     n = check_int("n", n, 1)
-    X, U, OBS, R, S = [], [], [], [], []
+    X, U, OBS, R, S, finals = [], [], [], [], [], []
     low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
     for _ in range(n):
         seed = int(rng.integers(2**31 - 1)) if reset_seed is None else int(reset_seed)
@@ -166,11 +169,11 @@ def sample_data(
             t += 1
         if terminated:
             raise ValueError("the env terminated before its horizon: trajectory optimization needs fixed-length episodes (make the env with terminate_on_success=False)")
-        X.append(xs), U.append(us), OBS.append(os_), R.append(rs), S.append(bool(info.get("success", False)))
+        X.append(xs), U.append(us), OBS.append(os_), R.append(rs), S.append(bool(info.get("success", False))), finals.append(info)
     lengths = {len(u) for u in U}
     if len(lengths) != 1:
         raise ValueError(f"rollouts have different lengths {sorted(lengths)}: trajectory optimization needs fixed-length episodes")
-    return Samples(np.array(X), np.array(U), np.array(OBS), np.array(R, dtype=float), np.array(S))
+    return Samples(np.array(X), np.array(U), np.array(OBS), np.array(R, dtype=float), np.array(S), finals)
 
 
 @dataclass
