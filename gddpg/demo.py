@@ -27,6 +27,10 @@ from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
 DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
 DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; README "Guided-DDPG, measured" compares the variants
+# The cartesian-mode noise the demo's README figures were measured with. gddpg's guided-DDPG defaults are
+# set for full joint torques (1 % of the limits); in cartesian mode 1 % of max_velocity is 0.2 mm/s, with
+# which trajectory optimization alone seated nothing (3 seeds x 150 rollouts, README "Benchmarks").
+DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -80,7 +84,7 @@ def run_training(args: argparse.Namespace) -> int:
 
         if args.variant not in VARIANTS:
             raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")
-        config = GuidedDDPGConfig().replace(**VARIANTS[args.variant])
+        config = GuidedDDPGConfig(**(DEMO_GUIDED if mode == "cartesian" else {})).replace(**VARIANTS[args.variant])
         print(f"variant {args.variant}: {VARIANTS[args.variant] or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     trainer.train()
