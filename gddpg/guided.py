@@ -36,7 +36,7 @@ from gddpg.gps.cost import SUPERVISOR_L2
 from gddpg.gps.dynamics import LinearGaussianDynamics
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy
 from gddpg.gps.supervision import monte_carlo_q_values
-from gddpg.gps.trajopt import action_std, state_without_wrench
+from gddpg.gps.trajopt import STATE_FUNCTIONS, action_std
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import check_number
@@ -96,9 +96,12 @@ class GuidedDDPGConfig(DDPGConfig):
             0.01 is the std the supervisor assumes for the actor when it
             linearizes it (``trajopt_noise`` at ``torque_scale=1``). The gentle
             regime's shipped runs used 0.2 (``--noise-sigma 0.2``).
-        wrench_in_state: keep the wrist wrench in the supervisor's state (the
-            paper does; measured here, linear models of contact forces blow up
-            over the horizon, see :func:`gddpg.gps.trajopt.state_without_wrench`).
+        supervisor_state: the supervisor's state, a key of
+            :data:`gddpg.gps.trajopt.STATE_FUNCTIONS`: "no-wrench" (default),
+            "point-velocities" (GPS's end-effector point velocities added) or
+            "full" (the wrench kept, as the paper does; measured here, linear
+            models of contact forces blow up over the horizon, see
+            :func:`gddpg.gps.trajopt.state_without_wrench`).
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
@@ -119,7 +122,15 @@ class GuidedDDPGConfig(DDPGConfig):
     trajopt_noise: float = 0.01
     trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
-    wrench_in_state: bool = False
+    supervisor_state: str = "no-wrench"
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
+        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read as that."""
+        d = dict(d)
+        if "wrench_in_state" in d:
+            d["supervisor_state"] = "full" if d.pop("wrench_in_state") else "no-wrench"
+        return super().from_dict(d)
 
     def validate(self) -> None:
         super().validate()
@@ -135,6 +146,8 @@ class GuidedDDPGConfig(DDPGConfig):
         check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
         if self.critic_target not in CRITIC_TARGETS:
             raise ValueError(f"critic_target must be one of {', '.join(CRITIC_TARGETS)}; got {self.critic_target!r}")
+        if self.supervisor_state not in STATE_FUNCTIONS:
+            raise ValueError(f"supervisor_state must be one of {', '.join(STATE_FUNCTIONS)}; got {self.supervisor_state!r}")
         if self.q_method not in ("quadratic", "monte_carlo"):
             raise ValueError(f"q_method must be one of quadratic, monte_carlo; got {self.q_method!r}")
 
@@ -387,7 +400,7 @@ class GuidedTrainer(Trainer):
         self.r1 = SupervisionBuffer(self.scaling.obs_dim, self.scaling.act_dim, c.r1_size)
         self.schedule = Schedule(n_ddpg=c.n_ddpg, stage="trajopt" if c.trajopt and c.epochs > 0 else "ddpg")
         seed = self.train_config.seed
-        self.state_fn = _full_state if c.wrench_in_state else state_without_wrench
+        self.state_fn = STATE_FUNCTIONS[c.supervisor_state]
         self.gps = (
             TrajectoryOptimizer(
                 self.env, n_samples=c.trajopt_samples, cost_model=AssemblyCost(l2=c.trajopt_l2), trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn
@@ -531,10 +544,6 @@ class GuidedTrainer(Trainer):
 
 
 GuidedDDPG.trainer_cls = GuidedTrainer
-
-
-def _full_state(env: Any) -> np.ndarray:
-    return env.unwrapped.get_state()
 
 
 def _concat(samples: list[Samples]) -> Samples:

@@ -222,3 +222,14 @@ def test_every_rollout_logs_its_peak_force_and_speed_supervisor_and_actor_alike(
     for r in rows:
         assert r["peak_force"] > 0.0 and r["peak_speed"] > 0.0  # the tool's weight and the arm's motion at least
         assert r["protective_stop"] in (None, "force_limit", "speed_limit")
+
+
+def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
+    assert GuidedDDPGConfig.from_dict({**GuidedDDPGConfig().to_dict(), "supervisor_state": "point-velocities"}).supervisor_state == "point-velocities"
+    old = {k: v for k, v in GuidedDDPGConfig().to_dict().items() if k != "supervisor_state"}
+    assert GuidedDDPGConfig.from_dict({**old, "wrench_in_state": True}).supervisor_state == "full"
+    assert GuidedDDPGConfig.from_dict({**old, "wrench_in_state": False}).supervisor_state == "no-wrench"
+    with pytest.raises(ValueError, match="supervisor_state must be one of no-wrench, point-velocities, full"):
+        GuidedDDPGConfig(supervisor_state="wrench").validate()
+    trainer = tiny_trainer(rollouts=1, supervisor_state="point-velocities")
+    assert trainer.state_fn(trainer.env).size == 30  # 12 joint + 9 point errors + 9 point velocities
