@@ -97,8 +97,11 @@ class GuidedDDPGConfig(DDPGConfig):
             linearizes it (``trajopt_noise`` at ``torque_scale=1``). The gentle
             regime's shipped runs used 0.2 (``--noise-sigma 0.2``).
         supervisor_state: the supervisor's state, a key of
-            :data:`gddpg.gps.trajopt.STATE_FUNCTIONS`: "no-wrench" (default),
-            "point-velocities" (GPS's end-effector point velocities added) or
+            :data:`gddpg.gps.trajopt.STATE_FUNCTIONS`: "point-velocities"
+            (default: GPS's end-effector point velocities added; trajectory
+            optimization alone then reached 90 % seated in a median 55
+            rollouts over 5 seeds, against 130 without them, README
+            "The supervisor at full joint torques"), "no-wrench", or
             "full" (the wrench kept, as the paper does; measured here, linear
             models of contact forces blow up over the horizon, see
             :func:`gddpg.gps.trajopt.state_without_wrench`).
@@ -122,7 +125,7 @@ class GuidedDDPGConfig(DDPGConfig):
     trajopt_noise: float = 0.01
     trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
-    supervisor_state: str = "no-wrench"
+    supervisor_state: str = "point-velocities"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:

@@ -10,8 +10,8 @@ default full joint torques (the paper's regime), for ``--seeds`` seeds.
 The supervisor's cost is the paper's plus ``--l2`` times the GPS reference's
 quadratic point term (:class:`gddpg.gps.AssemblyCost`; ``--l2 0`` is the
 paper's cost as printed), updates that make the samples ``--reject-factor``
-times costlier are redone smaller (0: never, as GPS), its state ``--state`` (default: without the wrench,
-as guided-DDPG's). Per seed it prints each iteration's mean episode cost,
+times costlier are redone smaller (0: never, as GPS), its state ``--state`` (default: without the wrench and
+with the cost points' velocities, as guided-DDPG's). Per seed it prints each iteration's mean episode cost,
 the fraction of its rollouts seated at the end and the trust region's
 multiplier, then the rollouts until that fraction first reaches
 ``--threshold`` and the mean seated fraction over the iterations after that
@@ -45,7 +45,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--l2", type=float, default=None, help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)"
     )
     parser.add_argument("--reject-factor", type=float, default=5.0, help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: never, GPS's behaviour)")
-    parser.add_argument("--state", default="no-wrench", choices=("no-wrench", "point-velocities", "full"), help="the supervisor's state (default no-wrench; full keeps the wrench, as the paper)")
+    parser.add_argument(
+        "--state",
+        default="point-velocities",
+        choices=("no-wrench", "point-velocities", "full"),
+        help="the supervisor's state (default point-velocities, guided-DDPG's; full keeps the wrench, as the paper)",
+    )
     parser.add_argument("--fixed-start", action="store_true", help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc")
     parser.add_argument("--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)")
 
