@@ -53,8 +53,6 @@ SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside th
 # (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
 FORCE_LIMIT = 150.0  # N
 SPEED_LIMIT = 0.015  # m/s
-# Per-episode statistics in ``info`` (the trainers log them per rollout).
-EPISODE_STATS = ("peak_force", "peak_speed", "protective_stop", "time_to_seat")
 # A pose with the tool pointing down above the nominal hole; IK starts here.
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
 

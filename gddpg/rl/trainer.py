@@ -35,7 +35,7 @@ from gddpg.rl.config import AgentConfig, TrainConfig
 from gddpg.rl.scaling import Scaling
 
 CHECKPOINT_FORMAT = 1
-# the last three: per-rollout safety statistics of envs that report them (gddpg.env.EPISODE_STATS)
+# the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see episode_stats)
 BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success", "wall_time", "eval_return", "eval_success", "peak_force", "peak_speed", "protective_stop")
 
 
