@@ -14,14 +14,14 @@ import sys
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("gddpg.demo", "train guided-DDPG on lego-2x2 for a few minutes: success rate, learning curve, meshcat replay"),
+    "demo": ("gddpg.commands.demo", "train guided-DDPG on lego-2x2 for a few minutes: success rate, learning curve, meshcat replay"),
     "bench": ("gddpg.benchmarks", "benchmarks that print figures (gddpg bench --help lists them)"),
-    "train": ("gddpg.train_cli", "train an agent (ddpg, td3, sac, guided-ddpg) on a task or Gymnasium id, with CSV log and checkpoints"),
-    "replay": ("gddpg.replay_cli", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
-    "evaluate": ("gddpg.evaluate_cli", "mean return and success rate of a checkpoint's deterministic policy"),
-    "sweep": ("gddpg.sweep", "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary"),
-    "plot": ("gddpg.plot_cli", "the paper's Fig. 5 / 6a-c learning curves and Table I from a sweep's runs"),
-    "adapt": ("gddpg.adapt", "adaptability study (paper Sec. IV-B.4): success under unknown hole offsets, other shapes, tighter clearances"),
+    "train": ("gddpg.commands.train", "train an agent (ddpg, td3, sac, guided-ddpg) on a task or Gymnasium id, with CSV log and checkpoints"),
+    "replay": ("gddpg.commands.replay", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
+    "evaluate": ("gddpg.commands.evaluate", "mean return and success rate of a checkpoint's deterministic policy"),
+    "sweep": ("gddpg.commands.sweep", "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary"),
+    "plot": ("gddpg.commands.plot", "the paper's Fig. 5 / 6a-c learning curves and Table I from a sweep's runs"),
+    "adapt": ("gddpg.commands.adapt", "adaptability study (paper Sec. IV-B.4): success under unknown hole offsets, other shapes, tighter clearances"),
 }
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from gddpg.adapt import AdaptRow, adaptability_table, format_markdown, plot_grid
 from gddpg.cli import main
+from gddpg.experiments.adapt import AdaptRow, adaptability_table, format_markdown, plot_grid
 from gddpg.rl import TrainConfig
 from gddpg.rl.trainer import load_agent, make_trainer
 

@@ -11,10 +11,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
-from gddpg.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
 from gddpg.cli import main  # noqa: E402
-from gddpg.plot_cli import sweep_setting  # noqa: E402
-from gddpg.plots import plot_figure  # noqa: E402
+from gddpg.commands.plot import sweep_setting  # noqa: E402
+from gddpg.experiments.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
+from gddpg.experiments.plots import plot_figure  # noqa: E402
 
 COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
 

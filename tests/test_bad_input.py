@@ -118,7 +118,7 @@ def test_zero_rollouts_and_nothing_to_resume(run_dir, tmp_path, capsys):
 
 # row 9: booleans are booleans
 def test_boolean_options_accept_only_booleans(capsys, tmp_path):
-    from gddpg.train_cli import parse_env_options
+    from gddpg.commands.train import parse_env_options
 
     for name in ("gravity_compensation", "terminate_on_success", "substep_diagnostics"):
         for bad in ("no", "maybe", 1, 0.0, None):
@@ -132,7 +132,7 @@ def test_boolean_options_accept_only_booleans(capsys, tmp_path):
 
 # row 10: every option's type checked; numpy scalars are numbers
 def test_option_types_are_checked_and_numpy_scalars_accepted():
-    with pytest.raises(ValueError, match="contact must be None .* or a gddpg.tasks.ContactParams; got 'x'"):
+    with pytest.raises(ValueError, match="contact must be None .* or a gddpg.sim.tasks.ContactParams; got 'x'"):
         make_env("lego-2x2", contact="x")
     with pytest.raises(ValueError, match="action_mode must be one of torque, cartesian; got 3"):
         make_env("lego-2x2", action_mode=3)

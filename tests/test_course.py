@@ -17,7 +17,7 @@ import torch
 import gddpg
 from gddpg.course import ExerciseNotDone, ExerciseWrong, attempt, checks
 from gddpg.course import solutions as sol
-from gddpg.env import SUCCESS_TOLERANCE
+from gddpg.sim.env import SUCCESS_TOLERANCE
 
 GEOMETRY = gddpg.make_env("lego-2x2").geometry
 

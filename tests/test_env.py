@@ -7,8 +7,8 @@ from gymnasium.utils.env_checker import check_env
 
 import gddpg
 from gddpg import TASKS, make_env
-from gddpg.cost import SMOOTHING, assembly_cost, smooth_cost
-from gddpg.env import OBS_SCALE
+from gddpg.sim.cost import SMOOTHING, assembly_cost, smooth_cost
+from gddpg.sim.env import OBS_SCALE
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -138,7 +138,7 @@ def test_truncation_at_horizon_and_termination_on_success():
     flags = [env.step(np.zeros(6))[2:4] for _ in range(3)]
     assert flags == [(False, False), (False, False), (False, True)]
 
-    from gddpg.scripted import ScriptedInsertion
+    from gddpg.sim.scripted import ScriptedInsertion
 
     env = make_env("lego-2x2", horizon=250, terminate_on_success=True)
     policy = ScriptedInsertion(env)

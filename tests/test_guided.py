@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import torch
 
+from gddpg.algorithms import make_trainer
 from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, critic_supervision_loss, supervision_weight
 from gddpg.rl import DDPG, DDPGConfig, TrainConfig
 from gddpg.rl.buffer import Batch
-from gddpg.rl.trainer import make_trainer
 
 TINY = {"hidden_sizes": (32, 32), "batch_size": 16, "supervision_batch": 16, "trajopt_samples": 2, "n_trajopt": 2, "n_ddpg": 2, "n_inc": 1, "epochs": 2}
 ENV = {"horizon": 8, "torque_scale": 0.01}
@@ -192,7 +192,7 @@ def test_implausible_supervision_known_cases():
 
 
 def test_absurd_supervision_is_a_logged_failure_of_the_epoch_not_a_crash(tmp_path, monkeypatch, caplog):
-    import gddpg.guided as guided
+    import gddpg.gps.trajopt as guided
 
     monkeypatch.setattr(guided, "supervision_q_values", lambda *a, **k: np.full((2, ENV["horizon"]), -7e147))
     trainer = tiny_trainer(tmp_path, rollouts=17)

@@ -12,9 +12,9 @@ import pytest
 
 from gddpg import make_env
 from gddpg.benchmarks import contact
-from gddpg.env import FORCE_LIMIT, SPEED_LIMIT
-from gddpg.scripted import ScriptedInsertion, run_episode
-from gddpg.tasks import TASKS
+from gddpg.sim.env import FORCE_LIMIT, SPEED_LIMIT
+from gddpg.sim.scripted import ScriptedInsertion, run_episode
+from gddpg.sim.tasks import TASKS
 
 # The scripted controller inserts at 2 mm/s (slow on purpose, so it also works
 # at zero clearance) and needs about 6 s; run it with a 10 s horizon.

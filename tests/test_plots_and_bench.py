@@ -4,8 +4,8 @@ import csv
 
 import numpy as np
 
-from gddpg.analysis import first_reaching
-from gddpg.plots import load_progress, plot_learning_curves
+from gddpg.experiments.analysis import first_reaching
+from gddpg.experiments.plots import load_progress, plot_learning_curves
 
 
 def _write(run, rows):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gddpg import make_env
-from gddpg.scripted import ScriptedInsertion, run_episode
+from gddpg.sim.scripted import ScriptedInsertion, run_episode
 
 
 @pytest.mark.parametrize("task", ["lego-2x2", "lego-cylinder", "ujoint"])

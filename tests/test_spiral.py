@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from gddpg import make_env
-from gddpg.scripted import ScriptedInsertion
-from gddpg.spiral import SpiralParams, SpiralSearch
+from gddpg.sim.scripted import ScriptedInsertion
+from gddpg.sim.spiral import SpiralParams, SpiralSearch
 
 
 def _run(env, policy, seed: int) -> tuple[bool, str]:

@@ -9,10 +9,10 @@ import time
 
 import pytest
 
-from gddpg.analysis import find_runs
 from gddpg.cli import main
+from gddpg.experiments.analysis import find_runs
+from gddpg.experiments.sweep import parse_entry, parse_seeds, plan, run_sweep
 from gddpg.guided import VARIANTS
-from gddpg.sweep import parse_entry, parse_seeds, plan, run_sweep
 
 ENV = {"horizon": 20}
 FAST = dict(env_options=ENV, eval_every=1, eval_episodes=1)  # an evaluation every rollout: row 2 looks the same whether or not it was the last

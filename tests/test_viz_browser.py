@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import gddpg
-from gddpg.scripted import ScriptedInsertion
+from gddpg.sim.scripted import ScriptedInsertion
 
 pytest.importorskip("meshcat")
 Image = pytest.importorskip("PIL.Image")

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from gddpg.control import orientation_error, site_jacobian
-from gddpg.env import FORCE_LIMIT, SPEED_LIMIT, AssemblyEnv
-from gddpg.scripted import ScriptedInsertion
+from gddpg.sim.control import orientation_error, site_jacobian
+from gddpg.sim.env import FORCE_LIMIT, SPEED_LIMIT, AssemblyEnv
+from gddpg.sim.scripted import ScriptedInsertion
 
 KP, KD = 3000.0, 100.0  # N/m, N s/m: the held directions of the wrench controller
 KO, DO = 30.0, 1.0  # N m/rad, N m s/rad: orientation hold
@@ -183,14 +183,14 @@ def run(args: argparse.Namespace) -> int:
         r = impact(speed, 3e-3)
         print(f"{f'(beyond the limit) impact {speed * 1e3:g} mm/s on the rim, 3 mm off':58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}")
     if args.random_episodes:
-        from gddpg.tasks import TASKS
+        from gddpg.sim.tasks import TASKS
 
         for task in TASKS:
             before, at_stop, stops = random_episodes(task, args.random_episodes)
             worst = max(worst, before)
             print(f"random full torques, {task}: {stops}/{args.random_episodes} stopped; deepest penetration {before * 1e6:.1f} um before a stop, {at_stop * 1e6:.1f} um in the stopping step")
     if args.unstopped_episodes:
-        from gddpg.tasks import TASKS
+        from gddpg.sim.tasks import TASKS
 
         for task in TASKS:
             deepest, _, _ = random_episodes(task, args.unstopped_episodes, stop=False)

@@ -18,7 +18,7 @@ import argparse
 
 import torch
 
-from gddpg.train_cli import parse_env_options
+from gddpg.commands.train import parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

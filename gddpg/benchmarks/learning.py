@@ -1,9 +1,9 @@
 """``gddpg bench learning``: rollouts and wall time until guided-DDPG and DDPG first reach a success rate.
 
 Trains each algorithm on a task for ``--seeds`` seeds with
-:func:`gddpg.sweep.run_sweep` (parallel processes, one torch thread each;
+:func:`gddpg.experiments.sweep.run_sweep` (parallel processes, one torch thread each;
 layout ``OUT/<algo>/seed<k>/``), then prints the Table I summary of
-:mod:`gddpg.analysis` (rollouts and minutes to the first deterministic
+:mod:`gddpg.experiments.analysis` (rollouts and minutes to the first deterministic
 evaluation at ``--threshold`` success and to consistent success, median and
 range over seeds; unreached seeds count as beyond the budget) and the ratio
 DDPG / guided-DDPG of the median rollouts (a lower bound, ">=", when DDPG
@@ -18,7 +18,7 @@ import argparse
 import os
 from pathlib import Path
 
-from gddpg.train_cli import parse_env_options
+from gddpg.commands.train import parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,8 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.rollouts < 1 or not 0 < args.threshold <= 1:
         raise ValueError("--seeds and --rollouts must be >= 1 and --threshold in (0, 1]")
-    from gddpg.analysis import find_runs, summarize, table1_markdown
-    from gddpg.sweep import format_summary, plan, run_sweep
+    from gddpg.experiments.analysis import find_runs, summarize, table1_markdown
+    from gddpg.experiments.sweep import format_summary, plan, run_sweep
 
     algos = [a for a in args.algos.split(",") if a]
     specs = plan(algos, list(range(args.seeds)), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, checkpoint_every=50)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from gddpg.analysis import Spread
+from gddpg.experiments.analysis import Spread
 
 DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
 
@@ -57,10 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import gddpg
+    from gddpg.commands.train import parse_env_options
     from gddpg.gps import AssemblyCost, TrajectoryOptimizer
     from gddpg.gps.cost import SUPERVISOR_L2
     from gddpg.gps.trajopt import STATE_FUNCTIONS
-    from gddpg.train_cli import parse_env_options
 
     for name, v, lo in (("seeds", args.seeds, 1), ("iterations", args.iterations, 1), ("samples", args.samples, 2)):
         if v < lo:

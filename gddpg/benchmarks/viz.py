@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from gddpg.env import AssemblyEnv
-from gddpg.scripted import ScriptedInsertion
+from gddpg.sim.env import AssemblyEnv
+from gddpg.sim.scripted import ScriptedInsertion
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -94,7 +94,7 @@ def setup(threads: int = 1) -> bool:
             return fig
 
         figure.__doc__ = original.__doc__
-        plt.figure = figure  # plt.subplots, plt.plot and gddpg.plots all create figures through it
+        plt.figure = figure  # plt.subplots, plt.plot and gddpg.experiments.plots all create figures through it
         _STAMPING["on"] = True
     print("FAST mode: budgets shrunk, every figure below is stamped 'not a result'" if fast else "full mode: full budgets")
     return fast

@@ -20,7 +20,7 @@ import torch
 
 from gddpg.course import ExerciseNotDone, ExerciseWrong
 from gddpg.course import solutions as ref
-from gddpg.env import SUCCESS_TOLERANCE
+from gddpg.sim.env import SUCCESS_TOLERANCE
 
 
 def _call(fn: Callable, name: str, *args: Any) -> Any:
@@ -76,7 +76,7 @@ def check_seated(fn: Callable, geometry: Any, traces: list[dict] | tuple = (), n
     inside = lateral < W
     mistakes = [
         ("it leaves out the lateral test: a brick at full depth but outside the opening (lateral >= geometry.hole_half_width) is not seated", tol),
-        ("it leaves out the 0.5 mm tolerance: seated means depth >= geometry.depth - 0.5 mm (gddpg.env.SUCCESS_TOLERANCE)", (depth >= D) & inside),
+        ("it leaves out the 0.5 mm tolerance: seated means depth >= geometry.depth - 0.5 mm (gddpg.sim.env.SUCCESS_TOLERANCE)", (depth >= D) & inside),
         ("its tolerance has the wrong sign: seated means depth >= geometry.depth - 0.5 mm, not + 0.5 mm", (depth >= D + SUCCESS_TOLERANCE) & inside),
         ("it compares the lateral error with the full width: the limit is the half-width, geometry.hole_half_width", tol & (lateral < 2 * W)),
     ]
@@ -497,8 +497,8 @@ def check_w_to_from_log(fn: Callable, rows: list[dict] | None = None, c: float |
 
 # ----- 05 ---------------------------------------------------------------------------
 def check_median_over_seeds(fn: Callable, cases: list[tuple[list, list]] | None = None, seed: int = 0) -> str:
-    """``fn(values, ran) -> (median, is_lower_bound)`` against :class:`gddpg.analysis.Spread`, hand-made and random cases."""
-    from gddpg.analysis import Spread
+    """``fn(values, ran) -> (median, is_lower_bound)`` against :class:`gddpg.experiments.analysis.Spread`, hand-made and random cases."""
+    from gddpg.experiments.analysis import Spread
 
     rng = np.random.default_rng(seed)
     fixed = [

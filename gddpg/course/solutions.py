@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gddpg.env import SUCCESS_TOLERANCE
+from gddpg.sim.env import SUCCESS_TOLERANCE
 
 
 # ----- 00: the task ---------------------------------------------------------------

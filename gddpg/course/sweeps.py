@@ -74,7 +74,7 @@ def shrink(spec: Any) -> Any:
 
 def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
     """Train whatever the sweeps still lack (finished runs skipped, interrupted ones resumed), all in one run_sweep call."""
-    from gddpg.sweep import format_summary, plan, run_sweep
+    from gddpg.experiments.sweep import format_summary, plan, run_sweep
 
     specs = []
     for sw in sweeps:
@@ -85,3 +85,30 @@ def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
     if not all(r.status in ("done", "skipped") for r in results):
         raise RuntimeError("some sweep runs failed:\n" + format_summary(results))
     return results
+
+
+def list_runs(runs: dict[str, list[Path]], prefix: str = "") -> None:
+    """Print each label's seeds and the rollouts each has logged (``prefix``, e.g. the task, first)."""
+    from gddpg.experiments.analysis import read_rows
+
+    for label, dirs in runs.items():
+        logged = [int(rows[-1]["rollout"]) if rows else 0 for rows in map(read_rows, dirs)]
+        print(f"{prefix}{label:28s} seeds {', '.join(d.name for d in dirs):24s} rollouts logged {logged}")
+
+
+def draw(runs: dict[str, list[Path]], figure: str, ax: Any, task: str, report: bool = True, **kwargs: Any) -> None:
+    """One of the paper's figures (:func:`gddpg.experiments.plots.plot_figure`) from ``runs`` on ``ax``; missing curves are listed, never made up."""
+    import warnings
+
+    from gddpg.experiments.plots import figure_runs, plot_figure
+
+    chosen, names, missing = figure_runs(runs, figure)
+    if missing and report:
+        print(f"{figure}: no runs for {', '.join(missing)}")
+    if not chosen:
+        ax.set_axis_off()
+        ax.text(0.5, 0.5, f"{figure}: no runs", ha="center")
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the missing curves were listed above
+        plot_figure(runs, figure, ax=ax, task=task, **kwargs)

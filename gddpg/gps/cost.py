@@ -5,7 +5,7 @@ z = [x; u]. The paper's cost (Sec. IV-A) is l(s, a) = 1e-4 ||a|| + sum_p ||FK_p(
 the env's state carries the point errors FK_p(s) - p_tgt as x[12:21], so
 (as in GPS, which puts end-effector points in the state) the point cost is a
 function of the state alone and its expansion is analytic: the derivatives of
-:func:`gddpg.cost.smooth_cost` placed in the [12:21] block, no MuJoCo Jacobian.
+:func:`gddpg.sim.cost.smooth_cost` placed in the [12:21] block, no MuJoCo Jacobian.
 
 Time alignment. The env's reward r_t = -(1e-4 ||u_t|| + point_cost(x_{t+1}));
 here cost_t = point_cost(x_t) + 1e-4 ||u_t|| for t < T plus a final
@@ -16,12 +16,15 @@ when it turns Q-functions into the critic's reward scale.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from gddpg.cost import ACTION_WEIGHT, smooth_cost
-from gddpg.gps._checks import check_array, check_positive, symmetrize
+from gddpg.gps.gaussian import symmetrize
+from gddpg.sim.cost import ACTION_WEIGHT, smooth_cost
+from gddpg.sim.layout import STATE_POINT_ERRORS
+from gddpg.validation import check_array, check_positive
 
 
 @dataclass
@@ -32,7 +35,8 @@ class QuadraticCost:
         C: (T, dX+dU, dX+dU) Hessians (symmetrized on construction).
         c: (T, dX+dU) linear terms.
         const: (T,) constant terms.
-        C_final, c_final, const_final: the final state cost (zeros when omitted; dX is inferred from ``C_final``).
+        C_final, c_final, const_final: the final state cost (``C_final`` and ``c_final`` are required,
+            ``const_final`` defaults to 0; dX is inferred from ``C_final``).
         action_const: (T,) the part of ``const`` that belongs to the action
             terms; the state cost of step t is 1/2 x^T C_xx x + c_x^T x +
             const_t - action_const_t (used only to re-align Q-values with the
@@ -95,7 +99,7 @@ SUPERVISOR_L2 = 1000.0  # 1/m: the trajectory optimizer's default quadratic poin
 
 @dataclass(frozen=True)
 class AssemblyCost:
-    """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.cost.smooth_cost` (with its own ``alpha``).
+    """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.sim.cost.smooth_cost` (with its own ``alpha``).
 
     cost_t = sum_p [sqrt(||x[points]_p||^2 + alpha) + 1/2 l2 ||x[points]_p||^2] + action_weight sqrt(||u_t||^2 + alpha).
 
@@ -118,9 +122,9 @@ class AssemblyCost:
     still the paper's norm; see README "bench supervisor" for measurements.
 
     Args:
-        point_slice: where the stacked point errors (P x 3, m) sit in the state (env: 12:21).
+        point_slice: where the stacked point errors (P x 3, m) sit in the state (the env's :data:`~gddpg.sim.env.STATE_POINT_ERRORS`, 12:21).
         alpha: the smoothing of each norm, m^2. Default 1e-6 (1 mm), coarser
-            than :data:`gddpg.cost.SMOOTHING` (1e-8): the expansion is averaged
+            than :data:`gddpg.sim.cost.SMOOTHING` (1e-8): the expansion is averaged
             over samples, and when one sample is seated (curvature
             1/sqrt(alpha) = 1e4 at 0.1 mm smoothing) and the others are
             millimetres away, the averaged quadratic overstates their cost.
@@ -132,7 +136,7 @@ class AssemblyCost:
         l2: weight of the quadratic term, 1/m (0: the paper's cost as printed, smoothed).
     """
 
-    point_slice: slice = field(default_factory=lambda: slice(12, 21))
+    point_slice: slice = field(default_factory=lambda: STATE_POINT_ERRORS)
     alpha: float = 1e-6
     l2: float = 0.0
 
@@ -167,7 +171,7 @@ class AssemblyCost:
         Each sample's expansion l + g^T dz + 1/2 dz^T H dz around its z_n is
         written in absolute coordinates (C = H, c = g - H z_n, const = l - g^T z_n
         + 1/2 z_n^T H z_n) and the N results are averaged. Derivatives are
-        analytic (:func:`gddpg.cost.smooth_cost` on the state's point errors).
+        analytic (:func:`gddpg.sim.cost.smooth_cost` on the state's point errors).
 
         Args:
             X: (N, T+1, dX) states; a single trajectory (T+1, dX) is accepted.
@@ -215,3 +219,20 @@ class AssemblyCost:
                 const[t] += (cs + ca) / N
                 action_const[t] += ca / N
         return QuadraticCost(C, c, const, CT, cT, constT, action_const)
+
+
+def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
+    """The cost with its final-state term charged as if the last state persisted forever (x 1/(1 - gamma)).
+
+    The critic learns a stationary, infinite-horizon discounted Q (the
+    observation has no clock, and the replay buffer bootstraps through the
+    time limit), while the supervisor's backward pass ends at T: its Q^to
+    falls toward zero near the horizon wherever the part is, and regressing
+    the critic onto that (measured: lego-2x2, cartesian mode) drags the
+    critic's values in the supervisor's region below its own estimates and
+    drives the actor away. Charging the final cost 1/(1 - gamma) times makes
+    Q^to the discounted value of staying where the rollout ended, the same
+    quantity the critic's time-limit bootstrap assumes.
+    """
+    k = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(cost.T)
+    return dataclasses.replace(cost, C_final=cost.C_final * k, c_final=cost.c_final * k, const_final=cost.const_final * k)

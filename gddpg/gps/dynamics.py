@@ -3,8 +3,10 @@
 x_{t+1} ~ N(F_t [x_t; u_t] + f_t, cov_t), t = 0 .. T-1, fitted per time step
 as the conditional of a joint Gaussian over [x_t, u_t, x_{t+1}] (MAP under a
 Normal-inverse-Wishart prior), the prior coming from a Gaussian mixture over
-the pooled points of the last few iterations (:class:`DynamicsPrior`). See
-``shared/notes/gps-reference.md``, "Linear-Gaussian dynamics fit".
+the pooled points of the last few iterations (:class:`DynamicsPrior`): Levine and
+Abbeel, "Learning Neural Network Policies with Guided Policy Search under Unknown
+Dynamics", NIPS 2014, Sec. 3.1; cbfinn/gps ``python/gps/algorithm/dynamics/dynamics_lr_prior.py``
+and ``dynamics_prior_gmm.py``.
 """
 
 from __future__ import annotations
@@ -13,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gddpg.gps._checks import check_array, check_int, check_positive
 from gddpg.gps.gaussian import NIWPrior, condition, fit_joint_gaussian
 from gddpg.gps.gmm import GaussianMixture, cluster_count
+from gddpg.validation import check_array, check_int, check_positive
 
 
 @dataclass

@@ -3,7 +3,8 @@
 Both the dynamics fit (paper Alg. 1 line 7, ``fit_dynamics``) and the policy
 linearization (line 8, ``linearize_policy``) fit a joint Gaussian over
 ``[inputs, outputs]`` at each time step and condition the outputs on the
-inputs (reference formulas in ``shared/notes/gps-reference.md``):
+inputs (cbfinn/gps ``python/gps/algorithm/algorithm_utils.py``, ``gauss_fit_joint_prior``;
+Levine and Abbeel, NIPS 2014, Sec. 3.1):
 
     Sigma = (N Sigma_emp + Phi + N m / (N + m) (mu - mu0)(mu - mu0)^T) / (N + n0)
     F = (Sigma_ii^-1 Sigma_io)^T,   f = mu_o - F mu_i,   cov = Sigma_oo - F Sigma_ii F^T
@@ -15,7 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gddpg.gps._checks import symmetrize
+
+def symmetrize(a: np.ndarray) -> np.ndarray:
+    """0.5 (A + A^T) over the last two axes."""
+    return 0.5 * (a + np.swapaxes(a, -1, -2))
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """A Gaussian mixture fitted by EM, used as the prior of the per-time-step fits.
 
 GPS pools the points of many time steps and trajectories into a mixture
-(reference notes, "GMM prior"), so that a fit at one time step from only N
+(cbfinn/gps ``python/gps/utility/gmm.py``; Levine and Abbeel, NIPS 2014, Sec. 3.1), so that a fit at one time step from only N
 samples borrows strength from similar points elsewhere. :meth:`GaussianMixture.moments`
 turns the mixture, weighted by the posterior of a set of query points, into
 the Normal-inverse-Wishart prior of :func:`gddpg.gps.gaussian.fit_joint_gaussian`.
@@ -13,8 +13,8 @@ import logging
 
 import numpy as np
 
-from gddpg.gps._checks import check_int, check_positive, symmetrize
-from gddpg.gps.gaussian import NIWPrior
+from gddpg.gps.gaussian import NIWPrior, symmetrize
+from gddpg.validation import check_int, check_positive
 
 log = logging.getLogger(__name__)
 

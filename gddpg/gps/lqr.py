@@ -3,7 +3,8 @@
 * :func:`lqr` is the LQG backward pass. Without a previous controller it is
   plain (maximum-entropy) LQG; with one, it minimizes the Lagrangian of
   eq. (14) at a fixed multiplier eta, i.e. the augmented cost
-  C~ = C / eta - log p_hat(u | x) (reference notes, "KL-constrained LQG").
+  C~ = C / eta - log p_hat(u | x) (Levine and Abbeel, NIPS 2014, Sec. 3.2; cbfinn/gps
+  ``python/gps/algorithm/traj_opt/traj_opt_lqr_python.py``).
 * :func:`forward` propagates the state-action marginals of a controller
   through linear-Gaussian dynamics; :func:`kl_divergence` is the trajectory
   KL D_KL(p || p_hat) under the new controller's marginals.
@@ -22,10 +23,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gddpg.gps._checks import check_int, check_positive, symmetrize
 from gddpg.gps.cost import QuadraticCost
 from gddpg.gps.dynamics import LinearGaussianDynamics
+from gddpg.gps.gaussian import symmetrize
 from gddpg.gps.policy import LinearGaussianPolicy
+from gddpg.validation import check_int, check_positive
 
 log = logging.getLogger(__name__)
 
@@ -133,7 +135,7 @@ def _backward(dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev: Linea
 def lqr(
     dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev_policy: LinearGaussianPolicy | None = None, eta: float | None = None, eta_bound: float = ETA_MAX
 ) -> tuple[LinearGaussianPolicy, LQRInfo]:
-    """The LQG backward pass (paper eq. (14) at fixed eta; reference notes "Backward pass").
+    """The LQG backward pass (paper eq. (14) at fixed eta; cbfinn/gps ``traj_opt_lqr_python.py``, ``backward``).
 
     Q_t = C~_t + F_t^T V_{t+1} F_t,  q_t = c~_t + F_t^T (v_{t+1} + V_{t+1} f_t),
     K_t = -Q_uu^-1 Q_ux,  k_t = -Q_uu^-1 q_u,  cov_t = Q_uu^-1,
@@ -231,7 +233,7 @@ def expected_cost(policy: LinearGaussianPolicy, dynamics: LinearGaussianDynamics
     """Laplace estimate of E[sum_t cost_t] under ``policy`` and ``dynamics``.
 
     sum_t [const_t + 1/2 tr(Sigma_t C_t) + 1/2 mu_t^T C_t mu_t + mu_t^T c_t], plus the final-state term
-    (reference notes, "Step size adaptation"); exact for a quadratic cost.
+    (cbfinn/gps ``python/gps/algorithm/algorithm.py``, ``_estimate_cost``); exact for a quadratic cost.
     """
     _check_compatible(dynamics, cost, policy)
     m = forward(policy, dynamics)
@@ -341,7 +343,7 @@ def constrained_update(
 
 @dataclass
 class TrustRegion:
-    """The adaptive trust region epsilon = base_kl_step * step_mult * T (paper Sec. III; reference notes "Step size").
+    """The adaptive trust region epsilon = base_kl_step * step_mult * T (paper Sec. III; cbfinn/gps ``algorithm_traj_opt.py``, ``_update_step_size``).
 
     Attributes:
         base_kl_step: KL per time step at step_mult 1 (reference: 0.2).

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gddpg.gps._checks import check_array, check_positive, symmetrize
-from gddpg.gps.gaussian import NIWPrior, condition, fit_joint_gaussian
+from gddpg.gps.gaussian import NIWPrior, condition, fit_joint_gaussian, symmetrize
 from gddpg.gps.gmm import GaussianMixture, cluster_count
+from gddpg.validation import check_array, check_positive
 
 
 @dataclass
@@ -126,8 +126,8 @@ def linearize_policy(
     conditioned on x_t: K_t = (S_xx^-1 S_xu)^T, k_t = mu_u - K_t mu_x. The
     controller's covariance is the conditional's (the linearization error)
     plus ``noise_cov``: a deterministic actor has no covariance of its own,
-    so the exploration noise it is run with is supplied (reference notes,
-    "Policy linearization").
+    so the exploration noise it is run with is supplied (as cbfinn/gps
+    ``python/gps/algorithm/policy/policy_prior_gmm.py``, ``fit``, adds its policy's noise).
 
     Args:
         states: (N, T, dX) sample states x_t (the Markov state, not the actor's observation).

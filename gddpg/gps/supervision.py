@@ -45,11 +45,12 @@ import logging
 
 import numpy as np
 
-from gddpg.gps._checks import check_array, check_positive, symmetrize
 from gddpg.gps.cost import QuadraticCost
 from gddpg.gps.dynamics import LinearGaussianDynamics
+from gddpg.gps.gaussian import symmetrize
 from gddpg.gps.lqr import QuuNotPositiveDefinite, _check_compatible
 from gddpg.gps.policy import LinearGaussianPolicy
+from gddpg.validation import check_array, check_positive
 
 METHODS = ("quadratic", "monte_carlo")
 MISMATCH_WARNING = 0.5  # warn when the quadratic Q at t=0 strays this far (relative) from the Monte Carlo returns
@@ -186,3 +187,61 @@ def supervision_q_values(
             "quadratic Q at t=0 (mean %.4g) differs from the Monte Carlo return (mean %.4g) by more than %.0f%%: the fitted dynamics does not explain its samples", q0, mc0, 100 * MISMATCH_WARNING
         )
     return q
+
+
+ABSURD_Q_FACTOR = 100.0  # a Q^to this many times beyond the largest Monte Carlo value of its samples is rejected
+
+
+def closed_loop_growth(dynamics: LinearGaussianDynamics, policy: LinearGaussianPolicy) -> tuple[float, int]:
+    """Largest spectral radius over t of the fitted closed loop A_t + B_t K_t, and its t.
+
+    A quadratic value function propagated through the closed loop grows like
+    the product of these matrices squared; a radius well above 1 at many
+    steps makes the backward pass of :func:`reward_q_function` explode.
+
+    Args:
+        dynamics: fitted dynamics (F_t = [A_t, B_t]).
+        policy: the controller (gains K_t).
+    """
+    dX = dynamics.dX
+    radii = [float(np.max(np.abs(np.linalg.eigvals(dynamics.F[t][:, :dX] + dynamics.F[t][:, dX:] @ policy.K[t])))) for t in range(dynamics.T)]
+    t = int(np.argmax(radii))
+    return radii[t], t
+
+
+def implausible_supervision(q: np.ndarray, rewards: np.ndarray, gamma: float, dynamics: LinearGaussianDynamics | None = None, policy: LinearGaussianPolicy | None = None) -> str | None:
+    """Why the supervision values ``q`` (N, T) cannot be used, or None when they can.
+
+    Rejected: a non-finite value, or one more than :data:`ABSURD_Q_FACTOR`
+    times the largest magnitude of the samples' own discounted returns (with
+    the stationary tail; at least 1). Measured (issue 12: full torque,
+    ``trajopt_noise`` 0.01 in action units, rollout 273): the fitted
+    quadratic Q reached -7e147 where the real return was -24, and the float32
+    buffer could not hold it. The cause is named in the message when
+    ``dynamics`` and ``policy`` are given: the closed loop of the final
+    controller's gains under the model fitted to its 5 samples.
+
+    Args:
+        q: the values, (N, T).
+        rewards: the samples' rewards, (N, T).
+        gamma: the critic's discount (< 1).
+        dynamics, policy: for the diagnosis (optional).
+    """
+    q = np.asarray(q, float)
+    mc = monte_carlo_q_values(np.asarray(rewards, float), gamma, stationary_tail=gamma < 1.0)
+    bound = ABSURD_Q_FACTOR * max(1.0, float(np.max(np.abs(mc))))
+    finite = np.isfinite(q)
+    if finite.all() and float(np.max(np.abs(q))) <= bound:
+        return None
+    worst = float(q[finite][np.argmax(np.abs(q[finite]))]) if finite.any() else float("nan")
+    what = (
+        f"{int((~finite).sum())} non-finite Q^to values" if not finite.all() else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value {bound / ABSURD_Q_FACTOR:.3g}"
+    )
+    why = ""
+    if dynamics is not None and policy is not None:
+        try:
+            radius, t = closed_loop_growth(dynamics, policy)
+            why = f" (the fitted closed loop A_t + B_t K_t has spectral radius up to {radius:.3g}, at t={t}: the model does not hold the final controller's gains)"
+        except np.linalg.LinAlgError:
+            why = ""
+    return what + why

@@ -12,6 +12,7 @@ the same pieces with the linearized actor as p_hat at the first sub-iteration.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,11 +20,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from gddpg.gps._checks import check_int, check_positive
-from gddpg.gps.cost import AssemblyCost, QuadraticCost
+from gddpg.gps.cost import AssemblyCost, QuadraticCost, stationary_tail
 from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
 from gddpg.gps.lqr import ConstrainedUpdate, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, improvement
 from gddpg.gps.policy import LinearGaussianPolicy
+from gddpg.gps.supervision import implausible_supervision, supervision_q_values
+from gddpg.sim.layout import STATE_WRENCH
+from gddpg.validation import check_int, check_positive
 
 log = logging.getLogger(__name__)
 
@@ -66,7 +69,7 @@ def _default_state(env: Any) -> np.ndarray:
 
 
 def state_without_wrench(env: Any) -> np.ndarray:
-    """The assembly env's state without the wrist force/torque: ``get_state()[:21]`` (point errors stay at [12:21]).
+    """The assembly env's state without the wrist force/torque (:data:`~gddpg.sim.env.STATE_WRENCH`): 21 dims, the point errors where they were.
 
     The wrench changes by newtons over a fraction of a millimetre of contact,
     and a linear model of it, propagated over the horizon, predicts a wildly
@@ -76,11 +79,11 @@ def state_without_wrench(env: Any) -> np.ndarray:
     the cost went 2.99 -> 2.16 with no success; with this state 2.99 -> 1.34
     and 3 of 5 rollouts seated at the last iteration.
     """
-    return env.unwrapped.get_state()[:21]
+    return env.unwrapped.get_state()[: STATE_WRENCH.start]
 
 
 def state_with_point_velocities(env: Any) -> np.ndarray:
-    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; point errors at [12:21], their velocities at [21:30]).
+    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; the point errors where they were, their velocities at [21:30]).
 
     GPS puts end-effector points *and their velocities* in the state
     (cbfinn/gps ``END_EFFECTOR_POINT_VELOCITIES`` in ``experiments/mjc_example/hyperparams.py``).
@@ -97,7 +100,7 @@ def state_with_point_velocities(env: Any) -> np.ndarray:
     for site in u.point_sites:
         mujoco.mj_objectVelocity(u.model, u.data, mujoco.mjtObj.mjOBJ_SITE, int(site), vel, 0)
         pv.append(vel[3:].copy())
-    return np.concatenate([u.get_state()[:-6], *pv])
+    return np.concatenate([u.get_state()[: STATE_WRENCH.start], *pv])
 
 
 STATE_FUNCTIONS: dict[str, Callable[[Any], np.ndarray]] = {
@@ -303,10 +306,7 @@ class TrajectoryOptimizer:
         sample_cost = float(-samples.returns.mean())
         if self.reject_factor is not None and reference is None and adapt and self._prev is not None and sample_cost > self.reject_factor * self._prev_sample_cost:
             return self._reject(samples, sample_cost)
-        if self.prior is not None:
-            self.prior.update(samples.X, samples.U)
-        dyn = fit_dynamics(samples.X, samples.U, self.prior)
-        cost = self.cost_model.expand(samples.X, samples.U)
+        dyn, cost = self.fit(samples)
         predicted = actual = None
         if adapt and self._prev is not None:
             prev_policy, prev_dyn, prev_cost = self._prev
@@ -343,6 +343,55 @@ class TrajectoryOptimizer:
         self.history.append(entry)
         log.info("%s", entry)
         return entry
+
+    def fit(self, samples: Samples, cost_model: AssemblyCost | None = None) -> tuple[LinearGaussianDynamics, QuadraticCost]:
+        """Alg. 1 line 7: the GMM prior takes ``samples``, the dynamics is fitted to them, the cost expanded around them.
+
+        Args:
+            samples: rollouts of one controller.
+            cost_model: the cost to expand (default :attr:`cost_model`).
+        """
+        if self.prior is not None:
+            self.prior.update(samples.X, samples.U)
+        return fit_dynamics(samples.X, samples.U, self.prior), (self.cost_model if cost_model is None else cost_model).expand(samples.X, samples.U)
+
+    def q_targets(self, samples: Samples, method: str = "quadratic", gamma: float = 0.99) -> tuple[np.ndarray, str | None]:
+        """Q^to of eq. (15) for every (s_t, a_t) of ``samples`` of the current controller (Alg. 1 line 11), and why they cannot be used (None: they can).
+
+        ``"quadratic"``: the model is :meth:`fit` to the samples, on the
+        paper's cost (an :class:`AssemblyCost`'s ``l2`` shaping term dropped:
+        Q^to is in the critic's reward scale) with its final term charged as
+        a stationary tail (:func:`gddpg.gps.cost.stationary_tail`), and the
+        values are those of :attr:`policy` (:func:`gddpg.gps.supervision_q_values`).
+        ``"monte_carlo"``: the samples' discounted returns, with the same tail.
+        The reason is :func:`gddpg.gps.supervision.implausible_supervision`'s.
+
+        Args:
+            samples: rollouts of :attr:`policy`, (N, T).
+            method: "quadratic" or "monte_carlo".
+            gamma: the critic's discount (< 1 for the tail).
+        """
+        dynamics = cost = None
+        if method == "quadratic":
+            paper_cost = dataclasses.replace(self.cost_model, l2=0.0) if isinstance(self.cost_model, AssemblyCost) else self.cost_model
+            dynamics, cost = self.fit(samples, paper_cost)
+            cost = stationary_tail(cost, gamma)
+        q = supervision_q_values(samples, method, dynamics, cost, self.policy, discount=gamma, stationary_tail=True)
+        return q, implausible_supervision(q, samples.R, gamma, dynamics, self.policy)
+
+    # the state a checkpoint keeps: everything the optimizer changes as it runs (its settings are the constructor's)
+    STATE = ("policy", "trust_region", "prior", "eta", "history", "samples", "dynamics", "cost", "sampled_policy", "_prev", "_prev_sample_cost")
+
+    def state_dict(self) -> dict[str, Any]:
+        """What :meth:`load_state_dict` needs to continue exactly: the controller, trust region, prior, dual, history, last fit and the noise generator."""
+        return {**{k: getattr(self, k) for k in self.STATE}, "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`state_dict` (also reads the attribute dump of checkpoints written before it existed)."""
+        for k in self.STATE:
+            setattr(self, k, state[k])
+        rng = state["rng"]
+        self.rng.bit_generator.state = rng.bit_generator.state if isinstance(rng, np.random.Generator) else rng
 
     def _reject(self, samples: Samples, sample_cost: float) -> IterationLog:
         """The last update made the real system much worse: shrink the trust region tenfold and redo the update from the previous samples.

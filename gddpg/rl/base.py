@@ -1,9 +1,12 @@
-"""What every agent provides, and the algorithm registry the ``train`` command reads.
+"""What every agent provides, and the registry of agents by name.
 
 An agent works in normalized units (see :mod:`gddpg.rl.scaling`); the
 trainer owns the env, the replay buffer and the bookkeeping. A new algorithm
-(for example guided-DDPG) subclasses :class:`Agent` (or an existing agent)
-and registers itself with :func:`register`.
+subclasses :class:`Agent` (or an existing agent) and registers itself with
+:func:`register` (and its own trainer, if it needs one, with
+:func:`gddpg.rl.trainer.register_trainer`). This package names only its own
+agents; the table of every algorithm the commands offer is
+:mod:`gddpg.algorithms`, above it.
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ from gddpg.rl.buffer import Batch
 from gddpg.rl.config import AgentConfig
 
 ALGORITHMS: dict[str, type[Agent]] = {}
-# Modules imported by :func:`load_algorithms`; each registers its agents with :func:`register`.
-ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac", "gddpg.guided"]
+# Modules imported by :func:`load_algorithms`: this package's agents (each registers itself with :func:`register`).
+ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac"]
 
 
 def register(name: str):
@@ -34,7 +37,7 @@ def register(name: str):
 
 
 def load_algorithms() -> dict[str, type[Agent]]:
-    """Import every module of ``ALGORITHM_MODULES`` and return the registry (name -> agent class)."""
+    """Import every module of ``ALGORITHM_MODULES`` and return the registry (name -> agent class, with any registered from elsewhere)."""
     import importlib
 
     for m in ALGORITHM_MODULES:
@@ -46,7 +49,7 @@ def get_algorithm(name: str) -> type[Agent]:
     """The agent class registered under ``name`` (ValueError naming the choices otherwise)."""
     load_algorithms()
     if name not in ALGORITHMS:
-        raise ValueError(f"algo must be one of {', '.join(sorted(ALGORITHMS))}; got {name!r}")
+        raise ValueError(f"algo must be one of {', '.join(sorted(ALGORITHMS))}; got {name!r} (algorithms outside gddpg.rl register when their module is imported: gddpg.algorithms imports them all)")
     return ALGORITHMS[name]
 
 
@@ -68,8 +71,6 @@ class Agent:
     name: ClassVar[str] = "agent"
     config_cls: ClassVar[type[AgentConfig]] = AgentConfig
     loss_names: ClassVar[tuple[str, ...]] = ()
-    # A Trainer subclass this algorithm needs (e.g. guided-DDPG's supervisor phases); None: the plain loop.
-    trainer_cls: ClassVar[type | None] = None
 
     def __init__(self, obs_dim: int, act_dim: int, config: AgentConfig, seed: int = 0):
         if not isinstance(config, self.config_cls):

@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from gddpg.rl.config import check_number
+from gddpg.validation import check_number
 
 
 class Batch(NamedTuple):
@@ -27,8 +27,67 @@ class Batch(NamedTuple):
     done: torch.Tensor
 
 
-class ReplayBuffer:
-    """Fixed-capacity FIFO of transitions (s, a, r, s', done), sampled uniformly with replacement.
+class RingBuffer:
+    """Fixed-capacity FIFO of rows of named float32 fields, sampled uniformly with replacement.
+
+    The storage of :class:`ReplayBuffer` (R_2), and of any other buffer of
+    fixed rows an algorithm keeps (a supervisor's samples, say).
+
+    Args:
+        fields: name -> shape of one row of that field (``()`` for a scalar).
+        capacity: maximum number of rows; the oldest is overwritten first.
+        name: the option the capacity comes from (named by the error when it is out of range).
+
+    Sampling draws indices with torch's global generator (one ``torch.randint``
+    call per :meth:`sample`), which the trainer seeds and saves in checkpoints.
+    """
+
+    def __init__(self, fields: dict[str, tuple[int, ...]], capacity: int, name: str = "capacity"):
+        check_number(name, capacity, 1, 1 << 31, integer=True)
+        self.fields, self.capacity = tuple(fields), int(capacity)
+        # torch.empty does not touch the pages, so a 1e6 buffer costs memory only as it fills.
+        for k, shape in fields.items():
+            setattr(self, k, torch.empty((self.capacity, *shape), dtype=torch.float32))
+        self.pos, self.size = 0, 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add_rows(self, **rows: np.ndarray) -> None:
+        """Append n rows at once: one (n, *shape) array per field (float32 on storage); the oldest are overwritten past capacity."""
+        arrays = [torch.as_tensor(np.asarray(rows[k]), dtype=torch.float32) for k in self.fields]
+        n = len(arrays[0])
+        if n > self.capacity:  # only the last `capacity` rows survive, as if added one by one
+            arrays, self.pos = [a[n - self.capacity :] for a in arrays], (self.pos + n - self.capacity) % self.capacity
+            n = self.capacity
+        idx = (self.pos + torch.arange(n)) % self.capacity
+        for k, a in zip(self.fields, arrays, strict=True):
+            getattr(self, k)[idx] = a
+        self.pos = (self.pos + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
+    def sample_indices(self, n: int) -> torch.Tensor:
+        """``n`` row indices drawn uniformly with replacement."""
+        if self.size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        return torch.randint(0, self.size, (n,))
+
+    def state_dict(self) -> dict[str, Any]:
+        """The filled part only (a checkpoint of a small run stays small)."""
+        n = self.size
+        return {"capacity": self.capacity, "pos": self.pos, "size": n, **{k: getattr(self, k)[:n].clone() for k in self.fields}}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state.get("capacity", self.capacity) != self.capacity:
+            raise ValueError(f"buffer_size must match the checkpoint's ({state['capacity']}); got {self.capacity}")
+        n = state["size"]
+        for k in self.fields:
+            getattr(self, k)[:n] = state[k]
+        self.pos, self.size = int(state["pos"]), int(n)
+
+
+class ReplayBuffer(RingBuffer):
+    """The paper's R_2: transitions (s, a, r, s', done), sampled uniformly with replacement.
 
     Args:
         obs_dim: observation size (normalized observations are stored).
@@ -40,18 +99,8 @@ class ReplayBuffer:
     """
 
     def __init__(self, obs_dim: int, act_dim: int, capacity: int):
-        check_number("buffer_size", capacity, 1, 1 << 31, integer=True)
-        self.obs_dim, self.act_dim, self.capacity = int(obs_dim), int(act_dim), int(capacity)
-        # torch.empty does not touch the pages, so a 1e6 buffer costs memory only as it fills.
-        self.obs = torch.empty((capacity, obs_dim), dtype=torch.float32)
-        self.next_obs = torch.empty((capacity, obs_dim), dtype=torch.float32)
-        self.act = torch.empty((capacity, act_dim), dtype=torch.float32)
-        self.rew = torch.empty(capacity, dtype=torch.float32)
-        self.done = torch.empty(capacity, dtype=torch.float32)
-        self.pos, self.size = 0, 0
-
-    def __len__(self) -> int:
-        return self.size
+        super().__init__({"obs": (obs_dim,), "act": (act_dim,), "rew": (), "next_obs": (obs_dim,), "done": ()}, capacity, "buffer_size")
+        self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
 
     def add(self, obs: np.ndarray, act: np.ndarray, rew: float, next_obs: np.ndarray, terminated: bool, truncated: bool = False) -> None:
         """Store one transition.
@@ -76,25 +125,5 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement."""
-        if self.size == 0:
-            raise ValueError("cannot sample from an empty replay buffer")
-        idx = torch.randint(0, self.size, (batch_size,))
+        idx = self.sample_indices(batch_size)
         return Batch(self.obs[idx], self.act[idx], self.rew[idx], self.next_obs[idx], self.done[idx])
-
-    def state_dict(self) -> dict[str, Any]:
-        """The filled part only (a checkpoint of a small run stays small)."""
-        n = self.size
-        return {
-            "capacity": self.capacity,
-            "pos": self.pos,
-            "size": n,
-            **{k: getattr(self, k)[:n].clone() for k in ("obs", "act", "rew", "next_obs", "done")},
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        if state["capacity"] != self.capacity:
-            raise ValueError(f"buffer_size must match the checkpoint's ({state['capacity']}); got {self.capacity}")
-        n = state["size"]
-        for k in ("obs", "act", "rew", "next_obs", "done"):
-            getattr(self, k)[:n] = state[k]
-        self.pos, self.size = int(state["pos"]), int(n)

@@ -10,21 +10,11 @@ hyperparameters of the learner.
 from __future__ import annotations
 
 import dataclasses
-import math
 import typing
 from dataclasses import dataclass, field
 from typing import Any
 
-
-def check_number(name: str, value: Any, lo: float, hi: float, *, integer: bool = False, lo_open: bool = False) -> None:
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is a number in [lo, hi] ((lo, hi] if ``lo_open``)."""
-    kinds = (int,) if integer else (int, float)
-    ok = isinstance(value, kinds) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
-    if not ok:
-        kind = "an integer" if integer else "a number"
-        lb = "(" if lo_open else "["
-        raise ValueError(f"{name} must be {kind} in {lb}{lo:g}, {hi:g}]; got {value!r}")
+from gddpg.validation import check_number
 
 
 @dataclass

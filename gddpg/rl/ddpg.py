@@ -1,7 +1,7 @@
 """DDPG as in the paper's Section II-A, eqs. (2)-(5) (Lillicrap et al. 2016).
 
-The loss pieces are small functions so guided-DDPG (eqs. 15-16) can add its
-supervision terms to :meth:`DDPG.critic_loss` and :meth:`DDPG.actor_loss`.
+The loss pieces are small functions of tensors, shared with TD3 and with
+algorithms built on DDPG's update.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ import torch.nn.functional as F
 
 from gddpg.rl.base import Agent, make_adam, register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import AgentConfig, check_number
+from gddpg.rl.config import AgentConfig
 from gddpg.rl.networks import DeterministicActor, QCritic, freeze, soft_update_
-from gddpg.rl.noise import make_noise
+from gddpg.rl.noise import NOISE_KINDS, make_noise
+from gddpg.validation import check_choice, check_number
 
 
 @dataclass
@@ -63,8 +64,7 @@ class DDPGConfig(AgentConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.noise not in ("ou", "gaussian", "none"):
-            raise ValueError(f"noise must be one of ou, gaussian, none; got {self.noise!r}")
+        check_choice("noise", self.noise, NOISE_KINDS)
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
         check_number("ou_theta", self.ou_theta, 0.0, 100.0)
         check_number("final_init", self.final_init, 0.0, 10.0)
@@ -156,7 +156,6 @@ class DDPG(DeterministicActorCritic):
         final = c.final_init or None
         self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta)
 
-    # Overridable loss terms (guided-DDPG adds w_to-weighted supervision, eqs. 15-16).
     def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
         """Eq. (2)'s regression of Q_φ(s_j, a_j) onto the fixed target y_j."""
         return critic_regression_loss(self.critic(batch.obs, batch.act), y)

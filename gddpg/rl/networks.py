@@ -1,4 +1,4 @@
-"""MLP builders for actors and critics (shared by DDPG, TD3, SAC and guided-DDPG).
+"""MLP builders for actors and critics (shared by DDPG, TD3, SAC and the agents built on them).
 
 All networks work on *normalized* observations and actions: the policy's
 output lies in [-1, 1]^m and :class:`gddpg.rl.scaling.Scaling` maps it to the

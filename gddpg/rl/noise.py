@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from gddpg.rl.config import check_number
+from gddpg.validation import check_choice, check_number
 
 
 class GaussianNoise:
@@ -79,14 +79,14 @@ class OrnsteinUhlenbeckNoise:
 
 
 NOISES = {"gaussian": GaussianNoise, "ou": OrnsteinUhlenbeckNoise}
+NOISE_KINDS = ("ou", "gaussian", "none")  # the ``noise`` option of the configs that explore with make_noise
 
 
 def make_noise(kind: str, dim: int, sigma: float, seed: int, theta: float = 0.15) -> GaussianNoise | OrnsteinUhlenbeckNoise | None:
     """Exploration noise by name: "ou", "gaussian" or "none" (returns None)."""
+    check_choice("noise", kind, NOISE_KINDS)
     if kind == "none":
         return None
     if kind == "ou":
         return OrnsteinUhlenbeckNoise(dim, sigma=sigma, theta=theta, seed=seed)
-    if kind == "gaussian":
-        return GaussianNoise(dim, sigma=sigma, seed=seed)
-    raise ValueError(f"noise must be one of ou, gaussian, none; got {kind!r}")
+    return GaussianNoise(dim, sigma=sigma, seed=seed)

@@ -14,9 +14,10 @@ import torch
 
 from gddpg.rl.base import Agent, make_adam, register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import AgentConfig, check_number
+from gddpg.rl.config import AgentConfig
 from gddpg.rl.ddpg import critic_regression_loss, critic_target
 from gddpg.rl.networks import SquashedGaussianActor, TwinQCritic, freeze, soft_update_
+from gddpg.validation import check_number
 
 
 @dataclass

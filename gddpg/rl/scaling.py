@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -45,3 +46,17 @@ class Scaling:
 
     def state_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k).copy() for k in ("obs_center", "obs_half", "act_low", "act_high")}
+
+
+def policy_fn(agent: Any, scaling: Scaling) -> Callable[[np.ndarray], np.ndarray]:
+    """The agent's deterministic policy (its mean action, no exploration) as a function env observation -> env action.
+
+    Args:
+        agent: an :class:`gddpg.rl.base.Agent` (its ``act(obs, deterministic=True)``).
+        scaling: the agent's observation/action scaling.
+    """
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
+
+    return policy

@@ -11,9 +11,11 @@ import torch
 
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import AgentConfig, check_number
+from gddpg.rl.config import AgentConfig
 from gddpg.rl.ddpg import DeterministicActorCritic, actor_ascent_loss, critic_regression_loss, critic_target
 from gddpg.rl.networks import TwinQCritic, soft_update_
+from gddpg.rl.noise import NOISE_KINDS
+from gddpg.validation import check_choice, check_number
 
 
 @dataclass
@@ -57,8 +59,7 @@ class TD3Config(AgentConfig):
         check_number("policy_delay", self.policy_delay, 1, 1000, integer=True)
         check_number("target_noise", self.target_noise, 0.0, 10.0)
         check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
-        if self.noise not in ("ou", "gaussian", "none"):
-            raise ValueError(f"noise must be one of ou, gaussian, none; got {self.noise!r}")
+        check_choice("noise", self.noise, NOISE_KINDS)
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
 
 

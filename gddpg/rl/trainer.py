@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 from gddpg.rl.base import Agent, get_algorithm
 from gddpg.rl.buffer import ReplayBuffer
 from gddpg.rl.config import AgentConfig, TrainConfig
-from gddpg.rl.scaling import Scaling
+from gddpg.rl.scaling import Scaling, policy_fn
 
 CHECKPOINT_FORMAT = 1
 # the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see episode_stats)
@@ -144,11 +144,12 @@ def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int,
         ``info["success"]``, or None when the env does not report success).
     """
     returns, successes = [], []
+    policy = policy_fn(agent, scaling)
     for i in range(episodes):
         obs, info = env.reset(seed=episode_seed(seed, 1, i))
         ret, done = 0.0, False
         while not done:
-            obs, r, term, trunc, info = env.step(scaling.action(agent.act(scaling.obs(obs), deterministic=True)))
+            obs, r, term, trunc, info = env.step(policy(obs))
             ret += float(r)
             done = term or trunc
         returns.append(ret)
@@ -173,10 +174,10 @@ def env_option_names(task: str) -> list[str] | None:
     """The keyword options ``gddpg.make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking ``**kwargs``)."""
     import inspect
 
-    from gddpg.tasks import TASKS
+    from gddpg.sim.tasks import TASKS
 
     if task in TASKS:
-        from gddpg.env import AssemblyEnv
+        from gddpg.sim.env import AssemblyEnv
 
         return [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p not in ("self", "task")]
     if task not in gym.registry:
@@ -210,12 +211,31 @@ def make_task_env(task: str, options: dict[str, Any] | None = None) -> gym.Env:
         raise ValueError(f"env options {', '.join(map(str, options))} do not fit task {task!r}: {e}") from e
 
 
+# algorithm name -> the Trainer subclass its runs need (e.g. a supervisor's phases); unlisted algorithms use Trainer.
+TRAINERS: dict[str, type[Trainer]] = {}
+
+
+def register_trainer(name: str):
+    """Class decorator: make a :class:`Trainer` subclass the loop of algorithm ``name`` (:func:`make_trainer`, :meth:`Trainer.from_checkpoint`)."""
+
+    def deco(cls: type[Trainer]) -> type[Trainer]:
+        TRAINERS[name] = cls
+        return cls
+
+    return deco
+
+
+def trainer_class(algo: str) -> type[Trainer]:
+    """The trainer class registered for ``algo`` (:func:`register_trainer`), else :class:`Trainer`."""
+    get_algorithm(algo)  # ValueError naming the registered algorithms
+    return TRAINERS.get(algo, Trainer)
+
+
 def make_trainer(
     algo: str, task: str, config: AgentConfig | None = None, train: TrainConfig | None = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None
 ) -> Trainer:
-    """The trainer ``algo`` runs with (its agent's ``trainer_cls`` if it names one, else :class:`Trainer`); same arguments."""
-    cls = get_algorithm(algo).trainer_cls or Trainer
-    return cls(algo, task, config, train, env_options, out_dir)
+    """The trainer ``algo`` runs with (:func:`trainer_class`); same arguments as :class:`Trainer`."""
+    return trainer_class(algo)(algo, task, config, train, env_options, out_dir)
 
 
 class Trainer:
@@ -459,8 +479,9 @@ class Trainer:
         agent_cls = get_algorithm(state["algo"])
         tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
         out = Path(out_dir) if out_dir is not None else _checkpoint_file(path).parent
-        if agent_cls.trainer_cls is not None and not issubclass(cls, agent_cls.trainer_cls):
-            cls = agent_cls.trainer_cls
+        registered = TRAINERS.get(state["algo"])
+        if registered is not None and not issubclass(cls, registered):
+            cls = registered
         trainer = cls(state["algo"], state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out)
         trainer.load_state_dict(state)
         trainer._trim_csv()
@@ -548,8 +569,12 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return state
 
 
+# the sections of a checkpoint that load_agent reads; the rest (replay buffer, generators, a trainer's own) only resumes training
+POLICY_SECTIONS = ("format", "algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters", "interrupted")
+
+
 def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
-    """Write a copy of checkpoint ``src`` without its replay buffer and supervisor state (MBs instead of tens of MBs).
+    """Write a copy of checkpoint ``src`` with only what :func:`load_agent` reads (:data:`POLICY_SECTIONS`; MBs instead of tens of MBs).
 
     The copy loads with :func:`load_agent` (``gddpg evaluate``, ``replay``,
     ``adapt``) but cannot resume training.
@@ -559,7 +584,7 @@ def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
         dst: the file to write.
     """
     state = load_checkpoint(src)
-    keep = {k: v for k, v in state.items() if k not in ("buffer", "guided", "rng")}
+    keep = {k: v for k, v in state.items() if k in POLICY_SECTIONS}
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     atomic_save({**keep, "policy_only": True}, dst)

@@ -1,7 +1,7 @@
 """One instant of the scene to draw: body poses plus what the overlays show.
 
 A :class:`Frame` is captured from MuJoCo's data (and, when given, an
-:class:`gddpg.env.AssemblyEnv` and its step info); the live viewer draws it
+:class:`gddpg.sim.env.AssemblyEnv` and its step info); the live viewer draws it
 and a :class:`gddpg.viz.replay.Recording` stores it. Capturing copies a few
 small arrays and does no drawing.
 """

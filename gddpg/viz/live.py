@@ -25,7 +25,7 @@ class LiveView(gym.Wrapper):
     """Mirror an env's MuJoCo state in meshcat as it steps.
 
     Args:
-        env: an :class:`gddpg.env.AssemblyEnv`, or any env whose ``unwrapped``
+        env: an :class:`gddpg.sim.env.AssemblyEnv`, or any env whose ``unwrapped``
             has ``model`` and ``data`` (the F/T arrow and hole frames need
             ``wrist_wrench``/``ft_site`` and ``true_hole``/``nominal_hole``).
         viewer: an existing :class:`MeshcatViewer` of the same model; None

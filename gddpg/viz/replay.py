@@ -265,7 +265,7 @@ def record_replay(
     """Run one episode of ``policy`` on ``env`` and record every control step.
 
     Args:
-        env: an :class:`gddpg.env.AssemblyEnv` (or any env whose ``unwrapped``
+        env: an :class:`gddpg.sim.env.AssemblyEnv` (or any env whose ``unwrapped``
             has ``model`` and ``data``).
         policy: observation -> action; its ``reset()`` is called if present.
         seed: reset seed.

@@ -15,8 +15,8 @@ its wrist F/T sensor, as a robot program would. Phases:
    ``insert_speed`` with the same force loop until seated or the episode ends.
 
 Its velocity commands go through the env's cartesian controller in cartesian
-mode, or :class:`gddpg.control.CartesianController`'s law in torque mode,
-exactly as :class:`gddpg.scripted.ScriptedInsertion`'s do. It is a policy
+mode, or :class:`gddpg.sim.control.CartesianController`'s law in torque mode,
+exactly as :class:`gddpg.sim.scripted.ScriptedInsertion`'s do. It is a policy
 (``reset()``, ``__call__(obs) -> action``) for ``gddpg evaluate`` / ``adapt``.
 
 Defaults (documented in README, "Industrial baseline"): a pitch of 0.1 mm,
@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gddpg.control import CartesianController, CartesianGains
-from gddpg.env import AssemblyEnv
+from gddpg.sim.control import CartesianController, CartesianGains
+from gddpg.sim.env import AssemblyEnv
 
 
 @dataclass

@@ -1,23 +1,21 @@
-"""``python -m gddpg evaluate CHECKPOINT --task TASK --episodes K [--clearance C --hole-offset R]``.
+"""Deterministic evaluation of a checkpoint's policy or a baseline controller on an env, as ``gddpg evaluate`` reports it.
 
-The deterministic policy (no exploration noise) runs ``K`` episodes reset
-from fixed seeds and prints the mean return, the success rate and (on the
-assembly tasks) the mean final insertion depth. TASK and env options default
-to the checkpoint's (another ``--task`` keeps every other option of the
-checkpoint, e.g. its ``torque_scale``; ``--env`` overrides one); ``--clearance`` and ``--hole-offset`` (m) are shortcuts
-for the adaptability tests (paper Sec. IV-B.4; ``gddpg adapt`` runs the whole study).
-
-:func:`checkpoint_env` and :func:`evaluate_checkpoint` are the shared logic
-(``gddpg adapt`` evaluates each of its conditions with them).
+The policy (no exploration noise) runs K episodes reset from fixed seeds:
+mean return, success rate and (on the assembly tasks) the mean final
+insertion depth, time to seat and peak force. :func:`checkpoint_env` and
+:func:`evaluate_checkpoint` are the shared logic of ``gddpg evaluate``,
+``gddpg adapt`` (:mod:`gddpg.experiments.adapt`, each of its conditions)
+and notebook 06.
 """
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from gddpg.validation import check_count
 
 BASELINES = ("spiral",)  # controllers that `evaluate` and `adapt` run in place of a checkpoint
 
@@ -45,10 +43,8 @@ def summarize(episodes: int, mean_return: float, success: float | None, finals: 
 
 
 def check_episodes(episodes: Any) -> int:
-    """``episodes`` if it is an integer >= 1, else ValueError naming the option."""
-    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
-        raise ValueError(f"episodes must be an integer >= 1; got {episodes}")
-    return episodes
+    """``episodes`` if it is an integer >= 1, else ValueError naming the option (:func:`gddpg.validation.check_count`)."""
+    return check_count("episodes", episodes)
 
 
 def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
@@ -89,7 +85,7 @@ def evaluate_checkpoint(agent: Any, scaling: Any, env: Any, episodes: int, seed:
 def make_baseline(name: str, env: Any) -> Any:
     """The controller ``name`` (one of :data:`BASELINES`) for ``env``: a callable obs -> action with ``reset()``."""
     if name == "spiral":
-        from gddpg.spiral import SpiralSearch
+        from gddpg.sim.spiral import SpiralSearch
 
         return SpiralSearch(env.unwrapped)
     raise ValueError(f"baseline must be one of {', '.join(BASELINES)}; got {name!r}")
@@ -112,46 +108,3 @@ def evaluate_baseline(name: str, env: Any, episodes: int, seed: int) -> Evaluati
         finals.append(info)
     success = float(np.mean([bool(f["success"]) for f in finals])) if "success" in finals[0] else None
     return summarize(episodes, float(np.mean(returns)), success, finals)
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)")
-    parser.add_argument("--task", default=None, help="task name or Gymnasium id (default: the checkpoint's)")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
-    parser.add_argument("--clearance", type=float, default=None, help="assembly tasks: clearance in m, [0, 0.002] (default: the checkpoint's)")
-    parser.add_argument("--hole-offset", type=float, default=None, help="assembly tasks: radius of the unknown hole offset in m (default: the checkpoint's)")
-
-
-def run(args: argparse.Namespace) -> int:
-    from gddpg.rl.trainer import load_agent
-    from gddpg.train_cli import parse_env_options
-
-    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
-    check_episodes(args.episodes)
-    if str(args.checkpoint) in BASELINES:
-        from gddpg.rl.trainer import make_task_env
-
-        task, options = args.task or "lego-2x2", parse_env_options(args.env)
-        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
-        env = make_task_env(task, options)
-        result = evaluate_baseline(str(args.checkpoint), env, args.episodes, args.seed)
-        print(f"{args.checkpoint} baseline on {task}, {args.episodes} episodes")
-    else:
-        agent, scaling, info = load_agent(args.checkpoint)
-        task = args.task or info["task"]
-        options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
-        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
-        env = checkpoint_env(task, options, scaling)
-        result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
-        print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
-    print(f"env options {', '.join(f'{k}={v}' for k, v in sorted(options.items())) or '(defaults)'}")
-    print(f"mean_return {result.mean_return:.6g}")
-    print(f"success_rate {'n/a' if result.success_rate is None else f'{result.success_rate:.3f}'}")
-    if result.mean_depth_mm is not None:
-        print(f"mean_insertion_depth_mm {result.mean_depth_mm:.3f}")
-    if result.median_peak_force is not None:
-        print(f"mean_time_to_seat_s {'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}")
-        print(f"median_peak_force_n {result.median_peak_force:.1f}")
-    return 0

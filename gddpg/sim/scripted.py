@@ -3,7 +3,7 @@
 It aligns the part above the hole, then descends at constant speed while
 holding the lateral position and the orientation. In cartesian mode it
 outputs velocity commands; in torque mode it converts the same twist to
-torques with :func:`gddpg.control.twist_to_ctrl`. ``lateral_error`` shifts
+torques with :func:`gddpg.sim.control.twist_to_ctrl`. ``lateral_error`` shifts
 the point it aims at (a deliberately miscalibrated controller).
 """
 
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gddpg.control import CartesianController, CartesianGains
-from gddpg.env import AssemblyEnv
+from gddpg.sim.control import CartesianController, CartesianGains
+from gddpg.sim.env import AssemblyEnv
 
 
 class ScriptedInsertion:

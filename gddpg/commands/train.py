@@ -1,8 +1,9 @@
 """``python -m gddpg train --algo ALGO --task TASK --seed S --rollouts N --out DIR``.
 
 Every field of every registered algorithm's config is a flag (``--batch-size
-64``, ``--hidden-sizes 400,300``, ``--reward-scale 10``, ...); a flag the
-chosen algorithm does not have is an error. Env options go through
+64``, ``--hidden-sizes 400x300``, ``--reward-scale 10``, ...; values in the
+grammar of :func:`gddpg.options.parse_field`, which also reads ``400,300``);
+a flag the chosen algorithm does not have is an error. Env options go through
 ``--env KEY=VALUE`` (e.g. ``--env action_mode=cartesian --env horizon=100``).
 Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 ``--resume`` continues a run in DIR from its checkpoint, exactly.
@@ -12,71 +13,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import signal
 import sys
-import types
-import typing
 from pathlib import Path
 from typing import Any
 
-from gddpg.rl.base import load_algorithms
+from gddpg.algorithms import load_algorithms, make_trainer
+from gddpg.options import parse_env_options, parse_field, parse_value
 from gddpg.rl.config import TrainConfig, field_types
 
 
-def parse_value(text: str) -> Any:
-    """``"3"`` → 3, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string."""
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    if low in ("none", "null"):
-        return None
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text
-
-
-def _bool_env_options() -> set[str]:
-    """The assembly env's True/False options (their ``--env`` value may also be written 1 or 0)."""
-    import inspect
-
-    from gddpg.env import AssemblyEnv
-
-    return {p.name for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if isinstance(p.default, bool)}
-
-
-def parse_env_options(items: list[str] | None) -> dict[str, Any]:
-    """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``.
-
-    A True/False option of the assembly env takes ``true``/``false``/``1``/``0``;
-    any other value is left for the env to reject (a ValueError naming the option).
-    """
-    out: dict[str, Any] = {}
-    flags = _bool_env_options() if items else set()
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--env must be KEY=VALUE; got {item!r}")
-        key = key.strip()
-        out[key] = parse_value(value)
-        if key in flags and type(out[key]) is int and out[key] in (0, 1):
-            out[key] = bool(out[key])
-    return out
-
-
 def _converter(tp: Any):
-    """An argparse ``type`` for a config field of type ``tp``."""
-    args = typing.get_args(tp)
-    if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
-        inner = _converter(next(a for a in args if a is not type(None)))
-        return lambda s: None if s.strip().lower() == "none" else inner(s)
-    if typing.get_origin(tp) is tuple:
-        return lambda s: tuple(int(x) for x in s.replace(" ", "").split(",") if x)
-    if tp is int:
-        return lambda s: int(float(s)) if "e" in s.lower() else int(s)
-    return tp
+    """An argparse ``type`` for a config field of type ``tp`` (:func:`gddpg.options.parse_field`)."""
+    convert = functools.partial(parse_field, tp)
+    convert.__name__ = getattr(tp, "__name__", "value")  # argparse names it in its error
+    return convert
 
 
 def config_fields() -> dict[str, tuple[Any, list[str]]]:
@@ -115,12 +67,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _show(v: Any) -> str:
-    return ",".join(map(str, v)) if isinstance(v, tuple) else str(v)
+    return "x".join(map(str, v)) if isinstance(v, tuple) else str(v)
 
 
 def build(args: argparse.Namespace):
     """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options)."""
-    from gddpg.rl.trainer import Trainer, make_trainer
+    from gddpg.rl.trainer import Trainer
 
     tc_changes = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
     cfg_changes = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
@@ -217,3 +169,6 @@ def run(args: argparse.Namespace) -> int:
         sr = f", eval success {last['eval_success']:.2f}" if last.get("eval_success") is not None else ""
         print(f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}")
     return 0
+
+
+__all__ = ["add_arguments", "build", "config_fields", "parse_env_options", "parse_value", "run"]

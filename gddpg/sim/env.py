@@ -22,7 +22,7 @@ action (float32 in [-1, 1]):
   torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
     28) N m, on top of gravity compensation;
   cartesian mode (3): part translational velocity command, times
-    ``max_velocity``, tracked by :class:`gddpg.control.CartesianController`
+    ``max_velocity``, tracked by :class:`gddpg.sim.control.CartesianController`
     running every ``lowlevel_dt``.
 
 Cost (paper, Section IV-A): l(s, a) = 1e-4 ||a||_2 + sum_p ||FK_p(s) - p_tgt||_2
@@ -33,15 +33,16 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from gddpg.control import CartesianController, orientation_error, site_jacobian
-from gddpg.cost import assembly_cost
-from gddpg.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
+from gddpg.sim.control import CartesianController, orientation_error, site_jacobian
+from gddpg.sim.cost import assembly_cost
+from gddpg.sim.layout import STATE_DIM, STATE_JOINT_POSITIONS, STATE_JOINT_VELOCITIES, STATE_POINT_ERRORS, STATE_WRENCH  # noqa: F401 (the env's names)
+from gddpg.sim.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
+from gddpg.validation import check_choice, check_count, check_number
 
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
 ACTION_MODES = ("torque", "cartesian")
@@ -57,17 +58,11 @@ SPEED_LIMIT = 0.015  # m/s
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
 
 
-def _check_range(name: str, value: Any, lo: float, hi: float, unit: str = "") -> float:
-    if not isinstance(value, (int, float, np.floating, np.integer)) or not (lo <= value <= hi) or isinstance(value, bool):
-        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}]{unit}; got {value!r}")
-    return float(value)
-
-
 class AssemblyEnv(gym.Env):
     """Gymnasium env of one assembly task (see the module docstring for layouts).
 
     Args:
-        task: one of :data:`gddpg.tasks.TASKS`.
+        task: one of :data:`gddpg.sim.tasks.TASKS`.
         clearance: hole width minus part width, m, in [0, 2e-3] (paper: 1e-4).
         hole_offset: the true hole is moved from its nominal position by a
             uniform random vector in a disc of this radius (m, at most the
@@ -134,52 +129,48 @@ class AssemblyEnv(gym.Env):
         clearance_range: tuple[float, float] | None = None,
         hole_estimate_noise: float | None = None,
     ):
-        if not isinstance(task, str):
-            raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
-        if not isinstance(action_mode, str) or action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {', '.join(ACTION_MODES)}; got {action_mode!r}")
+        check_choice("task", task, TASKS)
+        check_choice("action_mode", action_mode, ACTION_MODES)
         for name, flag in (("gravity_compensation", gravity_compensation), ("terminate_on_success", terminate_on_success), ("substep_diagnostics", substep_diagnostics)):
             if not isinstance(flag, (bool, np.bool_)):
                 raise ValueError(f"{name} must be True or False; got {flag!r}")
         if contact is not None and not isinstance(contact, ContactParams):
-            raise ValueError(f"contact must be None (the default contact) or a gddpg.tasks.ContactParams; got {contact!r}")
+            raise ValueError(f"contact must be None (the default contact) or a gddpg.sim.tasks.ContactParams; got {contact!r}")
         if clearance_range is not None:
             if not (isinstance(clearance_range, (tuple, list)) and len(clearance_range) == 2):
                 raise ValueError(f"clearance_range must be None or (low, high) in [0, 0.002] m; got {clearance_range!r}")
-            lo, hi = (_check_range("clearance_range", c, 0.0, 0.002, " m") for c in clearance_range)
+            lo, hi = (check_number("clearance_range", c, 0.0, 0.002, unit=" m") for c in clearance_range)
             if lo > hi:
                 raise ValueError(f"clearance_range must be (low, high) with low <= high; got {clearance_range!r}")
             clearance, self.clearance_range = lo, (lo, hi)  # built at the tightest: hole_offset is bounded by it
         else:
             self.clearance_range = None
-        self.hole_estimate_noise = None if hole_estimate_noise is None else _check_range("hole_estimate_noise", hole_estimate_noise, 0.0, 0.01, " m (None: the nominal hole)")
+        self.hole_estimate_noise = None if hole_estimate_noise is None else check_number("hole_estimate_noise", hole_estimate_noise, 0.0, 0.01, unit=" m (None: the nominal hole)")
         self.geometry = task_geometry(task, clearance)
         self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
-        self.hole_offset = _check_range("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, " m (the hole's half-width)")
-        if not isinstance(horizon, (int, np.integer)) or isinstance(horizon, bool) or horizon < 1:
-            raise ValueError(f"horizon must be an integer >= 1; got {horizon!r}")
-        self.horizon = int(horizon)
-        self.timestep = _check_range("timestep", timestep, 1e-5, 0.01, " s")
-        self.control_dt = _check_range("control_dt", control_dt, self.timestep, 1.0, " s")
+        self.hole_offset = check_number("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, unit=" m (the hole's half-width)")
+        self.horizon = check_count("horizon", horizon)
+        self.timestep = check_number("timestep", timestep, 1e-5, 0.01, unit=" s")
+        self.control_dt = check_number("control_dt", control_dt, self.timestep, 1.0, unit=" s")
         self.n_substeps = round(self.control_dt / self.timestep)
         if abs(self.n_substeps * self.timestep - self.control_dt) > 1e-9:
             raise ValueError(f"control_dt must be a multiple of timestep ({self.timestep:g} s); got {control_dt!r}")
-        self.start_radius = _check_range("start_radius", start_radius, 0.0, 0.02, " m")
-        self.start_height = _check_range("start_height", start_height, 0.0, 0.05, " m")
-        self.max_velocity = _check_range("max_velocity", max_velocity, 1e-4, 0.5, " m/s")
-        self.lowlevel_dt = _check_range("lowlevel_dt", lowlevel_dt, self.timestep, self.control_dt, " s")
+        self.start_radius = check_number("start_radius", start_radius, 0.0, 0.02, unit=" m")
+        self.start_height = check_number("start_height", start_height, 0.0, 0.05, unit=" m")
+        self.max_velocity = check_number("max_velocity", max_velocity, 1e-4, 0.5, unit=" m/s")
+        self.lowlevel_dt = check_number("lowlevel_dt", lowlevel_dt, self.timestep, self.control_dt, unit=" s")
         self.lowlevel_substeps = max(1, round(self.lowlevel_dt / self.timestep))
         if self.n_substeps % self.lowlevel_substeps:
             raise ValueError(f"lowlevel_dt must divide control_dt ({self.control_dt:g} s); got {lowlevel_dt!r}")
         self.terminate_on_success = bool(terminate_on_success)
         self.substep_diagnostics = bool(substep_diagnostics)
-        self.force_limit = None if force_limit is None else _check_range("force_limit", force_limit, 1.0, 1e4, " N (None: not monitored)")
-        self.speed_limit = None if speed_limit is None else _check_range("speed_limit", speed_limit, 1e-3, 10.0, " m/s (None: not monitored)")
+        self.force_limit = None if force_limit is None else check_number("force_limit", force_limit, 1.0, 1e4, unit=" N (None: not monitored)")
+        self.speed_limit = None if speed_limit is None else check_number("speed_limit", speed_limit, 1e-3, 10.0, unit=" m/s (None: not monitored)")
         if not isinstance(protective_stop, (bool, np.bool_)):
             raise ValueError(f"protective_stop must be True or False; got {protective_stop!r}")
         self.protective_stop = bool(protective_stop)
 
-        self.torque_scale = _check_range("torque_scale", torque_scale, 1e-4, 1.0)
+        self.torque_scale = check_number("torque_scale", torque_scale, 1e-4, 1.0)
         self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
         self.model.actuator_gear[:, 0] *= self.torque_scale  # gravity compensation keeps the full limits
         if not gravity_compensation:
@@ -356,7 +347,9 @@ class AssemblyEnv(gym.Env):
     def get_state(self) -> np.ndarray:
         """The Markov state vector (see the module docstring)."""
         d = self.data
-        return np.concatenate([d.qpos, d.qvel, self._point_errors().ravel(), d.sensordata[:6]])
+        x = np.empty(STATE_DIM)
+        x[STATE_JOINT_POSITIONS], x[STATE_JOINT_VELOCITIES], x[STATE_POINT_ERRORS], x[STATE_WRENCH] = d.qpos, d.qvel, self._point_errors().ravel(), d.sensordata[:6]
+        return x
 
     def _observation(self) -> np.ndarray:
         d = self.data

@@ -28,8 +28,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gddpg.rl.trainer import _checkpoint_file, load_agent, make_task_env
-    from gddpg.train_cli import parse_env_options
+    from gddpg.algorithms import load_agent
+    from gddpg.options import parse_env_options
+    from gddpg.rl.scaling import policy_fn
+    from gddpg.rl.trainer import _checkpoint_file, make_task_env
     from gddpg.viz import record_replay
 
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
@@ -39,11 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if not hasattr(env.unwrapped, "is_seated"):
         raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
     out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"
-
-    def policy(obs):
-        return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
-
-    recording = record_replay(env, policy, seed=args.seed, title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}")
+    recording = record_replay(env, policy_fn(agent, scaling), seed=args.seed, title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}")
     path = recording.save_html(out)
     final = env.unwrapped
     print(f"seated {final.is_seated()}, final depth {final.insertion_depth() * 1e3:.3f} mm")

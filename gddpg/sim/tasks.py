@@ -23,9 +23,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+from gddpg.validation import check_choice, check_number
+
+ASSETS = Path(__file__).resolve().parents[2] / "assets"  # the repository's (this file is gddpg/sim/tasks.py)
 if not (ASSETS / "ur5.xml").exists():  # installed as a wheel: assets ship inside the package
-    ASSETS = Path(__file__).resolve().parent / "assets"
+    ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 # 2x2 Lego brick (LEGO unit dimensions): 15.8 mm square, 9.6 mm tall, studs 4.8 mm x 1.7 mm.
 LEGO_PITCH = 0.008
@@ -212,11 +214,8 @@ TASKS = ("lego-2x2", "lego-4x2", "lego-4x2-incomplete", "lego-cylinder", "ujoint
 
 def task_geometry(task: str, clearance: float) -> TaskGeometry:
     """The geometry of ``task`` (one of :data:`TASKS`) at total ``clearance`` (m)."""
-    if task not in TASKS:
-        raise ValueError(f"task must be one of {', '.join(TASKS)}; got {task!r}")
-    if not (isinstance(clearance, (int, float, np.integer, np.floating)) and not isinstance(clearance, bool) and 0.0 <= clearance <= 0.002):
-        raise ValueError(f"clearance must be a number in [0, 0.002] m; got {clearance!r}")
-    clearance = float(clearance)  # a numpy scalar too
+    check_choice("task", task, TASKS)
+    clearance = check_number("clearance", clearance, 0.0, 0.002, unit=" m")  # a float, from a numpy scalar too
     builders = {
         "lego-2x2": lambda: lego(2, 2, clearance),
         "lego-4x2": lambda: lego(4, 2, clearance),

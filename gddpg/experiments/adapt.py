@@ -1,4 +1,4 @@
-"""``python -m gddpg adapt CHECKPOINT``: the adaptability study of the paper's Sec. IV-B.4 (Fig. 9).
+"""The adaptability study of the paper's Sec. IV-B.4 (Fig. 9).
 
 A policy trained on one condition (the paper: lego-2x2 at 0.1 mm clearance)
 is evaluated, unchanged and deterministically, under three kinds of
@@ -8,17 +8,15 @@ wide), other shapes of brick and hole (Fig. 9 b-d), and tighter clearances
 (10 µm, 1 µm, 0). Every other env option stays the checkpoint's. The
 training condition itself is the reference row.
 
-Each condition is one ``gddpg evaluate`` run (:func:`gddpg.evaluate_cli.evaluate_checkpoint`):
+Each condition is one ``gddpg evaluate`` run (:func:`gddpg.experiments.evaluation.evaluate_checkpoint`):
 the same episode seeds, the same success rate and mean final insertion depth.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 DEFAULT_OFFSETS_MM = tuple(0.5 * i for i in range(11))  # 0 to 5 mm in 0.5 mm steps
@@ -57,7 +55,7 @@ def _um(clearance: float) -> str:
 
 def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     """The condition's env: the checkpoint's sizes checked, or (a baseline: ``scaling`` None) as it stands."""
-    from gddpg.evaluate_cli import checkpoint_env
+    from gddpg.experiments.evaluation import checkpoint_env
     from gddpg.rl.trainer import make_task_env
 
     return make_task_env(task, options) if scaling is None else checkpoint_env(task, options, scaling)
@@ -65,7 +63,7 @@ def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
 
 def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str], grid: bool = False) -> list[tuple[str, str, str, dict[str, Any]]]:
     """(study, condition, task, env options) of every row, each checked by building its env (errors name the option)."""
-    from gddpg.tasks import TASKS
+    from gddpg.sim.tasks import TASKS
 
     task, base = info["task"], dict(info["env_options"])
     if task not in TASKS:
@@ -113,13 +111,13 @@ def adaptability_table(
 
     Args:
         checkpoint: a checkpoint file, a run directory, what :func:`gddpg.rl.trainer.load_agent`
-            returned, or the name of a baseline controller (:data:`gddpg.evaluate_cli.BASELINES`,
+            returned, or the name of a baseline controller (:data:`gddpg.experiments.evaluation.BASELINES`,
             e.g. ``"spiral"``), which then runs on ``task`` with ``env_options``.
         episodes: episodes per condition, >= 1 (the same reset seeds for every condition).
         seed: seed of the episodes' resets (as ``gddpg evaluate --seed``).
         offsets_mm: radii of the unknown hole offset, mm, each in [0, the hole's half-width].
         clearances: clearances, m, each in the env's range [0, 2e-3].
-        shapes: other tasks (``gddpg.tasks.TASKS``) with the checkpoint's observation/action sizes.
+        shapes: other tasks (``gddpg.sim.tasks.TASKS``) with the checkpoint's observation/action sizes.
         progress: show a tqdm bar over the conditions.
         grid: every offset at every clearance (study "grid") in place of the
             offsets at the training clearance and the clearances at its offset.
@@ -132,8 +130,8 @@ def adaptability_table(
     """
     from tqdm.auto import tqdm
 
-    from gddpg.evaluate_cli import BASELINES, check_episodes, evaluate_baseline, evaluate_checkpoint
-    from gddpg.rl.trainer import load_agent
+    from gddpg.algorithms import load_agent
+    from gddpg.experiments.evaluation import BASELINES, check_episodes, evaluate_baseline, evaluate_checkpoint
 
     check_episodes(episodes)
     baseline = checkpoint if isinstance(checkpoint, str) and checkpoint in BASELINES else None
@@ -197,74 +195,3 @@ def plot_grid(rows: Sequence[AdaptRow], title: str | None = None, ax=None):
     if title:
         ax.set_title(title, fontsize=9)
     return ax
-
-
-def _floats(option: str):
-    """An argparse type: comma-separated numbers ("" for none), with an error naming ``option``."""
-
-    def parse(text: str) -> list[float]:
-        try:
-            return [float(v) for v in text.split(",") if v.strip()]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be comma-separated numbers; got {text!r}") from None
-
-    return parse
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task); or 'spiral', the spiral-search baseline (on --task with --env)")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per condition (default 20)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
-    parser.add_argument(
-        "--offsets",
-        type=_floats("--offsets"),
-        default=list(DEFAULT_OFFSETS_MM),
-        help="hole offset radii in mm, comma-separated, each in [0, the hole's half-width] (default 0 to 5 in 0.5 steps; '' for none)",
-    )
-    parser.add_argument(
-        "--clearances", type=_floats("--clearances"), default=list(DEFAULT_CLEARANCES), help="clearances in m, comma-separated, each in [0, 0.002] (default 1e-4,1e-5,5e-6,1e-6,0; '' for none)"
-    )
-    parser.add_argument("--no-grid", action="store_true", help="offsets at the training clearance and clearances at its offset, not every pair")
-    parser.add_argument("--task", default="lego-2x2", help="the baseline's task (default lego-2x2; a checkpoint uses its own)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="the baseline's env option, repeatable (a checkpoint uses its own)")
-    parser.add_argument(
-        "--shapes", type=lambda s: [v.strip() for v in s.split(",") if v.strip()], default=list(DEFAULT_SHAPES), help=f"other tasks, comma-separated (default {','.join(DEFAULT_SHAPES)}; '' for none)"
-    )
-    parser.add_argument("--out", type=Path, default=None, help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def run(args: argparse.Namespace) -> int:
-    from gddpg.evaluate_cli import BASELINES
-    from gddpg.rl.trainer import load_agent
-    from gddpg.train_cli import parse_env_options
-
-    # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
-    if args.episodes < 1:  # before loading the checkpoint: fail fast
-        raise ValueError(f"--episodes must be an integer >= 1; got {args.episodes}")
-    grid = not args.no_grid
-    if str(args.checkpoint) in BASELINES:
-        options = parse_env_options(args.env)
-        rows = adaptability_table(str(args.checkpoint), args.episodes, args.seed, args.offsets, args.clearances, args.shapes, not args.no_progress, grid, args.task, options)
-        setting = ", ".join(f"{k}={v}" for k, v in sorted(options.items())) or "default options"
-        title = f"Adaptability of the {args.checkpoint} baseline on {args.task} ({setting})"
-    else:
-        loaded = load_agent(args.checkpoint)
-        rows = adaptability_table(loaded, args.episodes, args.seed, args.offsets, args.clearances, args.shapes, progress=not args.no_progress, grid=grid)
-        info = loaded[2]
-        title = f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} ({args.checkpoint})"
-    text = format_markdown(rows, title)
-    print(text, end="")
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text, encoding="utf-8")
-        print(f"wrote {args.out}")
-        if grid and args.offsets and args.clearances:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            ax = plot_grid(rows, title)
-            figure = args.out.with_suffix(".png")
-            ax.figure.savefig(figure, dpi=120, bbox_inches="tight")
-            print(f"wrote {figure}")
-    return 0

@@ -1,11 +1,11 @@
-"""``python -m gddpg sweep``: train a grid of algorithms x seeds in parallel processes (or on a Ray cluster).
+"""Train a grid of algorithms x seeds in parallel processes (or on a Ray cluster).
 
 ``--algos`` entries are registered algorithms (``ddpg``, ``td3``, ``sac``,
 ``guided-ddpg``) or guided-DDPG variants (:data:`gddpg.guided.VARIANTS`),
 each optionally followed by config overrides, e.g. ``guided-ddpg:c=100:n_ddpg=5``
 (a tuple field such as ``hidden_sizes`` is written ``64x64``). The entry is
 the run's label; its directory is the label with ``:`` written ``@``
-(:func:`gddpg.analysis.label_dirname`, so a results tree checks out on Windows)::
+(:func:`gddpg.experiments.analysis.label_dirname`, so a results tree checks out on Windows)::
 
     OUT/sweep.json               the command lines, task, env, settings, machine, start time
     OUT/<label dir>/seed<k>/     progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
@@ -15,15 +15,14 @@ from their checkpoints (exactly); a larger ``--rollouts`` extends every run.
 Each run is one process with one torch thread; a failed run is reported in
 the summary without stopping the others. In Python::
 
-    from gddpg.sweep import plan, run_sweep
-    from gddpg.analysis import find_runs
+    from gddpg.experiments.sweep import plan, run_sweep
+    from gddpg.experiments.analysis import find_runs
     results = run_sweep(plan(["guided-ddpg", "ddpg"], [0, 1, 2], "lego-2x2", 600, "runs/table1"))
     plot_learning_curves(find_runs("runs/table1"))
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import json
@@ -36,17 +35,16 @@ import sys
 import tempfile
 import time
 import traceback
-import typing
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
-from gddpg.analysis import label_dirname
-from gddpg.rl.base import load_algorithms
+from gddpg.algorithms import load_algorithms, resolve
+from gddpg.experiments.analysis import label_dirname
+from gddpg.options import parse_field
 from gddpg.rl.config import TrainConfig, field_types
-from gddpg.train_cli import parse_env_options, parse_value
 
 RUN_FILES = ("progress.csv", "checkpoint.pt", "best.pt")
 LABEL = re.compile(r"[A-Za-z0-9._=:-]+")
@@ -58,7 +56,7 @@ class RunSpec:
     """One run of a sweep.
 
     Args:
-        label: the ``--algos`` entry it came from (its directory under ``out``: :func:`gddpg.analysis.label_dirname`).
+        label: the ``--algos`` entry it came from (its directory under ``out``: :func:`gddpg.experiments.analysis.label_dirname`).
         algo: the registered algorithm.
         overrides: config field -> value, applied to the algorithm's default config.
         task: gddpg task name or Gymnasium id.
@@ -112,43 +110,30 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
     """``"guided-ddpg:c=10"`` -> ``("guided-ddpg", {"c": 10.0})``; a variant name brings its overrides.
 
     Args:
-        entry: an algorithm or a key of :data:`gddpg.guided.VARIANTS`, then ``:key=value`` overrides (values as
-            :func:`gddpg.train_cli.parse_value` reads them; tuple fields as ``64x64``).
+        entry: an algorithm or a variant (:func:`gddpg.algorithms.resolve`), then ``:key=value`` overrides (values in
+            the grammar of :func:`gddpg.options.parse_field`; tuple fields as ``64x64``).
 
     Raises ValueError naming the allowed algorithms, variants or config fields.
     """
-    from gddpg.guided import VARIANTS
-
-    registry = load_algorithms()
     if not LABEL.fullmatch(entry):
         raise ValueError(f"--algos entry {entry!r}: only letters, digits and . _ = : - are allowed (it names a directory)")
     name, *items = entry.split(":")
-    if name in registry:
-        algo, overrides = name, {}
-    elif name in VARIANTS:
-        algo, overrides = "guided-ddpg", dict(VARIANTS[name])
-    else:
-        variants = ", ".join(v for v in VARIANTS if v not in registry)
-        raise ValueError(f"--algos entry {entry!r}: unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(registry))}, variants {variants}")
-    types = field_types(registry[algo].config_cls)
+    try:
+        algo, overrides = resolve(name)
+    except ValueError as e:
+        raise ValueError(f"--algos entry {entry!r}: {e}") from None
+    types = field_types(load_algorithms()[algo].config_cls)
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise ValueError(f"--algos entry {entry!r}: override {item!r} must be key=value")
         if key not in types:
             raise ValueError(f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are {', '.join(sorted(types))}")
-        overrides[key] = _value(types[key], text)
-    return algo, overrides
-
-
-def _value(tp: Any, text: str) -> Any:
-    if typing.get_origin(tp) is tuple:  # commas separate entries, so 64x64
         try:
-            return tuple(int(v) for v in text.split("x"))
+            overrides[key] = parse_field(types[key], text)
         except ValueError:
-            return text  # the config's validation names the field
-    value = parse_value(text)
-    return float(value) if tp is float and type(value) is int else value
+            overrides[key] = text  # the config's validation names the field when the run starts
+    return algo, overrides
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -302,15 +287,9 @@ def train_run(spec: RunSpec, directory: Path) -> None:
         spec: the run.
         directory: where progress.csv and the checkpoints are (``spec.run_dir``, or a Ray worker's temporary dir).
     """
-    from gddpg.rl.base import get_algorithm
-    from gddpg.rl.trainer import Trainer, make_trainer
+    from gddpg.algorithms import start_or_resume
 
-    if (directory / "checkpoint.pt").exists():
-        trainer = Trainer.from_checkpoint(directory, train=spec.train)
-    else:
-        config = get_algorithm(spec.algo).config_cls().replace(**spec.overrides)
-        trainer = make_trainer(spec.algo, spec.task, config, spec.train, spec.env_options, directory)
-    trainer.train()
+    start_or_resume(spec.algo, spec.task, spec.overrides, spec.train, spec.env_options, directory).train()
 
 
 def _attempt(spec: RunSpec, directory: Path) -> tuple[str, str | None]:
@@ -554,43 +533,6 @@ def format_summary(results: list[RunResult]) -> str:
         line = f"{r.spec.label:{w}s} {r.spec.seed:4d} {r.status:11s} {r.rollouts:8d} {show(r.best_eval):>9s} {show(r.last_eval):>9s} {r.wall_time / 60:8.1f}"
         lines.append(line + (f"  {r.error}" if r.error else ""))
     return "\n".join(lines)
-
-
-# ----- command line ---------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--algos", required=True, help="comma-separated: algorithms (ddpg, td3, sac, guided-ddpg) or guided-DDPG variants, each with optional :key=value config overrides")
-    parser.add_argument("--task", default="lego-2x2", help="gddpg task or Gymnasium id (default lego-2x2)")
-    parser.add_argument("--seeds", default="0", help="0-4, 0,2,5 or 3 (default 0)")
-    parser.add_argument("--rollouts", type=int, required=True, help="rollout budget per run; a larger one than before extends the runs")
-    parser.add_argument("--out", type=Path, required=True, help="sweep directory: OUT/<entry>/seed<k>/ and OUT/sweep.json")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option for every run (repeatable)")
-    parser.add_argument("--eval-every", type=int, default=20, help="evaluate every this many rollouts (default 20)")
-    parser.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default 10)")
-    parser.add_argument("--checkpoint-every", type=int, default=25, help="checkpoint every this many rollouts (default 25)")
-    parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: the CPU count, at most the number of runs)")
-    parser.add_argument("--ray", metavar="ADDRESS", help="run on Ray instead: local (start Ray here), auto, or ray://host:10001")
-
-
-def run(args: argparse.Namespace) -> int:
-    # `kill PID` stops a sweep like Ctrl-C does (checkpoints, exit 130): a shell starts a background job
-    # (`nohup ... &` in a script) with SIGINT ignored, so SIGTERM is how such a sweep is stopped
-    previous = signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        algos = [a for a in args.algos.split(",") if a]
-        specs = plan(algos, parse_seeds(args.seeds), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, args.checkpoint_every)
-        results = run_sweep(specs, workers=args.workers, ray_address=args.ray)
-    except (ValueError, ImportError) as e:
-        print(f"gddpg sweep: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:  # a second Ctrl-C while the runs were saving their checkpoints
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    print(format_summary(results))
-    if any(r.status in ("interrupted", "not started") for r in results):
-        print("interrupted: rerun the same command to resume", file=sys.stderr)
-        return 130
-    return 1 if any(r.status == "failed" for r in results) else 0
 
 
 __all__ = ["RunResult", "RunSpec", "format_summary", "parse_entry", "parse_seeds", "plan", "run_sweep", "train_run", "write_manifest"]

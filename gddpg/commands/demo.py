@@ -21,8 +21,8 @@ import argparse
 import csv
 from pathlib import Path
 
-from gddpg.env import AssemblyEnv
-from gddpg.scripted import ScriptedInsertion, record_episode, run_episode
+from gddpg.sim.env import AssemblyEnv
+from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 
 DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1; got {args.episodes}")
     if args.live == "on":  # asked for: fail now, not after minutes of training
-        from gddpg.replay_cli import require_meshcat
+        from gddpg.commands.replay import require_meshcat
 
         require_meshcat("--live on")
     args.live = args.live or "on"
@@ -67,9 +67,11 @@ def run(args: argparse.Namespace) -> int:
 
 def run_training(args: argparse.Namespace) -> int:
     """Train, evaluate, plot, replay (see the module docstring)."""
-    from gddpg.plots import plot_learning_curves
+    from gddpg.algorithms import load_agent, make_trainer, resolve
+    from gddpg.experiments.plots import plot_learning_curves
     from gddpg.rl.config import TrainConfig
-    from gddpg.rl.trainer import episode_seed, make_trainer
+    from gddpg.rl.scaling import policy_fn
+    from gddpg.rl.trainer import episode_seed, evaluate_policy
 
     if args.rollouts < 1:
         raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")
@@ -84,16 +86,15 @@ def run_training(args: argparse.Namespace) -> int:
 
         if args.variant not in VARIANTS:
             raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")
-        config = GuidedDDPGConfig(**(DEMO_GUIDED if mode == "cartesian" else {})).replace(**VARIANTS[args.variant])
-        print(f"variant {args.variant}: {VARIANTS[args.variant] or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
+        overrides = resolve(args.variant)[1]
+        config = GuidedDDPGConfig(**(DEMO_GUIDED if mode == "cartesian" else {})).replace(**overrides)
+        print(f"variant {args.variant}: {overrides or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     trainer.train()
     mean_return, success = trainer.evaluate(4 * args.episodes)
     print(f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}")
     agent, scaling, replay_index = trainer.agent, trainer.scaling, 0
     if trainer.best is not None and (run_dir / "best.pt").exists():
-        from gddpg.rl.trainer import evaluate_policy, load_agent
-
         agent, scaling, info = load_agent(run_dir / "best.pt")
         finals: list[dict] = []
         best_return, best_success = evaluate_policy(agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed, final_infos=finals)
@@ -105,13 +106,9 @@ def run_training(args: argparse.Namespace) -> int:
     ax.set_title(f"{label} on lego-2x2, {mode} mode")
     ax.figure.savefig(args.out / "learning_curve.png", dpi=120)
     print(f"wrote {args.out / 'learning_curve.png'}")
-
-    def policy(obs):
-        return scaling.action(agent.act(scaling.obs(obs), deterministic=True))
-
     env = AssemblyEnv("lego-2x2", **env_options)
     print(f"replaying evaluation episode {replay_index}")
-    _live_and_replay(env, policy, args, seed=episode_seed(args.seed, 1, replay_index))
+    _live_and_replay(env, policy_fn(agent, scaling), args, seed=episode_seed(args.seed, 1, replay_index))
     return 0
 
 
@@ -145,7 +142,7 @@ def run_scripted(args: argparse.Namespace) -> int:
                     int(trace["success"][i]),
                 ]
             )
-    from gddpg.plots import plot_insertion_trace
+    from gddpg.experiments.plots import plot_insertion_trace
 
     fig = plot_insertion_trace(trace, f"scripted insertion, clearance {args.clearance * 1e3:g} mm")
     fig.savefig(args.out / "scripted_trace.png", dpi=120)
@@ -158,7 +155,7 @@ def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace, seed: i
     """Play one episode of ``policy`` live in the browser (meshcat) and write its HTML replay."""
     import time
 
-    from gddpg.replay_cli import require_meshcat
+    from gddpg.commands.replay import require_meshcat
     from gddpg.viz import LiveView
 
     try:

@@ -11,7 +11,7 @@ import numpy as np
 
 
 def plot_insertion_trace(trace: dict[str, np.ndarray], title: str = "scripted insertion"):
-    """Depth and wrist force over one episode (a trace from :func:`gddpg.scripted.record_episode`)."""
+    """Depth and wrist force over one episode (a trace from :func:`gddpg.sim.scripted.record_episode`)."""
     fig, (ax_depth, ax_force) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     t = trace["time"]
     ax_depth.plot(t, trace["depth"] * 1e3, color="tab:red")
@@ -140,7 +140,7 @@ def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], di
     """The runs one figure shows, in its legend order: (label -> run dirs, label -> display name, display names missing).
 
     Args:
-        runs: label -> run directories (:func:`gddpg.analysis.find_runs`).
+        runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
         figure: a key of :data:`FIGURES`.
     """
     if figure not in FIGURES:
@@ -164,7 +164,7 @@ def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success"
     Labels of the figure that are missing from ``runs`` are skipped with a warning; other labels in ``runs`` are ignored.
 
     Args:
-        runs: label -> run directories (:func:`gddpg.analysis.find_runs`).
+        runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
         figure: ``fig5``, ``fig6a``, ``fig6b`` or ``fig6c`` (:data:`FIGURES`).
         metric: the ``progress.csv`` column on the y axis.
         threshold: the success threshold line (None: none).

@@ -15,9 +15,9 @@ import csv
 import json
 from pathlib import Path
 
-from gddpg.analysis import find_runs, read_rows, summarize, table1_markdown
+from gddpg.experiments.analysis import find_runs, read_rows, summarize, table1_markdown
 
-# listed here rather than taken from gddpg.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
+# listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
 FIGURES = ("fig5", "fig6a", "fig6b", "fig6c", "table1")
 
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")  # files only: no display needed, and none opened
     import matplotlib.pyplot as plt
 
-    from gddpg.plots import figure_runs, plot_figure
+    from gddpg.experiments.plots import figure_runs, plot_figure
 
     fig, ax = plt.subplots(figsize=(7, 4))
     try:

@@ -1,0 +1,252 @@
+"""Alg. 1 of the paper as a training loop: :meth:`GuidedTrainer.epoch` is its outline, one call per line.
+
+Each epoch (line 3) the semi-supervisor of :mod:`gddpg.gps` starts from the
+actor (line 4) and improves its trajectory distribution for N_trajopt
+KL-bounded sub-iterations (lines 5-10: ``sample_data``, ``fit_dynamics``,
+``linearize_policy``, the trajectory update; every sample into R_2), then
+samples the final distribution into R_1 with Q^to targets (line 11). The
+actor then explores for N_ddpg rollouts (lines 12-22), updated by eqs.
+(15)-(16) (:meth:`GuidedDDPG.update`) at every step, and N_ddpg grows by
+N_inc (line 23). Every rollout, the supervisor's included, is one CSV row.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Generator, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from gddpg.gps import AssemblyCost, Samples, TrajectoryOptimizer, TrustRegion, linearize_policy, sample_data
+from gddpg.gps.policy import ActorController, LinearGaussianPolicy
+from gddpg.gps.trajopt import STATE_FUNCTIONS, Controller, action_std
+from gddpg.guided.agent import GuidedDDPG
+from gddpg.guided.buffer import SupervisionBuffer
+from gddpg.guided.config import GuidedDDPGConfig
+from gddpg.guided.losses import supervision_weight
+from gddpg.rl.scaling import policy_fn
+from gddpg.rl.trainer import Trainer, episode_seed, episode_stats, register_trainer
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Schedule:
+    """Where Alg. 1 is: epoch, stage ("trajopt" sub-iteration, "final" sampling, or "ddpg"), and counters."""
+
+    epoch: int = 0
+    stage: str = "trajopt"
+    iteration: int = 0  # trajopt sub-iteration (line 5)
+    done_in_stage: int = 0  # rollouts already taken in this stage
+    n_ddpg: int = 21  # N_ddpg of this epoch
+    n_roll: int = 0  # the actor's rollouts so far (w_to's N_roll)
+
+    @property
+    def phase(self) -> str:
+        """The stage as the CSV's ``phase`` column names it ("trajopt0", "trajopt1", ..., "final", "ddpg")."""
+        return f"trajopt{self.iteration}" if self.stage == "trajopt" else self.stage
+
+    def advance(self, c: GuidedDDPGConfig, supervised: bool) -> None:
+        """Move on by one rollout (Alg. 1's loops); ``supervised``: the trajectory optimizer runs at all."""
+        self.done_in_stage += 1
+        if self.stage == "trajopt" and self.done_in_stage == c.trajopt_samples:
+            self.iteration, self.done_in_stage = self.iteration + 1, 0
+            if self.iteration == c.n_trajopt:
+                self.stage, self.iteration = "final", 0
+        elif self.stage == "final" and self.done_in_stage == c.trajopt_samples:
+            self.stage, self.done_in_stage = "ddpg", 0
+        elif self.stage == "ddpg" and self.done_in_stage == self.n_ddpg and supervised and self.epoch < c.epochs:
+            self.epoch, self.n_ddpg, self.done_in_stage = self.epoch + 1, self.n_ddpg + c.n_inc, 0  # line 23
+            if self.epoch < c.epochs:
+                self.stage = "trajopt"
+
+
+@register_trainer("guided-ddpg")
+class GuidedTrainer(Trainer):
+    """The training loop of :class:`GuidedDDPG`: Alg. 1, one CSV row per rollout (the supervisor's included).
+
+    Same arguments as :class:`gddpg.rl.trainer.Trainer`. The env must have
+    fixed-length episodes (the assembly env's default,
+    ``terminate_on_success=False``): trajectory optimization needs them.
+
+    :meth:`epoch` is Alg. 1's outline; it is a generator that yields each
+    rollout's row, and reads where it is from :attr:`schedule` and
+    :attr:`pending` only, so a checkpoint taken between any two rollouts
+    (inside a supervisor stage too) resumes it exactly.
+    """
+
+    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error")
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        c: GuidedDDPGConfig = self.config
+        self.columns += list(self.EXTRA_COLUMNS)
+        self.r1 = SupervisionBuffer(self.scaling.obs_dim, self.scaling.act_dim, c.r1_size)
+        self.schedule = Schedule(n_ddpg=c.n_ddpg, stage="trajopt" if c.trajopt and c.epochs > 0 else "ddpg")
+        seed = self.train_config.seed
+        self.state_fn = STATE_FUNCTIONS[c.supervisor_state]
+        self.gps = (
+            TrajectoryOptimizer(
+                self.env, n_samples=c.trajopt_samples, cost_model=AssemblyCost(l2=c.trajopt_l2), trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn
+            )
+            if c.trajopt
+            else None
+        )
+        self.noise_cov = np.diag(action_std(self.env, c.trajopt_noise) ** 2)  # trajopt_noise in action units^2
+        self.gps_rng = np.random.default_rng([seed, 11])
+        self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
+        self.supervisor_steps = 0  # env steps of the supervisor's rollouts (learning_starts does not count them)
+        self.w_to = 0.0  # the supervision weight of the current actor rollout
+        self._rows = self.algorithm()
+
+    def run_rollout(self) -> dict[str, Any]:
+        return next(self._rows)
+
+    # ----- Alg. 1 ------------------------------------------------------------------
+    def algorithm(self) -> Iterator[dict[str, Any]]:
+        """Alg. 1: EP epochs (line 3), then the actor explores on alone; yields one row per rollout."""
+        while self.gps is not None and self.schedule.epoch < self.config.epochs:  # line 3: for epoch = 1..EP
+            yield from self.epoch()
+        while True:  # after the last epoch (or with trajopt=False): DDPG, w_to = 0
+            yield self._logged(self.actor_rollout(0.0))
+
+    def epoch(self) -> Iterator[dict[str, Any]]:
+        """One epoch of Alg. 1 (lines 4-23), from where :attr:`schedule` stands; yields one row per rollout."""
+        c, s = self.config, self.schedule
+        epoch = s.epoch
+        while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt
+            p_prev = self.actor_controller() if s.iteration == 0 else self.gps.policy  # line 4: p_prev <- u_theta; later p_prev <- p
+            S, row = yield from self.sample_data(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
+            p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S)
+            row.update(self.update_trajectory(S, p_hat))  # line 7: fit_dynamics(S); line 9: p <- update_trajectory(p_hat)
+            yield self._logged(row)
+        if s.stage == "final":
+            S, row = yield from self.sample_data(self.gps.policy)  # line 11: S <- sample_data(p), into R_2
+            row.update(self.insert_supervision(S))  # line 11: R_1 <- R_1 u (s, a, Q^to)
+            yield self._logged(row)
+        while s.stage == "ddpg" and s.epoch == epoch:  # line 12: for N_ddpg rollouts (the last one ends the epoch, line 23: N_ddpg += N_inc)
+            yield self._logged(self.actor_rollout(supervision_weight(c.c, s.n_roll)))  # lines 13-22, w_to of line 15
+
+    # ----- the steps of Alg. 1 -----------------------------------------------------
+    def sample_data(self, controller: Controller) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
+        """Line 6: N rollouts of ``controller``, each into R_2 and a CSV row.
+
+        Yields the rows of all but the last rollout; returns the N samples
+        and the last rollout's row, which the caller yields once the stage's
+        result is in it.
+        """
+        while True:
+            S, row = self.supervisor_rollout(controller)
+            self.pending.append(S)
+            if len(self.pending) == self.config.trajopt_samples:
+                S, self.pending = _concat(self.pending), []
+                return S, row
+            yield self._logged(row)
+
+    def supervisor_rollout(self, controller: Controller) -> tuple[Samples, dict[str, Any]]:
+        """One rollout of a supervisor controller into R_2 (lines 6 and 11), and its row."""
+        sc = self.scaling
+        S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn)
+        T = S.U.shape[1]
+        for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
+            self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)
+        self.env_steps += T
+        self.supervisor_steps += T
+        row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
+        row.update(episode_stats(S.finals[0]))  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
+        return S, row
+
+    def actor_controller(self) -> ActorController:
+        """Line 4: p_prev <- u_theta, the actor's mean with the exploration noise the supervisor assumes for it."""
+        return ActorController(policy_fn(self.agent, self.scaling), self.noise_cov)
+
+    def linearize_policy(self, S: Samples) -> LinearGaussianPolicy:
+        """Line 8: p_hat <- linearize_policy(u_theta, S), the actor's mean actions fitted as a linear-Gaussian controller."""
+        with torch.no_grad():
+            mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
+        actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
+        return linearize_policy(S.X[:, :-1], actions, self.noise_cov)
+
+    def update_trajectory(self, S: Samples, p_hat: LinearGaussianPolicy | None) -> dict[str, Any]:
+        """Lines 7 and 9: fit the dynamics to S, then p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p).
+
+        The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose samples are the actor's).
+        """
+        entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0)
+        return {"trajopt_cost": entry.sample_cost, "trajopt_success": entry.success_rate, "eta": entry.eta, "kl": entry.kl, "kl_target": entry.kl_target, "step_mult": entry.step_mult}
+
+    def insert_supervision(self, S: Samples) -> dict[str, Any]:
+        """Line 11: R_1 <- R_1 u (s_i, a_i, Q_i^to) of the final trajectory distribution p (Q^to from :meth:`TrajectoryOptimizer.q_targets`)."""
+        c = self.config
+        q, error = self.gps.q_targets(S, c.q_method, c.gamma)
+        row = {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
+        if error is not None:
+            # a failure of this epoch's supervision, not of the run: R_1 keeps its earlier targets
+            message = f"epoch {self.schedule.epoch}: supervision skipped, R_1 not updated: {error}"
+            log.warning("guided-DDPG %s", message)
+            row["supervision_error"] = message
+            return row
+        obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
+        self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
+        return row
+
+    def actor_rollout(self, w_to: float) -> dict[str, Any]:
+        """Lines 13-21: one exploration rollout of the actor (the base loop), an update of eqs. (15)-(16) at every step."""
+        self.w_to = w_to
+        self.schedule.n_roll += 1
+        row = Trainer.run_rollout(self)
+        row["w_to"] = self.w_to
+        return row
+
+    def warming_up(self) -> bool:
+        # learning_starts counts the actor's own steps, not the supervisor's
+        return self.env_steps - self.supervisor_steps < self.config.learning_starts
+
+    def update_agent(self) -> dict[str, torch.Tensor]:
+        """Lines 18-20: N_to samples from R_1, N_dd transitions from R_2, eqs. (15), (16) and (5)."""
+        c = self.config
+        sup = self.r1.sample(c.supervision_batch) if len(self.r1) and self.w_to > 0 else None
+        return self.agent.update(self.buffer.sample(c.batch_size), sup, self.w_to)
+
+    def _logged(self, row: dict[str, Any]) -> dict[str, Any]:
+        """Stamp a finished rollout's row with its phase and epoch, and move the schedule on past it."""
+        s = self.schedule
+        row.update(phase=s.phase, epoch=s.epoch)
+        s.advance(self.config, self.gps is not None)
+        return row
+
+    # ----- checkpoints: this trainer's section, "guided" ---------------------------------
+    def state_dict(self, interrupted: bool = False) -> dict[str, Any]:
+        state = super().state_dict(interrupted)
+        state["guided"] = {
+            "r1": self.r1.state_dict(),
+            "schedule": dataclasses.asdict(self.schedule),
+            "gps": None if self.gps is None else self.gps.state_dict(),
+            "gps_rng": self.gps_rng.bit_generator.state,
+            "pending": self.pending,
+            "supervisor_steps": self.supervisor_steps,
+        }
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        g = state["guided"]
+        self.r1.load_state_dict(g["r1"])
+        self.schedule = Schedule(**g["schedule"])
+        if self.gps is not None:
+            self.gps.load_state_dict(g["gps"])
+        self.gps_rng.bit_generator.state = g["gps_rng"]
+        self.pending = list(g["pending"])
+        self.supervisor_steps = int(g["supervisor_steps"])
+        self._rows = self.algorithm()  # Alg. 1 goes on from the loaded schedule
+
+
+def _concat(samples: list[Samples]) -> Samples:
+    return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")), [f for s in samples for f in s.finals])
+
+
+__all__ = ["GuidedDDPG", "GuidedTrainer", "Schedule"]

@@ -1,0 +1,133 @@
+"""Guided-DDPG's hyperparameters (DDPG's plus Alg. 1's) and the supervision variants of Fig. 5."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from gddpg.gps.cost import SUPERVISOR_L2
+from gddpg.gps.supervision import METHODS
+from gddpg.gps.trajopt import STATE_FUNCTIONS
+from gddpg.guided.losses import CRITIC_TARGETS
+from gddpg.rl.ddpg import DDPGConfig
+from gddpg.validation import check_choice, check_number
+
+
+@dataclass
+class GuidedDDPGConfig(DDPGConfig):
+    """Guided-DDPG hyperparameters: DDPG's (batch N_dd = 64, |R_2| = 1e6, soft update 0.001) plus Alg. 1's.
+
+    Paper, Sec. IV-A: EP = 100, N_ddpg = 21, N_trajopt = 3, N_inc = 15,
+    |R_1| = 2000, N_to = N_dd = 64, c = 1.
+
+    Args:
+        epochs: EP, epochs of Alg. 1 (after the last one the actor keeps exploring without supervisor).
+        n_ddpg: N_ddpg, actor rollouts in the first epoch (line 12).
+        n_inc: N_inc, added to N_ddpg after every epoch (line 23).
+        n_trajopt: N_trajopt, trajectory-optimization sub-iterations per epoch (line 5).
+        trajopt_samples: rollouts per ``sample_data`` call (not in the paper; GPS's usual 5).
+        r1_size: |R_1|, capacity of the supervision buffer (transitions).
+        supervision_batch: N_to, supervision samples per update (eqs. 15-16).
+        c: decay constant of w_to = c / (c + N_roll).
+        critic_guidance: eq. (15)'s supervision term (False: Fig. 5's "w/o critic guidance").
+        critic_target: how eq. (15) uses Q^to: "regression" (as printed,
+            (Q - Q^to)^2) or "lower_bound" (default, max(0, Q^to - Q)^2).
+            Q^to is the value of the supervisor's own policy, so it bounds
+            the optimal Q that DDPG's critic estimates from below; see
+            :func:`gddpg.guided.losses.critic_supervision_loss` for what the regression does.
+        actor_guidance: eq. (16)'s supervision term (False: "w/o policy guidance").
+        trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
+        q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
+        trajopt_noise: std of the exploration noise added to the actor when the
+            supervisor samples it, as a fraction of the actuator limits
+            (:func:`gddpg.gps.trajopt.action_std`): in torque mode 0.01 is
+            1.5 N m on the UR5's first three joints and 0.28 N m on the
+            wrist whatever the env's ``torque_scale`` (an action std of 1.0 at
+            ``torque_scale=0.01``, 0.01 at the default 1.0); in cartesian
+            mode a fraction of ``max_velocity``. It is the covariance that
+            :func:`gddpg.gps.linearize_policy` needs for a deterministic
+            actor, and it sets how far the KL bound lets each trajectory
+            update move the mean. Until issue 12 this was in action units
+            with default 1.0: at full torque a 150 N m std, with which the
+            supervisor seated no sample (README, "Guided-DDPG, measured").
+        trajopt_l2: the quadratic point term of the supervisor's cost, 1/m
+            (:class:`gddpg.gps.AssemblyCost` ``l2``; 0 is the paper's cost as
+            printed). It shapes only what the trajectory optimizer minimizes:
+            Q^to is computed on the paper's cost, in the critic's reward scale.
+        base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
+        noise_sigma: the actor's exploration noise (DDPG's OU σ, normalized action
+            units), 0.01 here, not DDPG's 0.2: at full joint torques 0.2 is a
+            30 N m std that throws the arm (a zero actor with it moved the brick
+            a median 0.96 m; every supervisor epoch after the first then started
+            from a discarded arm, cost 131-140 against 1.5 at the start), and
+            0.01 is the std the supervisor assumes for the actor when it
+            linearizes it (``trajopt_noise`` at ``torque_scale=1``). The gentle
+            regime's shipped runs used 0.2 (``--noise-sigma 0.2``).
+        supervisor_state: the supervisor's state, a key of
+            :data:`gddpg.gps.trajopt.STATE_FUNCTIONS`: "point-velocities"
+            (default: GPS's end-effector point velocities added; trajectory
+            optimization alone then reached 90 % seated in a median 55
+            rollouts over 5 seeds, against 130 without them, README
+            "The supervisor at full joint torques"), "no-wrench", or
+            "full" (the wrench kept, as the paper does; measured here, linear
+            models of contact forces blow up over the horizon, see
+            :func:`gddpg.gps.trajopt.state_without_wrench`).
+    """
+
+    learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
+    noise_sigma: float = 0.01
+    epochs: int = 100
+    n_ddpg: int = 21
+    n_inc: int = 15
+    n_trajopt: int = 3
+    trajopt_samples: int = 5
+    r1_size: int = 2000
+    supervision_batch: int = 64
+    c: float = 1.0
+    critic_guidance: bool = True
+    critic_target: str = "lower_bound"
+    actor_guidance: bool = True
+    trajopt: bool = True
+    q_method: str = "quadratic"
+    trajopt_noise: float = 0.01
+    trajopt_l2: float = SUPERVISOR_L2
+    base_kl_step: float = 0.2
+    supervisor_state: str = "point-velocities"
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
+        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read as that."""
+        d = dict(d)
+        if "wrench_in_state" in d:
+            d["supervisor_state"] = "full" if d.pop("wrench_in_state") else "no-wrench"
+        return super().from_dict(d)
+
+    def validate(self) -> None:
+        super().validate()
+        for name in ("epochs", "n_ddpg", "n_inc"):
+            check_number(name, getattr(self, name), 0, 1 << 30, integer=True)
+        check_number("n_trajopt", self.n_trajopt, 1, 1000, integer=True)
+        check_number("trajopt_samples", self.trajopt_samples, 2, 10000, integer=True)
+        check_number("r1_size", self.r1_size, 1, 1 << 31, integer=True)
+        check_number("supervision_batch", self.supervision_batch, 1, 1 << 20, integer=True)
+        check_number("c", self.c, 0.0, 1e12)
+        check_number("trajopt_noise", self.trajopt_noise, 0.0, 10.0, lo_open=True)
+        check_number("trajopt_l2", self.trajopt_l2, 0.0, 1e9)
+        check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
+        check_choice("critic_target", self.critic_target, CRITIC_TARGETS)
+        check_choice("supervisor_state", self.supervisor_state, STATE_FUNCTIONS)
+        check_choice("q_method", self.q_method, METHODS)
+
+
+# Fig. 5's supervision variants: config overrides of guided-DDPG.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "guided-ddpg": {},
+    "no-critic-guidance": {"critic_guidance": False},
+    "no-actor-guidance": {"actor_guidance": False},
+    "ddpg-supervision-in-replay": {"critic_guidance": False, "actor_guidance": False},
+    "ddpg-schedule": {"trajopt": False},
+    "critic-regression": {"critic_target": "regression"},  # eq. (15) exactly as printed
+}
+
+
+__all__ = ["VARIANTS", "GuidedDDPGConfig"]
