@@ -18,7 +18,7 @@ import argparse
 
 import torch
 
-from gddpg.commands.train import parse_env_options
+from gddpg.options import parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,9 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gddpg.algorithms import make_trainer
     from gddpg.guided import VARIANTS, GuidedDDPGConfig
     from gddpg.rl.config import TrainConfig
-    from gddpg.rl.trainer import make_trainer
 
     if args.variant not in VARIANTS:
         raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")

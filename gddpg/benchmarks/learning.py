@@ -18,7 +18,7 @@ import argparse
 import os
 from pathlib import Path
 
-from gddpg.commands.train import parse_env_options
+from gddpg.options import parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -57,10 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import gddpg
-    from gddpg.commands.train import parse_env_options
     from gddpg.gps import AssemblyCost, TrajectoryOptimizer
     from gddpg.gps.cost import SUPERVISOR_L2
     from gddpg.gps.trajopt import STATE_FUNCTIONS
+    from gddpg.options import parse_env_options
 
     for name, v, lo in (("seeds", args.seeds, 1), ("iterations", args.iterations, 1), ("samples", args.samples, 2)):
         if v < lo:

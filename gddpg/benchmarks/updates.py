@@ -37,7 +37,7 @@ def _batch(n: int, obs_dim: int, act_dim: int, g: torch.Generator) -> Batch:
 
 def _learner(name: str, obs_dim: int, act_dim: int):
     """(config description, a function doing one update) for algorithm ``name`` at its default config."""
-    from gddpg.rl.base import load_algorithms
+    from gddpg.algorithms import load_algorithms
 
     cls = load_algorithms()[name]
     agent = cls(obs_dim, act_dim)
@@ -47,7 +47,7 @@ def _learner(name: str, obs_dim: int, act_dim: int):
     what = f"batch {c.batch_size}, hidden {c.hidden_sizes}"
     if name == "guided-ddpg":
         sup = (torch.randn(c.supervision_batch, obs_dim, generator=g), torch.rand(c.supervision_batch, act_dim, generator=g) * 2 - 1, -2 * torch.rand(c.supervision_batch, generator=g))
-        return f"{what}, + N_to {c.supervision_batch}", lambda: agent.guided_update(batch, sup, 0.5)
+        return f"{what}, + N_to {c.supervision_batch}", lambda: agent.update(batch, sup, 0.5)
     return what, lambda: agent.update(batch)
 
 

@@ -7,7 +7,7 @@ import signal
 import sys
 from pathlib import Path
 
-from gddpg.experiments.sweep import _interrupt, format_summary, parse_seeds, plan, run_sweep
+from gddpg.experiments.sweep import format_summary, interrupt_handler, parse_seeds, plan, run_sweep
 from gddpg.options import parse_env_options
 
 
@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     # `kill PID` stops a sweep like Ctrl-C does (checkpoints, exit 130): a shell starts a background job
     # (`nohup ... &` in a script) with SIGINT ignored, so SIGTERM is how such a sweep is stopped
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    previous = signal.signal(signal.SIGTERM, interrupt_handler)
     try:
         algos = [a for a in args.algos.split(",") if a]
         specs = plan(algos, parse_seeds(args.seeds), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, args.checkpoint_every)

@@ -304,7 +304,8 @@ def _attempt(spec: RunSpec, directory: Path) -> tuple[str, str | None]:
         return "failed", f"{type(e).__name__}: {e}"
 
 
-def _interrupt(signum: int, frame: Any) -> None:
+def interrupt_handler(signum: int, frame: Any) -> None:
+    """A signal handler that raises KeyboardInterrupt (SIGTERM stops a sweep and its workers as Ctrl-C does)."""
     raise KeyboardInterrupt
 
 
@@ -313,7 +314,7 @@ def _worker(conn: Any) -> None:
     # The terminal's Ctrl-C reaches every process; the parent forwards it once, as SIGTERM, so that a second
     # Ctrl-C cannot cut short the checkpoint the Trainer writes on the first.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGTERM, interrupt_handler)
     with contextlib.suppress(KeyboardInterrupt, EOFError):  # interrupted while idle, or the parent is gone
         while (spec := conn.recv()) is not None:
             conn.send(_attempt(spec, spec.run_dir))

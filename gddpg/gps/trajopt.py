@@ -287,7 +287,7 @@ class TrajectoryOptimizer:
         self.cost: QuadraticCost | None = None  # expanded at the last samples
         self.sampled_policy: LinearGaussianPolicy | None = None  # the controller that produced the last samples
 
-    def update(self, samples: Samples, reference: LinearGaussianPolicy | None = None, adapt: bool = True) -> IterationLog:
+    def update(self, samples: Samples, reference: LinearGaussianPolicy | None = None, adapt: bool = True, model: tuple[LinearGaussianDynamics, QuadraticCost] | None = None) -> IterationLog:
         """Fit, adapt and update from ``samples`` (Alg. 1 lines 7-9).
 
         Args:
@@ -301,12 +301,13 @@ class TrajectoryOptimizer:
                 from the controller the previous update returned; pass False
                 when they did not (e.g. the first sub-iteration of a new
                 guided-DDPG epoch, whose samples come from the actor).
+            model: what :meth:`fit` returned for ``samples``, when it was called already (line 7 apart from line 9).
         """
         sampled = self.policy if reference is None else reference
         sample_cost = float(-samples.returns.mean())
-        if self.reject_factor is not None and reference is None and adapt and self._prev is not None and sample_cost > self.reject_factor * self._prev_sample_cost:
+        if reference is None and self.rejects(samples, adapt):
             return self._reject(samples, sample_cost)
-        dyn, cost = self.fit(samples)
+        dyn, cost = self.fit(samples) if model is None else model
         predicted = actual = None
         if adapt and self._prev is not None:
             prev_policy, prev_dyn, prev_cost = self._prev
@@ -343,6 +344,10 @@ class TrajectoryOptimizer:
         self.history.append(entry)
         log.info("%s", entry)
         return entry
+
+    def rejects(self, samples: Samples, adapt: bool = True) -> bool:
+        """Whether :meth:`update` rejects ``samples`` of :attr:`policy`: they cost more than ``reject_factor`` times the samples of the update before (see :meth:`_reject`)."""
+        return self.reject_factor is not None and adapt and self._prev is not None and float(-samples.returns.mean()) > self.reject_factor * self._prev_sample_cost
 
     def fit(self, samples: Samples, cost_model: AssemblyCost | None = None) -> tuple[LinearGaussianDynamics, QuadraticCost]:
         """Alg. 1 line 7: the GMM prior takes ``samples``, the dynamics is fitted to them, the cost expanded around them.

@@ -22,6 +22,8 @@ import numpy as np
 import torch
 
 from gddpg.gps import AssemblyCost, Samples, TrajectoryOptimizer, TrustRegion, linearize_policy, sample_data
+from gddpg.gps.cost import QuadraticCost
+from gddpg.gps.dynamics import LinearGaussianDynamics
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy
 from gddpg.gps.trajopt import STATE_FUNCTIONS, Controller, action_std
 from gddpg.guided.agent import GuidedDDPG
@@ -121,8 +123,9 @@ class GuidedTrainer(Trainer):
         while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt
             p_prev = self.actor_controller() if s.iteration == 0 else self.gps.policy  # line 4: p_prev <- u_theta; later p_prev <- p
             S, row = yield from self.sample_data(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
-            p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S)
-            row.update(self.update_trajectory(S, p_hat))  # line 7: fit_dynamics(S); line 9: p <- update_trajectory(p_hat)
+            model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
+            p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
+            row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
             yield self._logged(row)
         if s.stage == "final":
             S, row = yield from self.sample_data(self.gps.policy)  # line 11: S <- sample_data(p), into R_2
@@ -171,12 +174,22 @@ class GuidedTrainer(Trainer):
         actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
         return linearize_policy(S.X[:, :-1], actions, self.noise_cov)
 
-    def update_trajectory(self, S: Samples, p_hat: LinearGaussianPolicy | None) -> dict[str, Any]:
-        """Lines 7 and 9: fit the dynamics to S, then p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p).
+    def fit_dynamics(self, S: Samples) -> tuple[LinearGaussianDynamics, QuadraticCost] | None:
+        """Line 7: the dynamics fitted to S (the GMM prior updated with it) and the cost expanded around it.
+
+        None when the trajectory optimizer rejects S (:meth:`TrajectoryOptimizer.rejects`: samples
+        of the last update's p that cost far more than those it came from stay out of the model).
+        """
+        if self.schedule.iteration > 0 and self.gps.rejects(S):  # i = 1's samples are the actor's, never rejected
+            return None
+        return self.gps.fit(S)
+
+    def update_trajectory(self, S: Samples, p_hat: LinearGaussianPolicy | None, model: tuple[LinearGaussianDynamics, QuadraticCost] | None) -> dict[str, Any]:
+        """Line 9: p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p), under the fitted ``model``.
 
         The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose samples are the actor's).
         """
-        entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0)
+        entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0, model=model)
         return {"trajopt_cost": entry.sample_cost, "trajopt_success": entry.success_rate, "eta": entry.eta, "kl": entry.kl, "kl_target": entry.kl_target, "step_mult": entry.step_mult}
 
     def insert_supervision(self, S: Samples) -> dict[str, Any]:
