@@ -118,7 +118,7 @@ def test_zero_rollouts_and_nothing_to_resume(run_dir, tmp_path, capsys):
 
 # row 9: booleans are booleans
 def test_boolean_options_accept_only_booleans(capsys, tmp_path):
-    from gddpg.commands.train import parse_env_options
+    from gddpg.options import parse_env_options
 
     for name in ("gravity_compensation", "terminate_on_success", "substep_diagnostics"):
         for bad in ("no", "maybe", 1, 0.0, None):
