@@ -115,6 +115,33 @@ def test_ddpg_update_matches_eqs_2_to_5_by_hand():
             assert torch.allclose(p, q, atol=1e-6), name
 
 
+def test_lean_adam_is_bit_identical_to_torch_fused_adam_and_checkpoints():
+    from gddpg.rl.base import LeanAdam
+
+    torch.manual_seed(0)
+    nets = [torch.nn.Sequential(torch.nn.Linear(5, 7), torch.nn.ReLU(), torch.nn.Linear(7, 2)) for _ in range(2)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    opts = [LeanAdam(nets[0].parameters(), lr=1e-2), torch.optim.Adam(nets[1].parameters(), lr=1e-2, fused=True)]
+    g = torch.Generator().manual_seed(1)
+
+    def steps(n):
+        for _ in range(n):
+            x = torch.randn(16, 5, generator=g)
+            for net, opt in zip(nets, opts, strict=True):
+                opt.zero_grad()
+                net(x).pow(2).mean().backward()
+                opt.step()
+
+    steps(30)
+    restored = LeanAdam(nets[0].parameters(), lr=1e-2)
+    restored.load_state_dict(opts[0].state_dict())  # a resumed run continues with the loaded moments
+    opts[0] = restored
+    steps(30)
+    for p, q in zip(nets[0].parameters(), nets[1].parameters(), strict=True):
+        assert torch.equal(p, q)
+    assert int(opts[0].state[next(nets[0].parameters())]["step"]) == 60
+
+
 def test_squashed_gaussian_logprob_matches_torch_distributions():
     torch.manual_seed(1)
     actor = SquashedGaussianActor(4, 3, (32,))

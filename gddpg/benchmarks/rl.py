@@ -6,7 +6,10 @@ replay buffer of the same size filled with the same random transitions at
 lego-2x2's torque-mode sizes (obs 30, action 6). One "update" is a full
 DDPG step: sample a batch, critic step (eq. 2), actor step (eqs. 3-4),
 soft target update (eq. 5). The two are timed in alternation, ``--repeats``
-times each, and the median rate of each is compared. SB3 is needed for this
+times each, and the median rate of each is compared. Time is this process's
+CPU time by default (``--clock cpu``; one torch thread, so it is the work
+done): on a shared 2-core machine wall time also counts the other
+processes' share of the core, which changes between repeats. SB3 is needed for this
 benchmark only (it is not a gddpg dependency). Last line: ``ratio <gddpg/SB3>``.
 """
 
@@ -27,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats per learner, alternating (default 5)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads for both (default 1)")
     parser.add_argument("--buffer", type=int, default=100_000, help="transitions in each replay buffer (default 100000)")
+    parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu", help="cpu: this process's CPU time (default; robust to other load), wall: elapsed time")
     parser.add_argument("--obs-dim", type=int, default=30, help="observation size (default 30, lego-2x2)")
     parser.add_argument("--act-dim", type=int, default=6, help="action size (default 6, lego-2x2 torque mode)")
 
@@ -107,15 +111,16 @@ def run(args: argparse.Namespace) -> int:
     data = _data(args.buffer, args.obs_dim, args.act_dim)
     learners = {"gddpg": _gddpg(args, hidden, data), "sb3": _sb3(args, hidden, data)}
     print(f"DDPG gradient updates/s, CPU, {torch.get_num_threads()} thread(s), torch {torch.__version__}, stable-baselines3 {stable_baselines3.__version__}")
-    print(f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer {args.buffer}, {args.repeats} x {args.updates} updates each")
+    print(f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer {args.buffer}, {args.repeats} x {args.updates} updates each, {args.clock} time")
     for step in learners.values():  # warm-up (allocator, first-call overheads)
         step(max(20, args.updates // 10))
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     rates: dict[str, list[float]] = {k: [] for k in learners}
     for _ in range(args.repeats):
         for name, step in learners.items():
-            t0 = time.perf_counter()
+            t0 = clock()
             step(args.updates)
-            rates[name].append(args.updates / (time.perf_counter() - t0))
+            rates[name].append(args.updates / (clock() - t0))
     med = {k: statistics.median(v) for k, v in rates.items()}
     for k, v in rates.items():
         print(f"{k:6s} median {med[k]:8.1f} updates/s  (repeats: {', '.join(f'{r:.0f}' for r in v)})")

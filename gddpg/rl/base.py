@@ -127,6 +127,62 @@ class Agent:
         return bool(all(torch.isfinite(t).all() for t in tensors))
 
 
+class LeanAdam(torch.optim.Adam):
+    """``torch.optim.Adam(fused=True)`` with the same arithmetic and less Python around it.
+
+    At DDPG's sizes one fused kernel does the arithmetic in about 0.5 ms, while
+    ``Optimizer.step``'s hooks, profiler scopes and per-step regrouping of the
+    tensors cost about as much again; ``zero_grad`` adds about 0.2 ms
+    (measured, ``torch.profiler``, torch 2.13 CPU). After the first step
+    (which builds the state through Adam's own code) :meth:`step` hands the
+    same lists to the same kernel, so results are bit-identical
+    (``tests/test_rl_units.py``); ``state_dict`` and ``load_state_dict`` are Adam's.
+    Only what DDPG, TD3 and SAC use: one parameter group, no AMSGrad,
+    ``maximize`` or gradient scaling.
+    """
+
+    def __init__(self, params, lr: float):
+        super().__init__(params, lr=lr, fused=True)
+        if len(self.param_groups) != 1:
+            raise ValueError("LeanAdam takes one parameter group")
+
+    @torch.no_grad()
+    def step(self, closure=None):  # noqa: D102 (Adam's)
+        group = self.param_groups[0]
+        params = [p for p in group["params"] if p.grad is not None]
+        states = [self.state[p] for p in params]
+        if closure is not None or not params or any("step" not in s for s in states):
+            return super().step(closure)  # the first step: Adam initializes its state
+        steps = [s["step"] for s in states]
+        torch._foreach_add_(steps, 1)
+        beta1, beta2 = group["betas"]
+        torch._fused_adam_(
+            params,
+            [p.grad for p in params],
+            [s["exp_avg"] for s in states],
+            [s["exp_avg_sq"] for s in states],
+            [],
+            steps,
+            amsgrad=False,
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            maximize=False,
+            grad_scale=None,
+            found_inf=None,
+        )
+        return None
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        if not set_to_none:
+            return super().zero_grad(set_to_none=False)
+        for p in self.param_groups[0]["params"]:
+            p.grad = None
+        return None
+
+
 def make_adam(params, lr: float) -> torch.optim.Adam:
-    """Adam with the fused kernel on CPU (one kernel per step instead of one per tensor)."""
-    return torch.optim.Adam(params, lr=lr, fused=True)
+    """Adam with the fused kernel on CPU (one kernel per step instead of one per tensor): :class:`LeanAdam`."""
+    return LeanAdam(params, lr=lr)

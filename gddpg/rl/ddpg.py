@@ -119,7 +119,7 @@ class DeterministicActorCritic(Agent):
         if self.noise is not None:
             self.noise.reset()
 
-    @torch.no_grad()
+    @torch.inference_mode()  # acting builds no graph; cheaper than no_grad
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """u_θ(s) + N_ex(t), clipped to [-1, 1] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
         a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)

@@ -98,7 +98,7 @@ class SAC(Agent):
         self._critic_params = list(self.critic.parameters())
         self._targets = list(self.critic_target.parameters())
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """A sample of π(·|s), or tanh(μ(s)) if ``deterministic``."""
         a, _ = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), deterministic=deterministic, with_logprob=False)
