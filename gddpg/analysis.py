@@ -114,6 +114,22 @@ def consistent_reaching(rows: list[dict[str, str]], threshold: float, metric: st
     return hit
 
 
+def limit_crossings(rows: list[dict[str, str]], until: int | None = None) -> tuple[int, int, float | None] | None:
+    """The safety of a run's rollouts up to rollout ``until`` (all when None): None for a log without the columns.
+
+    Returns (rollouts that crossed a protective-stop limit, rollouts counted,
+    median peak wrist force per rollout, N). A crossing is a non-empty
+    ``protective_stop`` column: the env names the first limit crossed
+    (``force_limit`` or ``speed_limit``, :mod:`gddpg.env`) whether or not the
+    stop is switched on. Every rollout counts, the supervisor's included.
+    """
+    if not rows or "protective_stop" not in rows[0]:
+        return None
+    counted = [r for r in rows if until is None or int(r["rollout"]) <= until]
+    forces = [float(r["peak_force"]) for r in counted if r.get("peak_force")]
+    return sum(bool(r["protective_stop"]) for r in counted), len(counted), statistics.median(forces) if forces else None
+
+
 @dataclass
 class Spread:
     """Median and min-max over seeds of a quantity some seeds may not have reached.
@@ -175,6 +191,9 @@ class SeedStats:
         best: its best evaluation (NaN if none).
         rollouts_to_threshold / minutes_to_threshold: first evaluation >= threshold (None: never).
         rollouts_to_consistent / minutes_to_consistent: first evaluation from which all stay >= threshold (None: never).
+        crossings_to_threshold: rollouts that crossed a protective-stop limit up to the first evaluation >= threshold,
+            or up to the end of the run when never reached (then a lower bound); None when the log has no safety columns.
+        median_peak_force: median peak wrist force per rollout over the same rollouts, N (None: no safety columns).
     """
 
     run: Path
@@ -185,6 +204,8 @@ class SeedStats:
     minutes_to_threshold: float | None
     rollouts_to_consistent: int | None
     minutes_to_consistent: float | None
+    crossings_to_threshold: int | None = None
+    median_peak_force: float | None = None
 
 
 @dataclass
@@ -196,6 +217,8 @@ class LabelSummary:
         seeds: per-seed measurements.
         threshold / budget / metric: what was measured against.
         rollouts_to_threshold / minutes_to_threshold / rollouts_to_consistent / minutes_to_consistent: spreads over seeds.
+        crossings_to_threshold: spread over seeds of the rollouts over a protective-stop limit before the
+            threshold (an unreached seed counts at its crossings so far, a lower bound); None without safety columns.
     """
 
     label: str
@@ -207,6 +230,13 @@ class LabelSummary:
     minutes_to_threshold: Spread
     rollouts_to_consistent: Spread
     minutes_to_consistent: Spread
+    crossings_to_threshold: Spread | None = None
+
+    @property
+    def median_peak_force(self) -> float | None:
+        """Median over seeds of each seed's median peak wrist force per rollout before the threshold, N (None: no safety columns)."""
+        forces = [s.median_peak_force for s in self.seeds if s.median_peak_force is not None]
+        return statistics.median(forces) if forces else None
 
     @property
     def reached(self) -> int:
@@ -253,7 +283,11 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
             evals = [v for _, _, v in _evaluations(rows, metric)]
             last_rollout = int(rows[-1]["rollout"]) if rows else 0
             minutes = float(rows[-1]["wall_time"]) / 60 if rows else 0.0
-            seeds.append(SeedStats(Path(d), last_rollout, minutes, max(evals, default=math.nan), r1, None if w1 is None else w1 / 60, r2, None if w2 is None else w2 / 60))
+            safety = limit_crossings(rows, r1)
+            crossings, force = (None, None) if safety is None else (safety[0], safety[2])
+            seeds.append(SeedStats(Path(d), last_rollout, minutes, max(evals, default=math.nan), r1, None if w1 is None else w1 / 60, r2, None if w2 is None else w2 / 60, crossings, force))
+        safe = all(s.crossings_to_threshold is not None for s in seeds) and bool(seeds)
+        crossings_spread = Spread([s.crossings_to_threshold if s.rollouts_to_threshold is not None else None for s in seeds], [s.crossings_to_threshold for s in seeds]) if safe else None
 
         out[label] = LabelSummary(
             label,
@@ -265,6 +299,7 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
             _spread(seeds, "minutes_to_threshold", "minutes_run"),
             _spread(seeds, "rollouts_to_consistent", "rollouts_run"),
             _spread(seeds, "minutes_to_consistent", "minutes_run"),
+            crossings_spread,
         )
     return out
 
@@ -287,6 +322,25 @@ def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str =
     return f"ratio {slow} / {fast} median rollouts to threshold: {a.median / b.median:.2f} (paper 7000 / 1500 = 4.67)"
 
 
+def safety_ratio_line(summary: dict[str, LabelSummary], unsafe: str = "ddpg", safe: str = "guided-ddpg") -> str | None:
+    """``ratio of median rollouts over a safety limit before the threshold``, ``unsafe`` over ``safe`` (the paper's safety claim).
+
+    A lower bound (``>=``) when ``unsafe``'s median counts seeds that never
+    reached the threshold; n/a when ``safe``'s does (its count would grow) or
+    when it is 0. None unless both labels have safety columns.
+    """
+    if unsafe not in summary or safe not in summary:
+        return None
+    a, b = summary[unsafe].crossings_to_threshold, summary[safe].crossings_to_threshold
+    if a is None or b is None:
+        return None
+    head = f"ratio {unsafe} / {safe} median rollouts over a safety limit before the threshold"
+    if b.median_beyond or b.median == 0:
+        why = f"{safe} did not reach the threshold in the median" if b.median_beyond else f"{safe} crossed none"
+        return f"{head}: n/a ({why}; {unsafe} {a}, {safe} {b})"
+    return f"{head}: {'>= ' if a.median_beyond else ''}{a.median / b.median:.2f} (target >= 5)"
+
+
 def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str:
     """The paper's Table I measured on these runs, as Markdown: one row per label, then the ratio and (optionally) the paper's values.
 
@@ -300,15 +354,22 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
     lines = [
         f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] over seeds, > x: not reached within the run, a lower bound)",
         "",
-        "| algorithm | seeds | rollouts to threshold | minutes to threshold | rollouts to consistent success | minutes to consistent success | reached |",
-        "|---|---|---|---|---|---|---|",
+        "| algorithm | seeds | rollouts to threshold | minutes to threshold | rollouts to consistent success | minutes to consistent success | reached | rollouts over a safety limit before threshold | median peak force per rollout before threshold (N) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summary.values():
         reached = f"{s.reached}/{len(s.seeds)}" + (f" ({s.incomplete} shorter than the budget)" if s.incomplete else "")
-        lines.append(f"| {s.label} | {len(s.seeds)} | {s.rollouts_to_threshold} | {s.minutes_to_threshold} | {s.rollouts_to_consistent} | {s.minutes_to_consistent} | {reached} |")
+        crossings = "n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold)
+        force = "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}"
+        lines.append(
+            f"| {s.label} | {len(s.seeds)} | {s.rollouts_to_threshold} | {s.minutes_to_threshold} | {s.rollouts_to_consistent} | {s.minutes_to_consistent} | {reached} | {crossings} | {force} |"
+        )
     ratio = ratio_line(summary)
     if ratio:
         lines += ["", ratio]
+    safety = safety_ratio_line(summary)
+    if safety:
+        lines += ["", safety]
     if paper:
         lines += ["", "Paper's Table I (Fan, Luo, Tomizuka, ICRA 2019; Lego 2x2, 90 % success, GTX 1070 desktop), for reference:", "", "| algorithm (paper) | rollouts | minutes |", "|---|---|---|"]
         lines += [f"| {name} | {rollouts} | {minutes:g} |" for name, (rollouts, minutes) in PAPER_TABLE1.items()]

@@ -108,6 +108,40 @@ def test_summarize_exact_ratio_and_consistency_after_a_collapse(tmp_path):
     assert "ratio ddpg / guided-ddpg median rollouts to threshold: 1.00" in table1_markdown(s)
 
 
+def test_safety_columns_count_limit_crossings_before_the_threshold(tmp_path):
+    def safe_rows(evals, last, unsafe_until, force):
+        rows = _rows(evals, last)
+        for r in rows:  # the first ``unsafe_until`` rollouts crossed the speed limit
+            r["protective_stop"] = "speed_limit" if int(r["rollout"]) <= unsafe_until else ""
+            r["peak_force"] = str(force(int(r["rollout"])))
+        return rows
+
+    def write(run, rows):
+        run.mkdir(parents=True)
+        with open(run / "progress.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=[*COLUMNS, "protective_stop", "peak_force"])
+            w.writeheader()
+            w.writerows(rows)
+
+    # guided-DDPG reaches at 100 after 10 unsafe rollouts; DDPG reaches at 300 after 200, and a second DDPG seed never
+    # reaches in 400 rollouts, all 400 unsafe (a lower bound: it would cross more before reaching)
+    write(tmp_path / "guided-ddpg" / "seed0", safe_rows({100: 1.0}, 400, 10, lambda r: 100 + r))
+    write(tmp_path / "ddpg" / "seed0", safe_rows({300: 1.0}, 400, 200, lambda r: 1000.0))
+    write(tmp_path / "ddpg" / "seed1", safe_rows({100: 0.0}, 400, 400, lambda r: 3000.0))
+    s = summarize(find_runs(tmp_path), 0.9, 400)
+    g, d = s["guided-ddpg"], s["ddpg"]
+    assert [x.crossings_to_threshold for x in g.seeds] == [10] and [x.crossings_to_threshold for x in d.seeds] == [200, 400]
+    assert g.seeds[0].median_peak_force == 150.5  # median of 101..200: the rollouts up to the threshold (1..100)
+    assert d.median_peak_force == 2000.0  # median over seeds of 1000 and 3000
+    assert str(d.crossings_to_threshold) == "> 300 [200–> 400]"
+    md = table1_markdown(s)
+    assert "| 1/1 | 10 [10–10] | 150 |" in md and "| 1/2 | > 300 [200–> 400] | 2000 |" in md
+    assert "ratio ddpg / guided-ddpg median rollouts over a safety limit before the threshold: >= 30.00" in md
+    # logs from before the safety columns: n/a, no ratio line
+    old = summarize(_sweep(tmp_path / "old", {"ddpg": [100], "guided-ddpg": [100]}), 0.9, 600)
+    assert old["ddpg"].crossings_to_threshold is None and "median rollouts over a safety limit" not in table1_markdown(old)
+
+
 def _legend(ax) -> list[str]:
     return [t.get_text() for t in ax.get_legend().get_texts()]
 
