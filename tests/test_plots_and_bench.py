@@ -55,3 +55,5 @@ def test_bench_updates_times_each_algorithm_and_bad_input_names_the_option(capsy
     assert "gddpg bench: error: --algos: 'foo' is not one of ddpg, guided-ddpg, td3, sac" in capsys.readouterr().err
     assert main(["bench", "supervisor", "--", "--init-var", "0"]) == 2
     assert "--init-var must be in (0, 10]" in capsys.readouterr().err
+    assert main(["bench", "actor", "--", "--bc-steps", "0"]) == 2
+    assert "--bc-steps must be an integer >= 1; got 0" in capsys.readouterr().err
