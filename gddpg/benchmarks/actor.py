@@ -25,7 +25,7 @@ import copy
 import numpy as np
 import torch
 
-from gddpg.train_cli import parse_env_options
+from gddpg.options import parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,9 +56,10 @@ def _fmt(r: dict[str, float]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gddpg.guided import GuidedDDPGConfig
+    from gddpg.algorithms import make_trainer
+    from gddpg.guided import GuidedDDPGConfig, actor_supervision_loss
     from gddpg.rl.config import TrainConfig
-    from gddpg.rl.trainer import episode_seed, make_trainer
+    from gddpg.rl.trainer import episode_seed
 
     if args.bc_steps < 1:
         raise ValueError(f"--bc-steps must be an integer >= 1; got {args.bc_steps}")
@@ -82,12 +83,12 @@ def run(args: argparse.Namespace) -> int:
     g = torch.Generator().manual_seed(args.seed)
     for _ in range(args.bc_steps):
         idx = torch.randint(0, n, (config.supervision_batch,), generator=g)
-        loss = ((clone.actor(obs[idx]) - act[idx]) ** 2).sum(1).mean()
+        loss = actor_supervision_loss(clone.actor(obs[idx]), act[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
     with torch.no_grad():
-        bc = ((clone.actor(obs) - act) ** 2).sum(1).mean().item()
+        bc = actor_supervision_loss(clone.actor(obs), act).item()
     print(f"behaviour cloning only, {args.bc_steps} steps (R_1 loss {bc:.5f}): {_fmt(_rollout(trainer, clone, False))}")
 
     # the real first actor rollout: an update of eqs. (15)-(16) after every env step

@@ -120,7 +120,7 @@ def limit_crossings(rows: list[dict[str, str]], until: int | None = None) -> tup
     Returns (rollouts that crossed a protective-stop limit, rollouts counted,
     median peak wrist force per rollout, N). A crossing is a non-empty
     ``protective_stop`` column: the env names the first limit crossed
-    (``force_limit`` or ``speed_limit``, :mod:`gddpg.env`) whether or not the
+    (``force_limit`` or ``speed_limit``, :mod:`gddpg.sim.env`) whether or not the
     stop is switched on. Every rollout counts, the supervisor's included.
     """
     if not rows or "protective_stop" not in rows[0]:
