@@ -21,6 +21,15 @@ GUIDED = dict(hidden_sizes=(16, 16), batch_size=16, supervision_batch=16, trajop
 GUIDED_ENV = {"horizon": 8, "torque_scale": 0.01}
 
 
+@pytest.fixture(autouse=True)
+def _sigint_not_ignored():
+    """Ctrl-C as a terminal delivers it: a shell that starts the tests in the background (``cmd &``) hands them
+    SIGINT ignored, and the trainer rightly leaves an ignored signal alone (a sweep's workers rely on that)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _rows(path):
     if not path.exists():
         return []
