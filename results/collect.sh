@@ -5,19 +5,20 @@ set -euo pipefail
 PY=${PY:-.venv/bin/python}
 export OPENBLAS_NUM_THREADS=1
 
+# runs/<sweep> -> results/<sweep>-gentle: these are the gentle regime's sweeps (torque_scale=0.01)
 for name in lego-2x2 ujoint lego-2x2-r5mm; do
     [ -d "runs/$name" ] || continue
     (cd "runs/$name" && find . \( -name progress.csv -o -name sweep.json \)) | while read -r f; do
-        mkdir -p "results/$name/$(dirname "$f")"
-        cp "runs/$name/$f" "results/$name/$f"
+        mkdir -p "results/$name-gentle/$(dirname "$f")"
+        cp "runs/$name/$f" "results/$name-gentle/$f"
     done
 done
 
 # A figure none of whose runs were made (e.g. fig6a without the c runs) is reported and skipped.
-for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2 --figure $fig || echo "skipped $fig"; done
-for fig in fig6c table1; do $PY -m gddpg plot results/ujoint --figure $fig || echo "skipped ujoint $fig"; done
+for fig in fig5 fig6a fig6b table1; do $PY -m gddpg plot results/lego-2x2-gentle --figure $fig || echo "skipped $fig"; done
+for fig in fig6c table1; do $PY -m gddpg plot results/ujoint-gentle --figure $fig || echo "skipped ujoint $fig"; done
 # the harder start (5 mm radius): guided-DDPG and DDPG only
-[ -d results/lego-2x2-r5mm ] && for fig in fig6b table1; do $PY -m gddpg plot results/lego-2x2-r5mm --figure $fig || echo "skipped r5mm $fig"; done
+[ -d results/lego-2x2-r5mm-gentle ] && for fig in fig6b table1; do $PY -m gddpg plot results/lego-2x2-r5mm-gentle --figure $fig || echo "skipped r5mm $fig"; done
 
 # ADAPT=0 skips the adaptability study (4 min on 2 busy cores) when only the logs and figures are refreshed.
 [ "${ADAPT:-1}" = 1 ] || exit 0
@@ -44,6 +45,6 @@ print(f"{choice[3]}/best.pt")
 PY
 )
 echo "adaptability policy: $POLICY"
-$PY -c "from gddpg.rl.trainer import export_policy; export_policy('$POLICY', 'results/lego-2x2/adapt_policy.pt')"
-echo "$POLICY" > results/lego-2x2/adapt_policy.source
-$PY -m gddpg adapt results/lego-2x2/adapt_policy.pt --episodes 20 --no-progress --out results/lego-2x2/adapt.md
+$PY -c "from gddpg.rl.trainer import export_policy; export_policy('$POLICY', 'results/lego-2x2-gentle/adapt_policy.pt')"
+echo "$POLICY" > results/lego-2x2-gentle/adapt_policy.source
+$PY -m gddpg adapt results/lego-2x2-gentle/adapt_policy.pt --episodes 20 --no-progress --out results/lego-2x2-gentle/adapt.md

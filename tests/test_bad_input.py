@@ -81,7 +81,7 @@ def test_flipped_bytes_name_the_file(broken):
 
 # row 4: evaluate --task keeps the checkpoint's other env options (torque_scale=0.01)
 def test_evaluate_on_another_task_keeps_the_checkpoint_env_options(capsys):
-    policy = ROOT / "results" / "lego-2x2" / "adapt_policy.pt"
+    policy = ROOT / "results" / "lego-2x2-gentle" / "adapt_policy.pt"
     assert load_checkpoint(policy)["env_options"]["torque_scale"] == 0.01
     rc, out, err = gddpg("evaluate", policy, "--task", "lego-4x2", "--episodes", "1")
     assert rc == 0 and "Traceback" not in err, err

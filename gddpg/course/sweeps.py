@@ -54,12 +54,17 @@ class Sweep:
         return "\n".join(lines)
 
 
+# The shipped sweep each task's notebooks read: the gentle regime's (torque_scale=0.01), the one whose full
+# Table I and figures exist (results/README.md; the paper's regime has its own, partial, directories).
+SHIPPED = {"lego-2x2": "lego-2x2-gentle", "ujoint": "ujoint-gentle"}
+
+
 def sweep(task: str, labels: list[str], fast: bool, tmp: Path | None = None) -> Sweep:
-    """The shipped sweep ``results/<task>`` (settings from its sweep.json), or in fast mode a tiny one under ``tmp``."""
+    """The shipped sweep ``results/<SHIPPED[task]>`` (settings from its sweep.json), or in fast mode a tiny one under ``tmp``."""
     if fast:
         out = (tmp or Path(tempfile.mkdtemp(prefix="gddpg_course_"))) / task
         return Sweep(task, labels, out, {"task": task, **FAST_SETTINGS}, {})
-    out = repo_root() / "results" / task
+    out = repo_root() / "results" / SHIPPED.get(task, task)
     manifest = out / "sweep.json"
     recorded = json.loads(manifest.read_text()) if manifest.is_file() else {}
     settings = {"task": task, **FULL_SETTINGS}
