@@ -233,3 +233,28 @@ def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
         GuidedDDPGConfig(supervisor_state="wrench").validate()
     trainer = tiny_trainer(rollouts=1, supervisor_state="point-velocities")
     assert trainer.state_fn(trainer.env).size == 30  # 12 joint + 9 point errors + 9 point velocities
+
+
+def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_path):
+    """supervisor_action_bound = k: the actor's range becomes k max_i |a_ij| of R_1's first samples, and a checkpoint keeps it."""
+    k = 2.0
+    trainer = tiny_trainer(tmp_path / "run", rollouts=8, supervisor_action_bound=k)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts
+    assert torch.equal(trainer.agent.actor.bound, torch.ones(6))  # the full range until R_1 is filled
+    trainer.train()
+    first = trainer.r1.act[: 2 * ENV["horizon"]].abs().max(dim=0).values.double()
+    expected = torch.clamp(k * first, max=1.0).float()
+    for actor in (trainer.agent.actor, trainer.agent.actor_target):
+        assert torch.allclose(actor.bound, expected, rtol=1e-6)
+    obs = trainer.r1.obs[:16]
+    with torch.no_grad():
+        assert bool((trainer.agent.actor(obs).abs() <= expected + 1e-7).all())
+    resumed = GuidedTrainer.from_checkpoint(tmp_path / "run", train=TrainConfig(rollouts=8, eval_every=0, eval_episodes=1, progress=False))
+    assert torch.equal(resumed.agent.actor.bound, trainer.agent.actor.bound)
+
+
+def test_without_supervisor_action_bound_the_actor_keeps_the_full_range():
+    trainer = tiny_trainer(rollouts=8)
+    trainer.train()
+    assert torch.equal(trainer.agent.actor.bound, torch.ones(6))
+    with pytest.raises(ValueError, match="supervisor_action_bound"):
+        GuidedDDPGConfig(supervisor_action_bound=-1.0).validate()

@@ -213,3 +213,28 @@ def test_learned_critic_matches_known_values_with_truncation_vs_termination(term
     with torch.no_grad():
         q = tr.agent.critic(s, tr.agent.actor(s))
     assert torch.allclose(q, torch.tensor(expected), atol=0.15), q
+
+
+def test_action_bound_scales_the_tanh_actor_and_clips_its_exploration():
+    """u = b tanh(MLP(s)): b = 1 is the plain tanh actor bit for bit, b < 1 caps action and noise at ±b."""
+    from gddpg.rl import DDPG, DDPGConfig
+    from gddpg.rl.networks import DeterministicActor
+
+    torch.manual_seed(0)
+    actor = DeterministicActor(5, 3, (8,))
+    obs = torch.randn(64, 5) * 100  # saturates tanh
+    assert torch.equal(actor(obs), torch.tanh(actor.net(obs)))
+    old = {k: v for k, v in actor.state_dict().items() if k != "bound"}  # a checkpoint from before the bound
+    fresh = DeterministicActor(5, 3, (8,), bound=0.3)
+    fresh.load_state_dict(old)
+    assert torch.equal(fresh.bound, torch.ones(3))
+    agent = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05, noise_sigma=1.0))
+    acts = np.array([agent.act(np.full(5, 50.0)) for _ in range(50)])
+    assert np.abs(acts).max() == pytest.approx(0.05)  # σ = 1 noise is clipped to the range
+    agent.set_action_bound([0.1, 0.2, 1.0])
+    with torch.no_grad():  # the target copy too (eq. 2's u_θ̂)
+        assert torch.allclose(agent.actor_target(obs), torch.tanh(agent.actor_target.net(obs)) * torch.tensor([0.1, 0.2, 1.0]))
+    with pytest.raises(ValueError, match="action_bound"):
+        DDPGConfig(action_bound=0.0).validate()
+    with pytest.raises(ValueError, match=r"\(0, 1\]"):
+        agent.set_action_bound(1.5)

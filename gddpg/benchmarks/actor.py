@@ -25,7 +25,7 @@ import copy
 import numpy as np
 import torch
 
-from gddpg.options import parse_env_options
+from gddpg.options import parse_env_options, parse_value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,6 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--bc-steps", type=int, default=3000, help="Adam steps of the behaviour-cloning-only actor (>= 1; default 3000)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: none, the headline setting; repeatable)")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", default=None, help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; repeatable)")
 
 
 def _rollout(trainer, agent, noise: bool) -> dict[str, float]:
@@ -64,7 +65,13 @@ def run(args: argparse.Namespace) -> int:
     if args.bc_steps < 1:
         raise ValueError(f"--bc-steps must be an integer >= 1; got {args.bc_steps}")
     env_options = parse_env_options(args.env) if args.env else {}
-    config = GuidedDDPGConfig()
+    changes = {}
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set takes KEY=VALUE; got {item!r}")
+        changes[key] = parse_value(value)
+    config = GuidedDDPGConfig().replace(**changes)
     trainer = make_trainer("guided-ddpg", args.task, config, TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False), env_options, None)
     while trainer.schedule.stage != "ddpg":  # the supervisor's stages of epoch 0
         trainer.run_rollout()
@@ -74,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     sup = np.percentile(act.abs().numpy(), [50, 95, 100])
     print(f"guided-DDPG on {args.task}, env {env_options or 'defaults'}, seed {args.seed}: after the supervisor's {trainer.rollout} rollouts, R_1 {n}, R_2 {len(trainer.buffer)}")
     print(f"supervisor's actions in R_1, |a| (normalized): median {sup[0]:.4f}, 95 % {sup[1]:.4f}, max {sup[2]:.4f}")
+    print(f"the actor's range per joint: {[round(float(b), 4) for b in trainer.agent.actor.bound]}")
     agent = trainer.agent
     print(f"untrained actor, deterministic:      {_fmt(_rollout(trainer, agent, False))}")
     print(f"untrained actor, exploration noise:  {_fmt(_rollout(trainer, agent, True))}")
@@ -97,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     o, info = env.reset(seed=episode_seed(args.seed, 0, trainer.rollout))
     agent.reset()
     o, done, t, largest = sc.obs(o), False, 0, 0.0
-    print(f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}")
+    print(f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}  (max |u| counts the exploration noise)")
     while not done:
         a = agent.act(o)
         largest = max(largest, float(np.abs(a).max()))

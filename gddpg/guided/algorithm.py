@@ -203,8 +203,11 @@ class GuidedTrainer(Trainer):
             log.warning("guided-DDPG %s", message)
             row["supervision_error"] = message
             return row
-        obs = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2]))
-        self.r1.add(obs, S.U.reshape(-1, S.U.shape[2]), q.reshape(-1))
+        obs, act = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), S.U.reshape(-1, S.U.shape[2])
+        if c.supervisor_action_bound > 0 and len(self.r1) == 0:  # R_1's first samples set the actor's range (before its first update)
+            self.agent.set_action_bound(np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, 1.0))
+            log.info("guided-DDPG: the actor's range per joint, from R_1: %s", [round(float(b), 4) for b in self.agent.actor.bound])
+        self.r1.add(obs, act, q.reshape(-1))
         return row
 
     def actor_rollout(self, w_to: float) -> dict[str, Any]:

@@ -72,6 +72,16 @@ class GuidedDDPGConfig(DDPGConfig):
             "full" (the wrench kept, as the paper does; measured here, linear
             models of contact forces blow up over the horizon, see
             :func:`gddpg.gps.trajopt.state_without_wrench`).
+        supervisor_action_bound: k; if > 0, when R_1 is first filled (Alg. 1
+            line 11 of epoch 0, before the actor's first update) the actor's
+            range per joint becomes k times the largest |a| the supervisor's
+            final samples used on that joint, capped at ``action_bound``: the
+            supervisor then sets the scale of the actor's exploration, not only
+            its centre. 0 (the paper as printed): the actor keeps
+            ``action_bound``. Why (README, "Guided-DDPG, measured"): at full
+            joint torques the deterministic policy gradient drives the tanh
+            actor to the torque limits within its first rollout, wherever R_1
+            does not hold it.
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
@@ -93,6 +103,7 @@ class GuidedDDPGConfig(DDPGConfig):
     trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
     supervisor_state: str = "point-velocities"
+    supervisor_action_bound: float = 0.0
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
@@ -114,6 +125,7 @@ class GuidedDDPGConfig(DDPGConfig):
         check_number("trajopt_noise", self.trajopt_noise, 0.0, 10.0, lo_open=True)
         check_number("trajopt_l2", self.trajopt_l2, 0.0, 1e9)
         check_number("base_kl_step", self.base_kl_step, 0.0, 1e6, lo_open=True)
+        check_number("supervisor_action_bound", self.supervisor_action_bound, 0.0, 1e6)
         check_choice("critic_target", self.critic_target, CRITIC_TARGETS)
         check_choice("supervisor_state", self.supervisor_state, STATE_FUNCTIONS)
         check_choice("q_method", self.q_method, METHODS)

@@ -45,6 +45,10 @@ class DDPGConfig(AgentConfig):
         actor_uses_target_critic: eq. (3) as printed ascends the *target*
             critic Q_φ̂; eq. (4) and Lillicrap et al. use the online critic
             Q_φ (default False).
+        action_bound: the actor's range, a fraction in (0, 1] of the env's
+            action bounds: u_θ(s) and its exploration lie in [-b, b]
+            (:class:`gddpg.rl.networks.DeterministicActor`; default 1, the
+            whole range, as Lillicrap et al.).
     """
 
     hidden_sizes: tuple[int, ...] = (400, 300)
@@ -61,9 +65,11 @@ class DDPGConfig(AgentConfig):
     ou_theta: float = 0.15
     final_init: float = 3e-3
     actor_uses_target_critic: bool = False
+    action_bound: float = 1.0
 
     def validate(self) -> None:
         super().validate()
+        check_number("action_bound", self.action_bound, 0.0, 1.0, lo_open=True)
         check_choice("noise", self.noise, NOISE_KINDS)
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
         check_number("ou_theta", self.ou_theta, 0.0, 100.0)
@@ -100,9 +106,9 @@ class DeterministicActorCritic(Agent):
     (called after the actor is built, so both draw their initial weights in that order).
     """
 
-    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15) -> None:
+    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15, action_bound: float = 1.0) -> None:
         c, obs_dim, act_dim = self.config, self.obs_dim, self.act_dim
-        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init)
+        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init, action_bound)
         self.critic = make_critic()
         self.actor_target = freeze(copy.deepcopy(self.actor))  # Alg. 1 line 2: θ̂ ← θ, φ̂ ← φ
         self.critic_target = freeze(copy.deepcopy(self.critic))
@@ -121,11 +127,20 @@ class DeterministicActorCritic(Agent):
 
     @torch.inference_mode()  # acting builds no graph; cheaper than no_grad
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """u_θ(s) + N_ex(t), clipped to [-1, 1] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
+        """u_θ(s) + N_ex(t), clipped to the actor's range [-b, b] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
         a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
         if not deterministic and self.noise is not None:
-            a = np.clip(a + self.noise(), -1.0, 1.0)
+            bound = self.actor.bound.numpy().astype(np.float64)
+            a = np.clip(a + self.noise(), -bound, bound)
         return a
+
+    def set_action_bound(self, bound: np.ndarray | float) -> None:
+        """Set the actor's range b (per action dimension, fractions of the env's bounds) in u_θ and its target copy."""
+        b = torch.as_tensor(np.broadcast_to(np.asarray(bound, dtype=np.float32), self.actor.bound.shape).copy())
+        if not bool(((b > 0) & (b <= 1)).all()):
+            raise ValueError(f"action bound must lie in (0, 1] in every dimension; got {b.tolist()}")
+        for actor in (self.actor, self.actor_target):
+            actor.bound.copy_(b)
 
     def noise_state(self) -> Any:
         return None if self.noise is None else self.noise.state_dict()
@@ -154,7 +169,7 @@ class DDPG(DeterministicActorCritic):
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
         final = c.final_init or None
-        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta)
+        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta, c.action_bound)
 
     def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
         """Eq. (2)'s regression of Q_φ(s_j, a_j) onto the fixed target y_j."""

@@ -36,21 +36,32 @@ def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU, final_init: flo
 
 
 class DeterministicActor(nn.Module):
-    """u_θ(s) = tanh(MLP(s)) in [-1, 1]^act_dim (DDPG's and TD3's policy).
+    """u_θ(s) = b ⊙ tanh(MLP(s)) in [-b, b] ⊆ [-1, 1]^act_dim (DDPG's and TD3's policy).
 
     Args:
         obs_dim: observation size.
         act_dim: action size.
         hidden_sizes: hidden layer widths.
         final_init: uniform init range of the last layer (see :func:`mlp`).
+        bound: b, the actor's range in every action dimension as a fraction of
+            the env's bounds (1: all of it, the usual tanh actor). The buffer
+            ``bound`` holds it per dimension, so checkpoints and exported
+            policies carry it; guided-DDPG may set it from the supervisor's
+            actions (``supervisor_action_bound``).
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], final_init: float | None = None):
+    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], final_init: float | None = None, bound: float = 1.0):
         super().__init__()
         self.net = mlp([obs_dim, *hidden_sizes, act_dim], final_init=final_init)
+        self.register_buffer("bound", torch.full((act_dim,), float(bound)))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs))
+        return torch.tanh(self.net(obs)) * self.bound  # times 1.0 is exact: the full-range actor is unchanged bit for bit
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
+        if prefix + "bound" not in state_dict:  # saved before the bound existed: the full range
+            state_dict[prefix + "bound"] = torch.ones_like(self.bound)
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
 class QCritic(nn.Module):
