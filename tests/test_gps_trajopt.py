@@ -212,3 +212,18 @@ def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_
     assert ok.error is None and opt.prior.X.shape[0] > prior_size
     with pytest.raises(ValueError, match="reject_factor must be"):
         TrajectoryOptimizer(env, reject_factor=0.5)
+
+
+def test_sample_data_action_bound_clips_and_records_what_ran():
+    """action_bound b: every executed action lies in the middle b of the box, and U holds the clipped action, not the controller's."""
+    env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=10)
+    wide = LinearGaussianPolicy.constant(10, 27, 3, 1.0)  # std 1: most draws beyond ±0.2
+    bound = np.array([0.2, 0.5, 1.0])
+    S = sample_data(env, wide, 3, np.random.default_rng(0), action_bound=bound)
+    assert np.all(np.abs(S.U) <= bound + 1e-12)
+    assert np.allclose(np.abs(S.U).max(axis=(0, 1)), bound)  # the bound is reached: the draws were clipped, not rescaled
+    same = sample_data(env, wide, 3, np.random.default_rng(0), action_bound=1.0)
+    full = sample_data(env, wide, 3, np.random.default_rng(0))
+    assert np.array_equal(same.U, full.U) and np.array_equal(same.X, full.X)  # b = 1 is the env's own box
+    with pytest.raises(ValueError, match=r"action_bound must lie in \(0, 1\]"):
+        sample_data(env, wide, 1, np.random.default_rng(0), action_bound=0.0)

@@ -238,7 +238,7 @@ def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
 def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_path):
     """supervisor_action_bound = k: the actor's range becomes k max_i |a_ij| of R_1's first samples, and a checkpoint keeps it."""
     k = 2.0
-    trainer = tiny_trainer(tmp_path / "run", rollouts=8, supervisor_action_bound=k)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts
+    trainer = tiny_trainer(tmp_path / "run", rollouts=12, supervisor_action_bound=k)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts; then epoch 1's trajopt
     assert torch.equal(trainer.agent.actor.bound, torch.ones(6))  # the full range until R_1 is filled
     trainer.train()
     first = trainer.r1.act[: 2 * ENV["horizon"]].abs().max(dim=0).values.double()
@@ -248,7 +248,10 @@ def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_pat
     obs = trainer.r1.obs[:16]
     with torch.no_grad():
         assert bool((trainer.agent.actor(obs).abs() <= expected + 1e-7).all())
-    resumed = GuidedTrainer.from_checkpoint(tmp_path / "run", train=TrainConfig(rollouts=8, eval_every=0, eval_episodes=1, progress=False))
+    # the supervisor's rollouts after R_1's first fill (epoch 1's stages) ran inside the same range
+    late = trainer.buffer.act[: trainer.env_steps].abs()[(4 + 2 + 2) * ENV["horizon"] :]
+    assert bool((late <= expected + 1e-6).all())
+    resumed = GuidedTrainer.from_checkpoint(tmp_path / "run", train=TrainConfig(rollouts=12, eval_every=0, eval_episodes=1, progress=False))
     assert torch.equal(resumed.agent.actor.bound, trainer.agent.actor.bound)
 
 

@@ -138,6 +138,7 @@ def sample_data(
     rng: np.random.Generator,
     reset_seed: int | None = None,
     state_fn: Callable[[Any], np.ndarray] = _default_state,
+    action_bound: np.ndarray | float | None = None,
 ) -> Samples:
     """Roll ``controller`` out ``n`` times for the env's full horizon (paper Alg. 1 line 6, ``sample_data``).
 
@@ -152,10 +153,22 @@ def sample_data(
         reset_seed: reset every rollout with this seed (one fixed initial
             condition, as GPS's "conditions").
         state_fn: reads the Markov state from the env (default ``env.unwrapped.get_state()``).
+        action_bound: b in (0, 1], per action dimension or one for all: the
+            controller's actions are clipped to the middle b of the env's
+            action box (and recorded clipped, so the dynamics fit sees what
+            ran). None (default): the whole box. A linear-Gaussian controller
+            has no bound of its own; guided-DDPG passes its actor's range here
+            (``supervisor_action_bound``).
     """
     n = check_int("n", n, 1)
     X, U, OBS, R, S, finals = [], [], [], [], [], []
     low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
+    if action_bound is not None:
+        b = np.broadcast_to(np.asarray(action_bound, float), low.shape)
+        if not np.all((b > 0) & (b <= 1)):
+            raise ValueError(f"action_bound must lie in (0, 1] in every dimension; got {b.tolist()}")
+        mid, half = (low + high) / 2, (high - low) / 2
+        low, high = np.maximum(low, mid - b * half), np.minimum(high, mid + b * half)
     for _ in range(n):
         seed = int(rng.integers(2**31 - 1)) if reset_seed is None else int(reset_seed)
         obs, _ = env.reset(seed=seed)

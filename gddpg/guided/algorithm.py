@@ -153,7 +153,10 @@ class GuidedTrainer(Trainer):
     def supervisor_rollout(self, controller: Controller) -> tuple[Samples, dict[str, Any]]:
         """One rollout of a supervisor controller into R_2 (lines 6 and 11), and its row."""
         sc = self.scaling
-        S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn)
+        # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
+        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
+        bound = self.agent.actor.bound.numpy().astype(float) if self.config.supervisor_action_bound > 0 and len(self.r1) else None
+        S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn, action_bound=bound)
         T = S.U.shape[1]
         for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
             self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)

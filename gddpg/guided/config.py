@@ -77,11 +77,15 @@ class GuidedDDPGConfig(DDPGConfig):
             range per joint becomes k times the largest |a| the supervisor's
             final samples used on that joint, capped at ``action_bound``: the
             supervisor then sets the scale of the actor's exploration, not only
-            its centre. 0 (the paper as printed): the actor keeps
-            ``action_bound``. Why (README, "Guided-DDPG, measured"): at full
-            joint torques the deterministic policy gradient drives the tanh
-            actor to the torque limits within its first rollout, wherever R_1
-            does not hold it.
+            its centre. From then on the supervisor's own rollouts are clipped
+            to that range too (:func:`gddpg.gps.sample_data`'s
+            ``action_bound``). 0 (the paper as printed): the actor keeps
+            ``action_bound`` and the supervisor the whole range. Why (README,
+            "Guided-DDPG, measured"): at full joint torques the deterministic
+            policy gradient drives the tanh actor to the torque limits within
+            its first rollout, wherever R_1 does not hold it; and a
+            linear-Gaussian fit of a bounded actor (line 8) extrapolates past
+            its range a few mm off its samples.
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
