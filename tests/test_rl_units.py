@@ -238,3 +238,21 @@ def test_action_bound_scales_the_tanh_actor_and_clips_its_exploration():
         DDPGConfig(action_bound=0.0).validate()
     with pytest.raises(ValueError, match=r"\(0, 1\]"):
         agent.set_action_bound(1.5)
+
+
+def test_normalize_critic_action_feeds_the_critic_a_over_b():
+    """With normalize_critic_action, Q(s, a) of an actor bounded to b equals the unscaled critic's Q(s, a / b); old critics load with scale 1."""
+    from gddpg.rl import DDPG, DDPGConfig
+    from gddpg.rl.networks import QCritic
+
+    torch.manual_seed(0)
+    agent = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05, normalize_critic_action=True))
+    obs, act = torch.randn(4, 5), (torch.rand(4, 3) * 2 - 1) * 0.05
+    plain = QCritic(5, 3, (8,))
+    plain.load_state_dict({k: v for k, v in agent.critic.state_dict().items() if k != "action_scale"})  # a checkpoint without the scale
+    assert torch.equal(plain.action_scale, torch.ones(3))
+    with torch.no_grad():
+        assert torch.allclose(agent.critic(obs, act), plain(obs, act / 0.05))
+        assert torch.allclose(agent.critic_target(obs, act), plain(obs, act / 0.05))
+    unscaled = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05))
+    assert torch.equal(unscaled.critic.action_scale, torch.ones(3))  # off by default: the env's action units

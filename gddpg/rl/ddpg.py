@@ -49,6 +49,10 @@ class DDPGConfig(AgentConfig):
             action bounds: u_θ(s) and its exploration lie in [-b, b]
             (:class:`gddpg.rl.networks.DeterministicActor`; default 1, the
             whole range, as Lillicrap et al.).
+        normalize_critic_action: the critic sees a / b, the actor's range
+            mapped to [-1, 1] (default False: a as the env takes it). Without it
+            a narrow b hands the critic actions of a few hundredths, which its
+            first layer, initialized for inputs of order 1, barely weighs.
     """
 
     hidden_sizes: tuple[int, ...] = (400, 300)
@@ -66,6 +70,7 @@ class DDPGConfig(AgentConfig):
     final_init: float = 3e-3
     actor_uses_target_critic: bool = False
     action_bound: float = 1.0
+    normalize_critic_action: bool = False
 
     def validate(self) -> None:
         super().validate()
@@ -106,7 +111,7 @@ class DeterministicActorCritic(Agent):
     (called after the actor is built, so both draw their initial weights in that order).
     """
 
-    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15, action_bound: float = 1.0) -> None:
+    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15, action_bound: float = 1.0, normalize_critic_action: bool = False) -> None:
         c, obs_dim, act_dim = self.config, self.obs_dim, self.act_dim
         self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init, action_bound)
         self.critic = make_critic()
@@ -117,6 +122,7 @@ class DeterministicActorCritic(Agent):
         self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
         self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
         self.noise = make_noise(noise, act_dim, noise_sigma, self.seed, theta=ou_theta)
+        self._critics_scaled = normalize_critic_action
         self._actor_params = list(self.actor.parameters())
         self._online = self._actor_params + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
@@ -141,6 +147,11 @@ class DeterministicActorCritic(Agent):
             raise ValueError(f"action bound must lie in (0, 1] in every dimension; got {b.tolist()}")
         for actor in (self.actor, self.actor_target):
             actor.bound.copy_(b)
+        if self._critics_scaled:
+            for critic in (self.critic, self.critic_target):
+                for q in critic.modules():
+                    if isinstance(q, QCritic):
+                        q.action_scale.copy_(b)
 
     def noise_state(self) -> Any:
         return None if self.noise is None else self.noise.state_dict()
@@ -169,7 +180,9 @@ class DDPG(DeterministicActorCritic):
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
         final = c.final_init or None
-        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta, c.action_bound)
+        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta, c.action_bound, c.normalize_critic_action)
+        if c.action_bound < 1:
+            self.set_action_bound(c.action_bound)  # the critics' action scale too, with normalize_critic_action
 
     def critic_loss(self, batch: Batch, y: torch.Tensor) -> torch.Tensor:
         """Eq. (2)'s regression of Q_φ(s_j, a_j) onto the fixed target y_j."""

@@ -59,27 +59,41 @@ class DeterministicActor(nn.Module):
         return torch.tanh(self.net(obs)) * self.bound  # times 1.0 is exact: the full-range actor is unchanged bit for bit
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
-        if prefix + "bound" not in state_dict:  # saved before the bound existed: the full range
-            state_dict[prefix + "bound"] = torch.ones_like(self.bound)
+        _ones_if_missing(state_dict, prefix + "bound", self.bound)  # saved before the bound existed: the full range
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
+def _ones_if_missing(state_dict: dict, key: str, like: torch.Tensor) -> None:
+    """Fill a buffer that checkpoints from before it existed lack with ones (its neutral value)."""
+    if key not in state_dict:
+        state_dict[key] = torch.ones_like(like)
+
+
 class QCritic(nn.Module):
-    """Q_φ(s, a) = MLP([s, a]), returned with shape (batch,).
+    """Q_φ(s, a) = MLP([s, a / c]), returned with shape (batch,).
 
     Args:
         obs_dim: observation size.
         act_dim: action size.
         hidden_sizes: hidden layer widths.
         final_init: uniform init range of the last layer (see :func:`mlp`).
+
+    The buffer ``action_scale`` c (ones unless set) divides the action input:
+    an actor bounded to [-b, b] sets c = b (``normalize_critic_action``), so
+    the critic sees its actions on [-1, 1] whatever b.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], final_init: float | None = None):
         super().__init__()
         self.net = mlp([obs_dim + act_dim, *hidden_sizes, 1], final_init=final_init)
+        self.register_buffer("action_scale", torch.ones(act_dim))
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, act], dim=-1)).squeeze(-1)
+        return self.net(torch.cat([obs, act / self.action_scale], dim=-1)).squeeze(-1)  # x / 1.0 is exact
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
+        _ones_if_missing(state_dict, prefix + "action_scale", self.action_scale)
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
 class TwinQCritic(nn.Module):
