@@ -111,7 +111,16 @@ class DeterministicActorCritic(Agent):
     (called after the actor is built, so both draw their initial weights in that order).
     """
 
-    def _build(self, make_critic: Callable[[], torch.nn.Module], final_init: float | None, noise: str, noise_sigma: float, ou_theta: float = 0.15, action_bound: float = 1.0, normalize_critic_action: bool = False) -> None:
+    def _build(
+        self,
+        make_critic: Callable[[], torch.nn.Module],
+        final_init: float | None,
+        noise: str,
+        noise_sigma: float,
+        ou_theta: float = 0.15,
+        action_bound: float = 1.0,
+        normalize_critic_action: bool = False,
+    ) -> None:
         c, obs_dim, act_dim = self.config, self.obs_dim, self.act_dim
         self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init, action_bound)
         self.critic = make_critic()
