@@ -256,7 +256,7 @@ def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_pat
 
 
 def test_without_supervisor_action_bound_the_actor_keeps_the_full_range():
-    trainer = tiny_trainer(rollouts=8)
+    trainer = tiny_trainer(rollouts=8, supervisor_action_bound=0.0)
     trainer.train()
     assert torch.equal(trainer.agent.actor.bound, torch.ones(6))
     with pytest.raises(ValueError, match="supervisor_action_bound"):

@@ -30,7 +30,7 @@ DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; README "Guided
 # The cartesian-mode noise the demo's README figures were measured with. gddpg's guided-DDPG defaults are
 # set for full joint torques (1 % of the limits); in cartesian mode 1 % of max_velocity is 0.2 mm/s, with
 # which trajectory optimization alone seated nothing (3 seeds x 150 rollouts, README "Benchmarks").
-DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0}
+DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0}  # the demo's measured setting
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -79,13 +79,15 @@ class GuidedDDPGConfig(DDPGConfig):
             supervisor then sets the scale of the actor's exploration, not only
             its centre. From then on the supervisor's own rollouts are clipped
             to that range too (:func:`gddpg.gps.sample_data`'s
-            ``action_bound``). 0 (the paper as printed): the actor keeps
-            ``action_bound`` and the supervisor the whole range. Why (README,
+            ``action_bound``). Default 1; 0 is the paper as printed (the actor
+            keeps ``action_bound``, the supervisor the whole range), and every
+            run before this option existed. Why (README,
             "Guided-DDPG, measured"): at full joint torques the deterministic
             policy gradient drives the tanh actor to the torque limits within
             its first rollout, wherever R_1 does not hold it; and a
             linear-Gaussian fit of a bounded actor (line 8) extrapolates past
-            its range a few mm off its samples.
+            its range a few mm off its samples. With K = 1, 3 seeds reached 90 %
+            evaluation success at full torque; with 0, none in 1000 rollouts.
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
@@ -107,7 +109,7 @@ class GuidedDDPGConfig(DDPGConfig):
     trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
     supervisor_state: str = "point-velocities"
-    supervisor_action_bound: float = 0.0
+    supervisor_action_bound: float = 1.0
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
