@@ -256,3 +256,15 @@ def test_normalize_critic_action_feeds_the_critic_a_over_b():
         assert torch.allclose(agent.critic_target(obs, act), plain(obs, act / 0.05))
     unscaled = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05))
     assert torch.equal(unscaled.critic.action_scale, torch.ones(3))  # off by default: the env's action units
+
+
+def test_warm_up_actions_stay_in_a_bounded_actors_range():
+    """learning_starts' uniform actions are drawn in [-b, b], not the env's whole box (a full-torque warm-up throws the arm)."""
+    from gddpg.algorithms import make_trainer
+
+    config = DDPGConfig(hidden_sizes=(8,), batch_size=8, action_bound=0.05, learning_starts=10_000)
+    trainer = make_trainer("ddpg", "lego-2x2", config, TrainConfig(rollouts=2, eval_every=0, progress=False), {"horizon": 20}, None)
+    trainer.train()
+    acts = trainer.buffer.act[: trainer.env_steps].abs()
+    assert trainer.agent.updates == 0  # every step was warm-up
+    assert float(acts.max()) <= 0.05 and float(acts.max()) > 0.04

@@ -90,6 +90,10 @@ class Agent:
         """Action in [-1, 1]^act_dim for one normalized observation; exploration unless ``deterministic``."""
         raise NotImplementedError
 
+    def action_range(self) -> np.ndarray | float:
+        """b: the agent acts in [-b, b] (per dimension), a part of [-1, 1]; the warm-up's uniform actions stay in it too."""
+        return 1.0
+
     # ----- learning -----------------------------------------------------------
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """One gradient update on ``batch``; returns detached scalar losses, keys from ``loss_names`` (a key may be absent on updates that skip it)."""

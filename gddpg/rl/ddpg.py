@@ -145,9 +145,12 @@ class DeterministicActorCritic(Agent):
         """u_θ(s) + N_ex(t), clipped to the actor's range [-b, b] (Alg. 1 line 16); u_θ(s) if ``deterministic``."""
         a = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy().astype(np.float64)
         if not deterministic and self.noise is not None:
-            bound = self.actor.bound.numpy().astype(np.float64)
+            bound = self.action_range()
             a = np.clip(a + self.noise(), -bound, bound)
         return a
+
+    def action_range(self) -> np.ndarray:
+        return self.actor.bound.numpy().astype(np.float64)
 
     def set_action_bound(self, bound: np.ndarray | float) -> None:
         """Set the actor's range b (per action dimension, fractions of the env's bounds) in u_θ and its target copy."""

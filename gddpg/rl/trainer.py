@@ -294,7 +294,7 @@ class Trainer:
         counts: dict[str, int] = {}
         while not done:
             if self.warming_up():
-                a = self.rng.uniform(-1.0, 1.0, sc.act_dim)
+                a = self.rng.uniform(-1.0, 1.0, sc.act_dim) * agent.action_range()  # times 1.0 is exact: unbounded agents unchanged
             else:
                 a = agent.act(o)
             next_obs, r, term, trunc, info = env.step(sc.action(a))
