@@ -1,8 +1,10 @@
 """Issue 15's table, one test per row: bad input exits 2 (a failed run 1) with one line naming the option or file, no traceback."""
 
+import io
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +46,11 @@ def run_dir(tmp_path_factory):
 def broken(run_dir, tmp_path_factory):
     """Checkpoint files as a kill, a full disk or a bad copy leaves them: truncated, empty, text, flipped bytes."""
     d, data = tmp_path_factory.mktemp("broken"), (run_dir / "checkpoint.pt").read_bytes()
+    with zipfile.ZipFile(io.BytesIO(data)) as z:  # flip bytes inside the largest record's data, not in a header
+        info = max(z.infolist(), key=lambda i: i.file_size)
+    middle = info.header_offset + 30 + len(info.filename.encode()) + 64 + info.file_size // 2  # local header: 30 bytes, name, <= 64 bytes of padding
     flipped = bytearray(data)
-    for i in range(len(data) // 3, len(data) // 3 + 64):
+    for i in range(middle, middle + 64):
         flipped[i] ^= 0xA5
     files = {"truncated": data[: len(data) // 2], "empty": b"", "text": b"step,return\n1,-3.2\n", "flipped": bytes(flipped)}
     for name, content in files.items():
