@@ -86,8 +86,8 @@ class GuidedDDPGConfig(DDPGConfig):
             policy gradient drives the tanh actor to the torque limits within
             its first rollout, wherever R_1 does not hold it; and a
             linear-Gaussian fit of a bounded actor (line 8) extrapolates past
-            its range a few mm off its samples. With K = 1, 3 seeds reached 90 %
-            evaluation success at full torque; with 0, none in 1000 rollouts.
+            its range a few mm off its samples. With k = 1, 3 seeds of 3 reached 90 %
+            evaluation success at full torque (at 440, 560, 440 rollouts); with 0, none in 1000.
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
