@@ -67,23 +67,29 @@ def _bool_env_options() -> set[str]:
     return {p.name for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if isinstance(p.default, bool)}
 
 
+def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
+    """``["a=1", "b=x"]`` → ``{"a": 1, "b": "x"}`` (values by :func:`parse_value`); ``flag`` names the option in the error."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"{flag} must be KEY=VALUE; got {item!r}")
+        out[key.strip()] = parse_value(value)
+    return out
+
+
 def parse_env_options(items: list[str] | None) -> dict[str, Any]:
     """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``.
 
     A True/False option of the assembly env takes ``true``/``false``/``1``/``0``;
     any other value is left for the env to reject (a ValueError naming the option).
     """
-    out: dict[str, Any] = {}
-    flags = _bool_env_options() if items else set()
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--env must be KEY=VALUE; got {item!r}")
-        key = key.strip()
-        out[key] = parse_value(value)
-        if key in flags and type(out[key]) is int and out[key] in (0, 1):
+    out = parse_options(items, "--env")
+    flags = _bool_env_options() if out else set()
+    for key in flags & set(out):
+        if type(out[key]) is int and out[key] in (0, 1):
             out[key] = bool(out[key])
     return out
 
 
-__all__ = ["parse_env_options", "parse_field", "parse_value"]
+__all__ = ["parse_env_options", "parse_field", "parse_options", "parse_value"]

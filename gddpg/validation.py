@@ -64,6 +64,14 @@ def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:
     return value
 
 
+def check_fractions(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` (one number or one per dimension) broadcast to ``shape`` as float64, if every entry lies in (0, 1]; else ValueError naming ``name``."""
+    b = np.broadcast_to(np.asarray(value, dtype=np.float64), shape)
+    if not np.all((b > 0) & (b <= 1)):
+        raise ValueError(f"{name} must lie in (0, 1] in every dimension; got {b.tolist()}")
+    return b
+
+
 def check_array(name: str, value: Any, ndim: int, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
     """``value`` as a finite float64 array of ``ndim`` dimensions (``None`` in ``shape`` matches any size)."""
     arr = np.asarray(value, dtype=np.float64)
@@ -78,4 +86,4 @@ def check_array(name: str, value: Any, ndim: int, shape: tuple[int | None, ...] 
     return arr
 
 
-__all__ = ["check_array", "check_choice", "check_count", "check_int", "check_number", "check_positive"]
+__all__ = ["check_array", "check_choice", "check_count", "check_fractions", "check_int", "check_number", "check_positive"]

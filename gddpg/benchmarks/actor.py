@@ -27,7 +27,7 @@ import copy
 import numpy as np
 import torch
 
-from gddpg.options import parse_env_options, parse_value
+from gddpg.options import parse_env_options, parse_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,13 +67,7 @@ def run(args: argparse.Namespace) -> int:
     if args.bc_steps < 1:
         raise ValueError(f"--bc-steps must be an integer >= 1; got {args.bc_steps}")
     env_options = parse_env_options(args.env) if args.env else {}
-    changes = {}
-    for item in args.set or []:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set takes KEY=VALUE; got {item!r}")
-        changes[key] = parse_value(value)
-    config = GuidedDDPGConfig().replace(**changes)
+    config = GuidedDDPGConfig().replace(**parse_options(args.set, "--set"))
     trainer = make_trainer("guided-ddpg", args.task, config, TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False), env_options, None)
     while trainer.schedule.stage != "ddpg":  # the supervisor's stages of epoch 0
         trainer.run_rollout()

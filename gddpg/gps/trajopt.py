@@ -26,7 +26,7 @@ from gddpg.gps.lqr import ConstrainedUpdate, QuuNotPositiveDefinite, TrustRegion
 from gddpg.gps.policy import LinearGaussianPolicy
 from gddpg.gps.supervision import implausible_supervision, supervision_q_values
 from gddpg.sim.layout import STATE_WRENCH
-from gddpg.validation import check_int, check_positive
+from gddpg.validation import check_fractions, check_int, check_positive
 
 log = logging.getLogger(__name__)
 
@@ -164,9 +164,7 @@ def sample_data(
     X, U, OBS, R, S, finals = [], [], [], [], [], []
     low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
     if action_bound is not None:
-        b = np.broadcast_to(np.asarray(action_bound, float), low.shape)
-        if not np.all((b > 0) & (b <= 1)):
-            raise ValueError(f"action_bound must lie in (0, 1] in every dimension; got {b.tolist()}")
+        b = check_fractions("action_bound", action_bound, low.shape)
         mid, half = (low + high) / 2, (high - low) / 2
         low, high = np.maximum(low, mid - b * half), np.minimum(high, mid + b * half)
     for _ in range(n):

@@ -155,7 +155,7 @@ class GuidedTrainer(Trainer):
         sc = self.scaling
         # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
         # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
-        bound = self.agent.actor.bound.numpy().astype(float) if self.config.supervisor_action_bound > 0 and len(self.r1) else None
+        bound = self.agent.action_range() if self.config.supervisor_action_bound > 0 and len(self.r1) else None
         S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn, action_bound=bound)
         T = S.U.shape[1]
         for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
@@ -208,7 +208,7 @@ class GuidedTrainer(Trainer):
             return row
         obs, act = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), S.U.reshape(-1, S.U.shape[2])
         if c.supervisor_action_bound > 0 and len(self.r1) == 0:  # R_1's first samples set the actor's range (before its first update)
-            self.agent.set_action_bound(np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, 1.0))
+            self.agent.set_action_bound(np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, None))
             log.info("guided-DDPG: the actor's range per joint, from R_1: %s", [round(float(b), 4) for b in self.agent.actor.bound])
         self.r1.add(obs, act, q.reshape(-1))
         return row

@@ -20,7 +20,7 @@ from gddpg.rl.buffer import Batch
 from gddpg.rl.config import AgentConfig
 from gddpg.rl.networks import DeterministicActor, QCritic, freeze, soft_update_
 from gddpg.rl.noise import NOISE_KINDS, make_noise
-from gddpg.validation import check_choice, check_number
+from gddpg.validation import check_choice, check_fractions, check_number
 
 
 @dataclass
@@ -154,9 +154,7 @@ class DeterministicActorCritic(Agent):
 
     def set_action_bound(self, bound: np.ndarray | float) -> None:
         """Set the actor's range b (per action dimension, fractions of the env's bounds) in u_θ and its target copy."""
-        b = torch.as_tensor(np.broadcast_to(np.asarray(bound, dtype=np.float32), self.actor.bound.shape).copy())
-        if not bool(((b > 0) & (b <= 1)).all()):
-            raise ValueError(f"action bound must lie in (0, 1] in every dimension; got {b.tolist()}")
+        b = torch.as_tensor(check_fractions("action bound", bound, tuple(self.actor.bound.shape)), dtype=torch.float32)
         for actor in (self.actor, self.actor_target):
             actor.bound.copy_(b)
         if self._critics_scaled:
