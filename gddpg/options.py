@@ -82,9 +82,16 @@ def parse_env_options(items: list[str] | None) -> dict[str, Any]:
     """``["action_mode=cartesian", "horizon=100"]`` → ``{"action_mode": "cartesian", "horizon": 100}``.
 
     A True/False option of the assembly env takes ``true``/``false``/``1``/``0``;
-    any other value is left for the env to reject (a ValueError naming the option).
+    a range is numbers separated by commas (``clearance_range=0,1e-4`` → ``(0.0, 1e-4)``;
+    ``--env`` repeats, so a comma is free here); any other value is left for
+    the env to reject (a ValueError naming the option).
     """
     out = parse_options(items, "--env")
+    for key, value in out.items():
+        if isinstance(value, str) and "," in value:
+            parts = [parse_value(p) for p in value.split(",")]
+            if all(isinstance(p, (int, float)) and not isinstance(p, bool) for p in parts):
+                out[key] = tuple(float(p) for p in parts)
     flags = _bool_env_options() if out else set()
     for key in flags & set(out):
         if type(out[key]) is int and out[key] in (0, 1):

@@ -66,7 +66,7 @@ def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:
 
 def check_fractions(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` (one number or one per dimension) broadcast to ``shape`` as float64, if every entry lies in (0, 1]; else ValueError naming ``name``."""
-    b = np.broadcast_to(np.asarray(value, dtype=np.float64), shape)
+    b = np.array(np.broadcast_to(np.asarray(value, dtype=np.float64), shape))  # a writable copy, not a broadcast view
     if not np.all((b > 0) & (b <= 1)):
         raise ValueError(f"{name} must lie in (0, 1] in every dimension; got {b.tolist()}")
     return b

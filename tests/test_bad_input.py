@@ -135,6 +135,23 @@ def test_boolean_options_accept_only_booleans(capsys, tmp_path):
     assert "gravity_compensation must be True or False; got 'no'" in capsys.readouterr().err
 
 
+# a range env option from the command line: numbers separated by commas become a tuple the env accepts
+def test_range_env_option_parses_to_a_tuple(capsys, tmp_path):
+    from gddpg.options import parse_env_options
+
+    opts = parse_env_options(["clearance_range=0,1e-4", "action_mode=torque"])
+    assert opts == {"clearance_range": (0.0, 1e-4), "action_mode": "torque"}
+    env = make_env("lego-2x2", **opts).unwrapped
+    drawn = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        drawn.append(env.clearance)
+    assert all(0.0 <= c <= 1e-4 for c in drawn) and len(set(drawn)) == 5
+    assert parse_env_options(["clearance_range=0,x"]) == {"clearance_range": "0,x"}  # not numbers: left for the env to reject
+    assert main(["train", "--algo", "ddpg", "--env", "clearance_range=0,x", "--rollouts", "1", "--out", str(tmp_path / "X")]) == 2
+    assert "clearance_range must be None or (low, high) in [0, 0.002] m; got '0,x'" in capsys.readouterr().err
+
+
 # row 10: every option's type checked; numpy scalars are numbers
 def test_option_types_are_checked_and_numpy_scalars_accepted():
     with pytest.raises(ValueError, match="contact must be None .* or a gddpg.sim.tasks.ContactParams; got 'x'"):
