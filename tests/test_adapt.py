@@ -32,9 +32,24 @@ def test_rows_are_the_requested_conditions_in_order(checkpoint):
         ("clearance", "clearance 0", "lego-2x2"),
     ]
     # The checkpoint's options stay; only the studied one changes.
-    assert rows[0].env_options == {"horizon": 10} and rows[3].env_options == {"horizon": 10}
+    assert rows[0].env_options == {"horizon": 10} and rows[3].env_options == {"horizon": 10, "hole_offset": 0.0}
     assert rows[2].env_options == {"horizon": 10, "hole_offset": 0.003} and rows[5].env_options == {"horizon": 10, "clearance": 0.0}
     assert all(r.episodes == 1 and len(r.final_infos) == 1 and 0.0 <= r.success_rate <= 1.0 for r in rows)
+
+
+def test_a_policy_trained_over_ranges_is_measured_at_each_fixed_condition(tmp_path):
+    """Trained with a random offset and a clearance range: the reference row is that distribution; every other row fixes its condition."""
+    from gddpg.sim.env import make_env
+
+    train_opts = {"horizon": 10, "hole_offset": 0.005, "clearance_range": (0.0, 1e-4)}
+    make_trainer("ddpg", "lego-2x2", None, TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), train_opts, tmp_path).train()
+    rows = adaptability_table(str(tmp_path / "checkpoint.pt"), episodes=1, offsets_mm=[2], clearances=[1e-6], shapes=["lego-4x2"], grid=True)
+    assert rows[0].condition == "lego-2x2 (training: clearance 0 to 100 µm, offset radius 5 mm)"
+    for row, (offset, clearance) in zip(rows[1:], [(0.002, 1e-6), (0.0, 1e-4)], strict=True):
+        env = make_env(row.task, **row.env_options).unwrapped
+        env.reset(seed=0)
+        assert (env.hole_offset, env.clearance) == (offset, clearance), row.condition
+        env.close()
 
 
 def test_reference_row_equals_evaluate(checkpoint, capsys):

@@ -69,7 +69,8 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     if task not in TASKS:
         raise ValueError(f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}")
     env = _env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
-    ref = f"{task} (training: clearance {_um(env.clearance)}, offset radius {1e3 * env.hole_offset:g} mm)"
+    trained_clearance = f"clearance {_um(env.clearance)}" if env.clearance_range is None else f"clearance {_um(env.clearance_range[0])} to {_um(env.clearance_range[1])}"
+    ref = f"{task} (training: {trained_clearance}, offset radius {1e3 * env.hole_offset:g} mm)"
     env.close()
     for name, values in (("offsets", offsets_mm), ("clearances", clearances)):
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):  # before the labels format them
@@ -78,10 +79,13 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     for shape in shapes:
         if shape not in TASKS:
             raise ValueError(f"shapes must be gddpg tasks ({', '.join(TASKS)}); got {shape!r}")
-    shaped = [("shape", shape, shape, base) for shape in shapes]
-    clears = [("clearance", f"clearance {_um(c)}", task, {**base, "clearance": c}) for c in clearances]
+    # a row that sets the clearance fixes it: a training range (clearance_range) would override it
+    fixed = {"clearance_range": None} if "clearance_range" in base else {}
+    # the shapes of Fig. 9 at the nominal hole: offset 0, and the env's clearance where training drew a range
+    shaped = [("shape", shape, shape, {**base, **fixed, "hole_offset": 0.0}) for shape in shapes]
+    clears = [("clearance", f"clearance {_um(c)}", task, {**base, **fixed, "clearance": c}) for c in clearances]
     # every offset at every clearance: the figure's lines
-    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, {**base, "hole_offset": float(mm) / 1000, "clearance": c}) for c in clearances for mm in offsets_mm]
+    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, {**base, **fixed, "hole_offset": float(mm) / 1000, "clearance": c}) for c in clearances for mm in offsets_mm]
     cases = [("reference", ref, task, base), *(pairs if grid else offsets), *shaped, *([] if grid else clears)]
     option = {"offset": "offsets", "grid": "offsets/clearances", "shape": "shapes", "clearance": "clearances", "reference": "checkpoint"}
     for study, condition, t, opts in [*offsets, *clears, *cases]:  # each offset and clearance alone first: the error names which
@@ -117,7 +121,8 @@ def adaptability_table(
         seed: seed of the episodes' resets (as ``gddpg evaluate --seed``).
         offsets_mm: radii of the unknown hole offset, mm, each in [0, the hole's half-width].
         clearances: clearances, m, each in the env's range [0, 2e-3].
-        shapes: other tasks (``gddpg.sim.tasks.TASKS``) with the checkpoint's observation/action sizes.
+        shapes: other tasks (``gddpg.sim.tasks.TASKS``) with the checkpoint's observation/action sizes,
+            each at the nominal hole (offset 0; the env's clearance where training drew a range).
         progress: show a tqdm bar over the conditions.
         grid: every offset at every clearance (study "grid") in place of the
             offsets at the training clearance and the clearances at its offset.
