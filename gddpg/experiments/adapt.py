@@ -61,6 +61,16 @@ def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     return make_task_env(task, options) if scaling is None else checkpoint_env(task, options, scaling)
 
 
+def fixed_condition(options: dict[str, Any], **changes: Any) -> dict[str, Any]:
+    """``options`` with ``changes`` applied, at a fixed clearance: a training ``clearance_range`` is dropped, since it would override ``clearance``.
+
+    Args:
+        options: a checkpoint's env options (``info["env_options"]``).
+        changes: the condition's options, e.g. ``hole_offset=0.004, clearance=1e-6``.
+    """
+    return {**{k: v for k, v in options.items() if k != "clearance_range"}, **changes}
+
+
 def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str], grid: bool = False) -> list[tuple[str, str, str, dict[str, Any]]]:
     """(study, condition, task, env options) of every row, each checked by building its env (errors name the option)."""
     from gddpg.sim.tasks import TASKS
@@ -79,13 +89,11 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     for shape in shapes:
         if shape not in TASKS:
             raise ValueError(f"shapes must be gddpg tasks ({', '.join(TASKS)}); got {shape!r}")
-    # a row that sets the clearance fixes it: a training range (clearance_range) would override it
-    fixed = {"clearance_range": None} if "clearance_range" in base else {}
     # the shapes of Fig. 9 at the nominal hole: offset 0, and the env's clearance where training drew a range
-    shaped = [("shape", shape, shape, {**base, **fixed, "hole_offset": 0.0}) for shape in shapes]
-    clears = [("clearance", f"clearance {_um(c)}", task, {**base, **fixed, "clearance": c}) for c in clearances]
+    shaped = [("shape", shape, shape, fixed_condition(base, hole_offset=0.0)) for shape in shapes]
+    clears = [("clearance", f"clearance {_um(c)}", task, fixed_condition(base, clearance=c)) for c in clearances]
     # every offset at every clearance: the figure's lines
-    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, {**base, **fixed, "hole_offset": float(mm) / 1000, "clearance": c}) for c in clearances for mm in offsets_mm]
+    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, fixed_condition(base, hole_offset=float(mm) / 1000, clearance=c)) for c in clearances for mm in offsets_mm]
     cases = [("reference", ref, task, base), *(pairs if grid else offsets), *shaped, *([] if grid else clears)]
     option = {"offset": "offsets", "grid": "offsets/clearances", "shape": "shapes", "clearance": "clearances", "reference": "checkpoint"}
     for study, condition, t, opts in [*offsets, *clears, *cases]:  # each offset and clearance alone first: the error names which
