@@ -261,3 +261,22 @@ def test_without_supervisor_action_bound_the_actor_keeps_the_full_range():
     assert torch.equal(trainer.agent.actor.bound, torch.ones(6))
     with pytest.raises(ValueError, match="supervisor_action_bound"):
         GuidedDDPGConfig(supervisor_action_bound=-1.0).validate()
+
+
+def test_a_checkpoint_that_predates_an_option_resumes_with_its_value_of_then(tmp_path):
+    """Today's defaults (bounded actor, normalized critic) are new runs' only: an older checkpoint's config lacks them and keeps its behaviour."""
+    from gddpg.guided.config import OPTIONS_BEFORE_THEY_EXISTED
+
+    today = GuidedDDPGConfig()
+    assert (today.supervisor_action_bound, today.normalize_critic_action) == (1.0, True)
+    old = {k: v for k, v in today.to_dict().items() if k not in OPTIONS_BEFORE_THEY_EXISTED}
+    resumed = GuidedDDPGConfig.from_dict(old)
+    assert (resumed.supervisor_action_bound, resumed.normalize_critic_action) == (0.0, False)
+    assert GuidedDDPGConfig.from_dict(today.to_dict()) == today  # a checkpoint of today keeps today's values
+    # the critic scale follows the bound: with normalize on, the critic sees a / b once R_1 sets b
+    trainer = tiny_trainer(tmp_path / "run", rollouts=12, supervisor_action_bound=0.3)  # the tiny env saturates: k < 1 keeps b < 1
+    trainer.train()
+    b = trainer.agent.actor.bound
+    assert torch.all(b < 1.0)
+    for critic in (trainer.agent.critic, trainer.agent.critic_target):
+        assert torch.equal(critic.action_scale, b)

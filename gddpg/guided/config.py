@@ -13,6 +13,11 @@ from gddpg.rl.ddpg import DDPGConfig
 from gddpg.validation import check_choice, check_number
 
 
+# What a checkpoint that predates an option ran with: an option whose default is not its earlier behaviour
+# must not change a resumed run (the bounded actor, then the normalized critic, were added later).
+OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"supervisor_action_bound": 0.0, "normalize_critic_action": False}
+
+
 @dataclass
 class GuidedDDPGConfig(DDPGConfig):
     """Guided-DDPG hyperparameters: DDPG's (batch N_dd = 64, |R_2| = 1e6, soft update 0.001) plus Alg. 1's.
@@ -88,6 +93,14 @@ class GuidedDDPGConfig(DDPGConfig):
             linear-Gaussian fit of a bounded actor (line 8) extrapolates past
             its range a few mm off its samples. With k = 1, 3 seeds of 3 reached 90 %
             evaluation success at full torque (at 440, 560, 440 rollouts); with 0, none in 1000.
+        normalize_critic_action: DDPG's option (the critic sees a / b, the
+            actor's range); guided-DDPG's default is on: with k = 1 it reached
+            90 % at 300 / 440 / 260 rollouts on seeds 0 / 1 / 2, against 440 /
+            560 / 440 without it (README, "Guided-DDPG, measured"). With k = 0
+            the range stays 1 and a / 1 is exact, so it changes nothing there.
+
+    A checkpoint written before an option existed resumes with that option's
+    value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
 
     learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
@@ -110,11 +123,12 @@ class GuidedDDPGConfig(DDPGConfig):
     base_kl_step: float = 0.2
     supervisor_state: str = "point-velocities"
     supervisor_action_bound: float = 1.0
+    normalize_critic_action: bool = True
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
-        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read as that."""
-        d = dict(d)
+        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read as that, and an option it predates takes its value of then."""
+        d = {**OPTIONS_BEFORE_THEY_EXISTED, **d}
         if "wrench_in_state" in d:
             d["supervisor_state"] = "full" if d.pop("wrench_in_state") else "no-wrench"
         return super().from_dict(d)
