@@ -12,7 +12,6 @@ from gddpg.guided.losses import CRITIC_TARGETS
 from gddpg.rl.ddpg import DDPGConfig
 from gddpg.validation import check_choice, check_number
 
-
 # What a checkpoint that predates an option ran with: an option whose default is not its earlier behaviour
 # must not change a resumed run (the bounded actor, then the normalized critic, were added later).
 OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"supervisor_action_bound": 0.0, "normalize_critic_action": False}
