@@ -62,13 +62,13 @@ def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
 
 
 def fixed_condition(options: dict[str, Any], **changes: Any) -> dict[str, Any]:
-    """``options`` with ``changes`` applied, at a fixed clearance: a training ``clearance_range`` is dropped, since it would override ``clearance``.
+    """``options`` with ``changes`` applied, at a fixed clearance: a training ``clearance_range`` or ``clearance_choices`` is dropped, since it would override ``clearance``.
 
     Args:
         options: a checkpoint's env options (``info["env_options"]``).
         changes: the condition's options, e.g. ``hole_offset=0.004, clearance=1e-6``.
     """
-    return {**{k: v for k, v in options.items() if k != "clearance_range"}, **changes}
+    return {**{k: v for k, v in options.items() if k not in ("clearance_range", "clearance_choices")}, **changes}
 
 
 def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str], grid: bool = False) -> list[tuple[str, str, str, dict[str, Any]]]:
@@ -79,7 +79,12 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     if task not in TASKS:
         raise ValueError(f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}")
     env = _env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
-    trained_clearance = f"clearance {_um(env.clearance)}" if env.clearance_range is None else f"clearance {_um(env.clearance_range[0])} to {_um(env.clearance_range[1])}"
+    if env.clearance_range is not None:
+        trained_clearance = f"clearance {_um(env.clearance_range[0])} to {_um(env.clearance_range[1])}"
+    elif env.clearance_choices is not None:
+        trained_clearance = f"clearance one of {', '.join(_um(c) for c in env.clearance_choices)}"
+    else:
+        trained_clearance = f"clearance {_um(env.clearance)}"
     ref = f"{task} (training: {trained_clearance}, offset radius {1e3 * env.hole_offset:g} mm)"
     env.close()
     for name, values in (("offsets", offsets_mm), ("clearances", clearances)):

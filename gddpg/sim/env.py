@@ -78,6 +78,10 @@ class AssemblyEnv(gym.Env):
         clearance_range: (low, high) m: each episode draws its clearance
             uniformly in this range (overrides ``clearance``; the fixture's
             boxes are moved and resized in place). None: fixed ``clearance``.
+        clearance_choices: two or more clearances (m): each episode draws one
+            of them with equal probability (as ``clearance_range``, which it
+            excludes; for weighting tight clearances, which a uniform range
+            rarely draws). None: fixed ``clearance``.
         hole_estimate_noise: std (m) of the lateral error of a hole-pose
             estimate drawn per episode (as from a camera); the observation's
             hole frame is that estimate. None (default): the nominal hole.
@@ -101,6 +105,10 @@ class AssemblyEnv(gym.Env):
             the limits are only monitored (``info["peak_force"]``,
             ``info["peak_speed"]``, ``info["protective_stop"]``); trajectory
             optimization needs fixed-length episodes.
+        force_penalty: reward charge per newton by which a step's peak wrist
+            force exceeds ``force_limit`` (N^-1, in [0, 1]; 0: the paper's cost
+            alone). A soft protective stop that keeps episodes fixed-length;
+            the step's excess is ``info["force_excess"]``.
     """
 
     metadata = {"render_modes": []}
@@ -128,6 +136,8 @@ class AssemblyEnv(gym.Env):
         protective_stop: bool = False,
         clearance_range: tuple[float, float] | None = None,
         hole_estimate_noise: float | None = None,
+        clearance_choices: tuple[float, ...] | None = None,
+        force_penalty: float = 0.0,
     ):
         check_choice("task", task, TASKS)
         check_choice("action_mode", action_mode, ACTION_MODES)
@@ -145,6 +155,15 @@ class AssemblyEnv(gym.Env):
             clearance, self.clearance_range = lo, (lo, hi)  # built at the tightest: hole_offset is bounded by it
         else:
             self.clearance_range = None
+        if clearance_choices is not None:
+            if clearance_range is not None:
+                raise ValueError("clearance_choices and clearance_range exclude each other: give one of them (or neither)")
+            if not (isinstance(clearance_choices, (tuple, list)) and len(clearance_choices) >= 2):
+                raise ValueError(f"clearance_choices must be None or two or more clearances in [0, 0.002] m; got {clearance_choices!r}")
+            self.clearance_choices: tuple[float, ...] | None = tuple(check_number("clearance_choices", c, 0.0, 0.002, unit=" m") for c in clearance_choices)
+            clearance = min(self.clearance_choices)  # built at the tightest, as for a range
+        else:
+            self.clearance_choices = None
         self.hole_estimate_noise = None if hole_estimate_noise is None else check_number("hole_estimate_noise", hole_estimate_noise, 0.0, 0.01, unit=" m (None: the nominal hole)")
         self.geometry = task_geometry(task, clearance)
         self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
@@ -169,6 +188,9 @@ class AssemblyEnv(gym.Env):
         if not isinstance(protective_stop, (bool, np.bool_)):
             raise ValueError(f"protective_stop must be True or False; got {protective_stop!r}")
         self.protective_stop = bool(protective_stop)
+        self.force_penalty = check_number("force_penalty", force_penalty, 0.0, 1.0, unit=" per N")
+        if self.force_penalty and self.force_limit is None:
+            raise ValueError("force_penalty charges the force above force_limit: give a force_limit (N), or force_penalty=0")
 
         self.torque_scale = check_number("torque_scale", torque_scale, 1e-4, 1.0)
         self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
@@ -198,6 +220,7 @@ class AssemblyEnv(gym.Env):
         self._last_action = np.zeros(n_act)
         self._velocity = np.zeros(6)
         self._peak_force, self._peak_speed, self._stop, self._start_cost, self._seated_at = 0.0, 0.0, None, 0.0, None
+        self._step_force = 0.0  # the current step's peak wrist force (N)
 
     # ----- kinematics helpers -------------------------------------------------
     def _solve_ik(self, q0: np.ndarray, pos: np.ndarray, iters: int = 100) -> np.ndarray:
@@ -243,6 +266,8 @@ class AssemblyEnv(gym.Env):
         self.true_hole = self.nominal_hole + np.append(_disc(rng, self.hole_offset), 0.0)
         if self.clearance_range is not None:  # drawn after the start and the offset: the same seed, the same start
             self._set_clearance(float(rng.uniform(*self.clearance_range)))
+        elif self.clearance_choices is not None:
+            self._set_clearance(self.clearance_choices[int(rng.integers(len(self.clearance_choices)))])
         self.hole_estimate = self.nominal_hole.copy()
         if self.hole_estimate_noise is not None:
             self.hole_estimate[:2] = self.true_hole[:2] + rng.normal(0.0, self.hole_estimate_noise, 2)
@@ -253,7 +278,7 @@ class AssemblyEnv(gym.Env):
         self.controller.reset(d)
         self._t = 0
         self._last_action = np.zeros(self.action_space.shape)
-        self._peak_force, self._peak_speed, self._stop, self._seated_at = 0.0, 0.0, None, None
+        self._peak_force, self._peak_speed, self._stop, self._seated_at, self._step_force = 0.0, 0.0, None, None, 0.0
         self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
         return self._observation(), self._info(0.0)
 
@@ -266,7 +291,7 @@ class AssemblyEnv(gym.Env):
         action = np.clip(action, -1.0, 1.0)
         self._last_action = action
         m, d = self.model, self.data
-        max_pen = 0.0
+        max_pen, self._step_force = 0.0, 0.0
         if self.action_mode == "torque":
             d.ctrl[:] = action
         else:
@@ -288,6 +313,7 @@ class AssemblyEnv(gym.Env):
         errors = self._point_errors()
         reward = -assembly_cost(errors, action)
         info = self._info(max(max_pen, self._penetration()))
+        reward -= self.force_penalty * info["force_excess"]
         stopped = self.protective_stop and self._stop is not None
         if stopped:
             # A stop must never pay: charge the rest of the horizon at the worse of the final
@@ -303,7 +329,7 @@ class AssemblyEnv(gym.Env):
         force = math.hypot(*d.sensordata[:3].tolist())
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
         speed = math.hypot(*vel[3:].tolist())
-        self._peak_force, self._peak_speed = max(self._peak_force, force), max(self._peak_speed, speed)
+        self._peak_force, self._peak_speed, self._step_force = max(self._peak_force, force), max(self._peak_speed, speed), max(self._step_force, force)
         if self._stop is None:
             for limit, value, bound in (("force_limit", force, self.force_limit), ("speed_limit", speed, self.speed_limit)):
                 if bound is not None and value > bound:
@@ -384,6 +410,7 @@ class AssemblyEnv(gym.Env):
             "peak_speed": self._peak_speed,
             "protective_stop": dict(self._stop) if self._stop else None,
             "time_to_seat": self._seated_at,
+            "force_excess": max(0.0, self._step_force - self.force_limit) if self.force_limit is not None else 0.0,
         }
 
 
