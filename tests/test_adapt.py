@@ -37,14 +37,18 @@ def test_rows_are_the_requested_conditions_in_order(checkpoint):
     assert all(r.episodes == 1 and len(r.final_infos) == 1 and 0.0 <= r.success_rate <= 1.0 for r in rows)
 
 
-def test_a_policy_trained_over_ranges_is_measured_at_each_fixed_condition(tmp_path):
-    """Trained with a random offset and a clearance range: the reference row is that distribution; every other row fixes its condition."""
+@pytest.mark.parametrize(
+    ("drawn", "label"),
+    [({"clearance_range": (0.0, 1e-4)}, "clearance 0 to 100 µm"), ({"clearance_choices": (0.0, 5e-6, 1e-4)}, "clearance one of 0, 5 µm, 100 µm")],
+)
+def test_a_policy_trained_over_ranges_is_measured_at_each_fixed_condition(tmp_path, drawn, label):
+    """Trained with a random offset and a drawn clearance: the reference row is that distribution; every other row fixes its condition."""
     from gddpg.sim.env import make_env
 
-    train_opts = {"horizon": 10, "hole_offset": 0.005, "clearance_range": (0.0, 1e-4)}
+    train_opts = {"horizon": 10, "hole_offset": 0.005, **drawn}
     make_trainer("ddpg", "lego-2x2", None, TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), train_opts, tmp_path).train()
     rows = adaptability_table(str(tmp_path / "checkpoint.pt"), episodes=1, offsets_mm=[2], clearances=[1e-6], shapes=["lego-4x2"], grid=True)
-    assert rows[0].condition == "lego-2x2 (training: clearance 0 to 100 µm, offset radius 5 mm)"
+    assert rows[0].condition == f"lego-2x2 (training: {label}, offset radius 5 mm)"
     for row, (offset, clearance) in zip(rows[1:], [(0.002, 1e-6), (0.0, 1e-4)], strict=True):
         env = make_env(row.task, **row.env_options).unwrapped
         env.reset(seed=0)
