@@ -19,6 +19,36 @@ def test_critic_target_eq2_bootstraps_unless_terminal():
     assert torch.allclose(y, torch.tensor([1.0 + 9.0, -2.0, 0.5 - 3.6]))
 
 
+def test_a_known_return_bound_clips_only_the_targets_above_it():
+    rew = torch.tensor([-0.1, -0.2, -0.3])
+    done = torch.tensor([0.0, 0.0, 1.0])
+    next_q = torch.tensor([0.5, -1.0, 7.0])  # the first an overestimate: every reward here is <= 0
+    y = critic_target(rew, done, next_q, 0.9, upper=0.0)
+    assert torch.equal(y, torch.tensor([0.0, -0.2 - 0.9, -0.3]))
+    assert torch.equal(critic_target(rew, done, next_q, 0.9), critic_target(rew, done, next_q, 0.9, upper=None))
+
+
+def test_ddpg_with_a_return_bound_regresses_on_the_clipped_target():
+    """An update with ``return_upper_bound=0`` is the unbounded update with eq. (2)'s y clipped at 0, step for step."""
+    import copy
+
+    torch.manual_seed(0)
+    agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), gamma=0.9, return_upper_bound=0.0))
+    with torch.no_grad():
+        agent.critic_target.net[-1].bias.fill_(5.0)  # a target critic that overestimates: Q' near 5 where every return is <= 0
+    buf = ReplayBuffer(3, 2, 16)
+    for i in range(16):
+        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
+    batch = buf.sample(8)
+    ref = copy.deepcopy(agent)
+    with torch.no_grad():
+        y = (batch.rew + 0.9 * (1 - batch.done) * ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs))).clamp(max=0.0)
+    assert torch.any(batch.done == 0) and float(y.max()) == 0.0  # the bound binds
+    loss = ((y - ref.critic(batch.obs, batch.act)) ** 2).mean()
+    out = agent.update(batch)
+    assert math.isclose(out["critic_loss"].item(), loss.item(), rel_tol=1e-6) and out["q_target"].item() <= 0.0
+
+
 def test_replay_buffer_truncation_bootstraps_termination_does_not():
     buf = ReplayBuffer(2, 1, capacity=8)
     o = np.zeros(2)
@@ -182,6 +212,7 @@ def test_scaling_maps_bounds():
         (SACConfig, {"reward_scale": -1.0}, "reward_scale"),
         (SACConfig, {"hidden_sizes": ()}, "hidden_sizes"),
         (DDPGConfig, {"gama": 0.9}, "gama"),
+        (DDPGConfig, {"return_upper_bound": "zero"}, "return_upper_bound"),
     ],
 )
 def test_bad_config_raises_value_error_naming_option(cls, changes, name):

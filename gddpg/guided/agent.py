@@ -55,7 +55,7 @@ class GuidedDDPG(DDPG):
         out: dict[str, torch.Tensor] = {}
         with torch.no_grad():  # eq. (2): y_j from the target networks
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, c.return_upper_bound)
         critic_loss = critic_regression_loss(self.critic(batch.obs, batch.act), y)
         if guided and c.critic_guidance:  # + eq. (15): w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2
             obs, act, q_to = supervision

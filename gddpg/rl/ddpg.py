@@ -53,6 +53,11 @@ class DDPGConfig(AgentConfig):
             mapped to [-1, 1] (default False: a as the env takes it). Without it
             a narrow b hands the critic actions of a few hundredths, which its
             first layer, initialized for inputs of order 1, barely weighs.
+        return_upper_bound: the largest return any policy can get, or None
+            (default: unknown). Eq. (2)'s y_j is clipped at it: no Q-value can
+            exceed it, so a bootstrapped target above it is the critic's
+            overestimation feeding itself (the max bias of Thrun & Schwartz,
+            1993). 0 for the assembly tasks, whose rewards are -cost <= 0.
     """
 
     hidden_sizes: tuple[int, ...] = (400, 300)
@@ -71,10 +76,13 @@ class DDPGConfig(AgentConfig):
     actor_uses_target_critic: bool = False
     action_bound: float = 1.0
     normalize_critic_action: bool = False
+    return_upper_bound: float | None = None
 
     def validate(self) -> None:
         super().validate()
         check_number("action_bound", self.action_bound, 0.0, 1.0, lo_open=True)
+        if self.return_upper_bound is not None:
+            check_number("return_upper_bound", self.return_upper_bound, -1e9, 1e9, unit=" (None: unknown)")
         check_choice("noise", self.noise, NOISE_KINDS)
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
         check_number("ou_theta", self.ou_theta, 0.0, 100.0)
@@ -82,7 +90,7 @@ class DDPGConfig(AgentConfig):
 
 
 # ----- the loss pieces, eqs. (2)-(3) ------------------------------------------------
-def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float) -> torch.Tensor:
+def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float, upper: float | None = None) -> torch.Tensor:
     """Eq. (2): y_j = r_j + γ (1 - done_j) Q_φ̂(s_{j+1}, u_θ̂(s_{j+1})); done_j = 1 only on termination.
 
     Args:
@@ -90,8 +98,10 @@ def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, g
         done: 1.0 where s_{j+1} is terminal, 0.0 otherwise (time-limit truncation included).
         next_q: target critic value at the next state and target action, shape (N,).
         gamma: discount γ.
+        upper: clip y_j at this known upper bound of every return (None: no clip).
     """
-    return rew + gamma * (1.0 - done) * next_q
+    y = rew + gamma * (1.0 - done) * next_q
+    return y if upper is None else y.clamp(max=upper)
 
 
 def critic_regression_loss(q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
@@ -208,7 +218,7 @@ class DDPG(DeterministicActorCritic):
         c = self.config
         with torch.no_grad():  # eq. (2): y_j from the target networks
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, c.return_upper_bound)
         critic_loss = self.critic_loss(batch, y)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
