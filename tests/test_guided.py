@@ -112,6 +112,21 @@ def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, 
     assert results[1.0][1] < 0.5 * before_q and results[1.0][1] < results[0.0][1]  # critic moved toward Q_to
 
 
+def test_a_return_bound_clips_the_guided_target_as_ddpgs():
+    """guided-DDPG's eq. (2) part clips at ``return_upper_bound`` exactly as DDPG's: at w_to = 0 the two updates agree."""
+    torch.manual_seed(0)
+    ddpg = DDPG(30, 6, DDPGConfig(hidden_sizes=(32, 32), return_upper_bound=0.0))
+    torch.manual_seed(0)
+    guided = GuidedDDPG(30, 6, GuidedDDPGConfig(hidden_sizes=(32, 32), return_upper_bound=0.0))
+    for agent in (ddpg, guided):
+        with torch.no_grad():
+            agent.critic_target.net[-1].bias.fill_(5.0)  # overestimating: every target above 0 before the clip
+    batch = _batch()
+    a, b = ddpg.update(batch), guided.guided_update(batch, None, w_to=0.0)
+    assert torch.equal(a["critic_loss"], b["critic_loss"]) and torch.equal(a["q_target"], b["q_target"])
+    assert b["q_target"].item() == 0.0  # r in (-1, 0) plus 0.99 x 5: every target clipped to the bound
+
+
 def test_guidance_flags_switch_the_terms_off():
     _, agent = _pair(critic_guidance=False, actor_guidance=False)
     out = agent.guided_update(_batch(), (torch.randn(16, 30), torch.zeros(16, 6), torch.zeros(16)), w_to=1.0)
