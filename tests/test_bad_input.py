@@ -183,3 +183,11 @@ def test_meshcat_missing_is_a_message(run_dir, tmp_path):
 def test_debug_shows_the_traceback(broken):
     rc, _, err = gddpg("evaluate", broken / "text", "--debug")
     assert rc == 1 and "Traceback" in err and "ValueError: checkpoint" in err
+
+
+def test_an_optional_config_flag_names_its_type_and_takes_none(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--algo", "ddpg", "--return-upper-bound", "x", "--rollouts", "1", "--out", str(tmp_path / "X")])
+    assert exit_info.value.code == 2
+    assert "argument --return-upper-bound: invalid float (or none) value: 'x'" in capsys.readouterr().err
+    assert main(["train", "--algo", "ddpg", "--return-upper-bound", "none", "--env", "horizon=2", "--rollouts", "1", "--out", str(tmp_path / "Y")]) == 0

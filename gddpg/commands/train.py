@@ -17,7 +17,7 @@ import functools
 import signal
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 from gddpg.algorithms import load_algorithms, make_trainer
 from gddpg.options import parse_env_options, parse_field, parse_value
@@ -27,7 +27,12 @@ from gddpg.rl.config import TrainConfig, field_types
 def _converter(tp: Any):
     """An argparse ``type`` for a config field of type ``tp`` (:func:`gddpg.options.parse_field`)."""
     convert = functools.partial(parse_field, tp)
-    convert.__name__ = getattr(tp, "__name__", "value")  # argparse names it in its error
+    args = get_args(tp)
+    if type(None) in args:  # an optional field: "float (or none)"
+        inner = next(a for a in args if a is not type(None))
+        convert.__name__ = f"{getattr(inner, '__name__', 'value')} (or none)"
+    else:
+        convert.__name__ = getattr(tp, "__name__", "value")  # argparse names it in its error
     return convert
 
 
