@@ -270,6 +270,21 @@ def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_pat
     assert torch.equal(resumed.agent.actor.bound, trainer.agent.actor.bound)
 
 
+def test_a_warm_started_run_keeps_the_loaded_actor_range(tmp_path):
+    """gddpg train --init-from: R_1's first samples set the range of a fresh actor only; a loaded one keeps its own, and the supervisor runs inside it from the start."""
+    first = tiny_trainer(tmp_path / "first", rollouts=12, supervisor_action_bound=0.3)
+    first.train()
+    loaded = first.agent.actor.bound.clone()
+    assert torch.all(loaded < 1.0)
+    nxt = tiny_trainer(tmp_path / "next", rollouts=8, supervisor_action_bound=0.3)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts
+    nxt.warm_start(tmp_path / "first")
+    nxt.train()
+    assert len(nxt.r1) == 2 * ENV["horizon"]  # R_1 was filled afresh...
+    assert torch.equal(nxt.agent.actor.bound, loaded)  # ...and did not reset the range
+    supervisor = nxt.buffer.act[: (4 + 2) * ENV["horizon"]].abs()
+    assert bool((supervisor <= loaded + 1e-6).all())
+
+
 def test_without_supervisor_action_bound_the_actor_keeps_the_full_range():
     trainer = tiny_trainer(rollouts=8, supervisor_action_bound=0.0)
     trainer.train()

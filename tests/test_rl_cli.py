@@ -102,3 +102,22 @@ def test_best_checkpoint_follows_the_best_evaluation(tmp_path):
     state = load_checkpoint(tmp_path / "best.pt")
     assert state["counters"]["rollout"] == best_row["rollout"]
     assert trainer.best == (float("-inf"), best_row["eval_return"])
+
+
+def test_init_from_starts_a_new_run_with_the_sources_config_and_the_given_env(tmp_path, capsys):
+    """A curriculum's next stage: the source's config (network sizes included) with the flags applied, the env as --env says, a fresh log."""
+    from gddpg.rl.trainer import load_checkpoint
+
+    src, nxt = tmp_path / "src", tmp_path / "next"
+    assert main(["train", "--algo", "ddpg", "--task", "lego-2x2", "--env", "horizon=10", "--rollouts", "2", "--eval-every", "0", "--out", str(src), *COMMON]) == 0
+    argv = ["train", "--algo", "ddpg", "--task", "lego-2x2", "--env", "horizon=12", "--env", "clearance=5e-5", "--rollouts", "1", "--out", str(nxt), "--noise-sigma", "0.05", "--no-progress"]
+    assert main([*argv, "--init-from", str(src)]) == 0
+    state, source = load_checkpoint(nxt), load_checkpoint(src)
+    assert state["config"] == {**source["config"], "noise_sigma": 0.05}  # hidden sizes 16x16 and the rest from the source
+    assert state["env_options"] == {"horizon": 12, "clearance": 5e-5} and state["init_from"] == str(src)
+    assert [r["env_steps"] for r in _rows(nxt / "progress.csv")] == ["12"]
+    capsys.readouterr()
+    assert main(["train", "--algo", "td3", "--out", str(tmp_path / "x"), "--rollouts", "1", "--init-from", str(src)]) == 2
+    assert "is a ddpg run; --algo is 'td3'" in capsys.readouterr().err
+    assert main(["train", "--algo", "ddpg", "--out", str(nxt), "--resume", "--rollouts", "3", "--init-from", str(src)]) == 2
+    assert "give one of them" in capsys.readouterr().err

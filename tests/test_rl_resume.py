@@ -150,3 +150,35 @@ def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
     assert info["counters"]["rollout"] == 1
     with pytest.raises(ValueError, match="policy-only export"):
         Trainer.from_checkpoint(policy)
+
+
+def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
+    """A curriculum's next stage: the agent of another run (its deterministic policy acts the same), with an empty buffer and counters."""
+    from gddpg.rl.trainer import export_policy
+
+    tc = TrainConfig(rollouts=2, seed=1, eval_every=0, eval_episodes=2, progress=False)
+    first = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc, None, tmp_path / "first")
+    first.train()
+    for source in (tmp_path / "first", export_policy(tmp_path / "first", tmp_path / "policy.pt")):
+        nxt = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.05), TrainConfig(rollouts=1, seed=1, eval_every=0, eval_episodes=2, progress=False), None, tmp_path / "next")
+        nxt.warm_start(source)
+        _same_state(first, nxt)
+        assert (nxt.rollout, nxt.env_steps, len(nxt.buffer), nxt.agent.updates) == (0, 0, 0, first.agent.updates)
+        assert nxt.evaluate() == first.evaluate()  # same deterministic policy, same evaluation episodes (the seed sets them)
+        assert nxt.config.noise_sigma == 0.05 and nxt.init_from == str(source)
+    nxt.train()
+    assert load_checkpoint(tmp_path / "next")["init_from"] == str(source)
+
+
+def test_warm_start_bad_input_names_what_differs(tmp_path):
+    Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run").train()
+    with pytest.raises(ValueError, match="is a ddpg run; this run's algo is 'td3'"):
+        Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+    with pytest.raises(ValueError, match="hidden_sizes"):
+        Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(hidden_sizes=(16, 16)), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+    with pytest.raises(ValueError, match="observation / action sizes 3 / 1"):
+        Trainer("ddpg", "MountainCarContinuous-v0", _cfg("ddpg"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+    trained = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False))
+    trained.train()
+    with pytest.raises(ValueError, match="fresh run"):
+        trained.warm_start(tmp_path / "run")

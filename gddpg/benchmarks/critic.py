@@ -3,13 +3,17 @@
 Runs the first epoch of guided-DDPG (the supervisor's stages, then the actor's
 rollouts) for one variant and prints, after every actor rollout, on R_1's
 samples (s_i, a_i, Q_i^to): the critic at the supervisor's actions Q(s_i, a_i),
-the target Q^to, the critic at the actor's own actions Q(s_i, u(s_i)) and the
+the target Q^to, the Monte Carlo value of the same samples (their discounted
+returns with the stationary tail Q^to is computed with: the value Q^to estimates), the critic at the actor's own actions Q(s_i, u(s_i)) and the
 behaviour-cloning distance ||u(s_i) - a_i||^2; and on R_2 the critic at the
 actor's actions. The last line is the headline: the critic's advantage of the
 actor's actions over the supervisor's, mean Q(s_i, u(s_i)) - Q(s_i, a_i).
 A positive advantage means the critic tells the actor to leave the
 supervisor's actions (measured: eq. 15 as printed does that in the first
-epoch, see README "Guided-DDPG, measured").
+epoch, see README "Guided-DDPG, measured"). With the default one-sided
+target (eq. 15 as a lower bound, ``guided-ddpg``) the term acts only while
+Q(s_i, a_i) < Q^to: the Q(s,a), Q^to and MC columns show on which side of
+the true value the critic is.
 """
 
 from __future__ import annotations
@@ -26,11 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--actor-rollouts", type=int, default=12, help="actor rollouts to follow after the supervisor's stages (>= 1)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default torque_scale=0.01; repeatable)")
+    parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: the env's defaults, the paper's regime; repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
     from gddpg.algorithms import make_trainer
+    from gddpg.gps import supervision_q_values
     from gddpg.guided import VARIANTS, GuidedDDPGConfig
     from gddpg.rl.config import TrainConfig
 
@@ -41,16 +46,27 @@ def run(args: argparse.Namespace) -> int:
     config = GuidedDDPGConfig().replace(**VARIANTS[args.variant])
     if not config.trajopt:
         raise ValueError(f"--variant {args.variant} runs no supervisor: R_1 stays empty")
-    env = parse_env_options(args.env) if args.env else {"torque_scale": 0.01}
+    env = parse_env_options(args.env) if args.env else {}
     trainer = make_trainer("guided-ddpg", args.task, config, TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False), env, None)
-    print(f"{args.variant} on {args.task}, env {env}, seed {args.seed}")
-    print(f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}")
+    finals = []  # the final distribution's samples, R_1's (one epoch: R_1 holds exactly these)
+    insert = trainer.insert_supervision
+
+    def keep_and_insert(S):
+        finals.append(S)
+        return insert(S)
+
+    trainer.insert_supervision = keep_and_insert
+    print(f"{args.variant} on {args.task}, env {env or 'defaults'}, seed {args.seed}")
+    print(f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'MC':>7s} {'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}")
     advantage, followed = 0.0, 0
     while followed < args.actor_rollouts:
         row = trainer.run_rollout()
         trainer.rollout += 1
         if row["phase"] != "ddpg":
             continue
+        if not len(trainer.r1):
+            raise RuntimeError("the first epoch's supervision was skipped (see the log): R_1 is empty")
+        mc = supervision_q_values(finals[0], "monte_carlo", discount=config.gamma, stationary_tail=True).mean()
         followed += 1
         agent, n = trainer.agent, len(trainer.r1)
         with torch.no_grad():
@@ -61,6 +77,6 @@ def run(args: argparse.Namespace) -> int:
             q_r2 = agent.critic(b.obs, agent.actor(b.obs)).mean().item()
             bc = ((u - act) ** 2).sum(1).mean().item()
         advantage = q_u - q_a
-        print(f"{trainer.rollout:7d} {trainer.w_to:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}")
+        print(f"{trainer.rollout:7d} {trainer.w_to:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}")
     print(f"actor_advantage_over_supervisor {advantage:.3f}")
     return 0

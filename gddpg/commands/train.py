@@ -6,7 +6,9 @@ grammar of :func:`gddpg.options.parse_field`, which also reads ``400,300``);
 a flag the chosen algorithm does not have is an error. Env options go through
 ``--env KEY=VALUE`` (e.g. ``--env action_mode=cartesian --env horizon=100``).
 Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
-``--resume`` continues a run in DIR from its checkpoint, exactly.
+``--resume`` continues a run in DIR from its checkpoint, exactly;
+``--init-from CKPT`` starts a new run from another run's agent (a
+curriculum's next stage: :meth:`gddpg.rl.trainer.Trainer.warm_start`).
 """
 
 from __future__ import annotations
@@ -52,6 +54,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="run directory: progress.csv and checkpoint.pt go here")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used)")
+    parser.add_argument(
+        "--init-from",
+        metavar="CKPT",
+        help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or exported policy of the same --algo: "
+        "its config is the checkpoint's with the flags given here applied, its env only what --task and --env say; replay buffer and counters start empty",
+    )
     parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
@@ -86,9 +94,12 @@ def build(args: argparse.Namespace):
     overwrite = getattr(args, "overwrite", False)
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out must be a directory (new, or holding a run to --resume); {args.out!r} is a file")
+    init_from = getattr(args, "init_from", None)
     if args.resume:
         from gddpg.rl.trainer import load_checkpoint
 
+        if init_from:
+            raise ValueError("--resume continues the run in --out from its own checkpoint; --init-from starts a new run from another's: give one of them")
         if overwrite:
             raise ValueError("--resume continues the run in --out and --overwrite deletes it: give one of them")
         if not (Path(args.out) / "checkpoint.pt").is_file():
@@ -117,9 +128,20 @@ def build(args: argparse.Namespace):
     foreign = sorted(set(cfg_changes) - owned)
     if foreign:
         raise ValueError(f"algo {args.algo} has no option {', '.join('--' + k.replace('_', '-') for k in foreign)}")
-    cfg = agent_cls.config_cls().replace(**cfg_changes)
+    base = agent_cls.config_cls()
+    if init_from:
+        from gddpg.rl.trainer import load_checkpoint
+
+        source = load_checkpoint(init_from)
+        if source["algo"] != args.algo:
+            raise ValueError(f"--init-from {init_from!r} is a {source['algo']} run; --algo is {args.algo!r} (they must match)")
+        base = agent_cls.config_cls.from_dict(source["config"])
+    cfg = base.replace(**cfg_changes)
     tc = dataclasses.replace(TrainConfig(), **tc_changes)
-    return make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
+    trainer = make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
+    if init_from:
+        trainer.warm_start(init_from)
+    return trainer
 
 
 RUN_FILES = ("checkpoint.pt", "best.pt", "progress.csv")

@@ -155,7 +155,7 @@ class GuidedTrainer(Trainer):
         sc = self.scaling
         # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
         # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
-        bound = self.agent.action_range() if self.config.supervisor_action_bound > 0 and len(self.r1) else None
+        bound = self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
         S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn, action_bound=bound)
         T = S.U.shape[1]
         for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
@@ -165,6 +165,10 @@ class GuidedTrainer(Trainer):
         row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
         row.update(episode_stats(S.finals[0]))  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
         return S, row
+
+    def actor_range_set(self) -> bool:
+        """Whether the bounded actor's range is set: by R_1's first samples, or loaded with the agent (:meth:`warm_start`)."""
+        return len(self.r1) > 0 or self.init_from is not None
 
     def actor_controller(self) -> ActorController:
         """Line 4: p_prev <- u_theta, the actor's mean with the exploration noise the supervisor assumes for it."""
@@ -207,7 +211,7 @@ class GuidedTrainer(Trainer):
             row["supervision_error"] = message
             return row
         obs, act = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), S.U.reshape(-1, S.U.shape[2])
-        if c.supervisor_action_bound > 0 and len(self.r1) == 0:  # R_1's first samples set the actor's range (before its first update)
+        if c.supervisor_action_bound > 0 and not self.actor_range_set():  # R_1's first samples set the actor's range (before its first update)
             self.agent.set_action_bound(np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, None))
             log.info("guided-DDPG: the actor's range per joint, from R_1: %s", [round(float(b), 4) for b in self.agent.actor.bound])
         self.r1.add(obs, act, q.reshape(-1))

@@ -275,6 +275,7 @@ class Trainer:
         self.rng = np.random.default_rng([seed, 7])  # uniform actions before learning starts
         self.rollout, self.env_steps, self.wall_time = 0, 0, 0.0
         self.best: tuple[float, float] | None = None  # (eval success, eval return) of best.pt
+        self.init_from: str | None = None  # the checkpoint whose agent this run started from (:meth:`warm_start`)
         self.out_dir = None if out_dir is None else Path(out_dir)
         self.columns = list(BASE_COLUMNS) + list(agent_cls.loss_names)
         self.rows: list[dict[str, Any]] = []
@@ -448,6 +449,7 @@ class Trainer:
             "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
             "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time, "best": self.best},
             "interrupted": interrupted,
+            "init_from": self.init_from,
         }
 
     def save(self, path: str | os.PathLike | None = None, interrupted: bool = False) -> Path:
@@ -499,6 +501,36 @@ class Trainer:
         self.wall_time = float(state["counters"]["wall_time"])
         best = state["counters"].get("best")
         self.best = None if best is None else (float(best[0]), float(best[1]))
+        self.init_from = state.get("init_from")
+
+    def warm_start(self, path: str | os.PathLike) -> None:
+        """Start this fresh run from the agent of another run's checkpoint: a curriculum's next stage.
+
+        Only the agent is loaded (its networks, target networks, optimizer
+        moments, update count and noise state); the replay buffer, generators,
+        counters and logs stay this run's own, so this run's env options and
+        config may differ from the checkpoint's (for example tighter
+        clearances, or a force penalty). Call it before :meth:`train`. The
+        checkpoint is recorded in this run's checkpoints (``init_from``).
+
+        Args:
+            path: a checkpoint, ``best.pt`` or exported policy (:func:`export_policy`), or a run directory.
+        """
+        if self.rollout or self.agent.updates:
+            raise ValueError(f"warm_start starts a fresh run from {str(path)!r}; this run has already taken {self.rollout} rollouts")
+        state = load_checkpoint(path)
+        if state["algo"] != self.algo:
+            raise ValueError(f"init_from: {str(path)!r} is a {state['algo']} run; this run's algo is {self.algo!r} (they must match)")
+        if (state["obs_dim"], state["act_dim"]) != (self.scaling.obs_dim, self.scaling.act_dim):
+            raise ValueError(
+                f"init_from: {str(path)!r} has observation / action sizes {state['obs_dim']} / {state['act_dim']}, this run's task {self.task!r} {self.scaling.obs_dim} / {self.scaling.act_dim}"
+            )
+        try:
+            self.agent.load_state_dict(state["agent"])
+        except (RuntimeError, KeyError, ValueError) as e:
+            reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
+            raise ValueError(f"init_from: the agent of {str(path)!r} does not fit this run's config (hidden_sizes and the algorithm's options must match the checkpoint's): {reason}") from e
+        self.init_from = str(path)
 
     def _trim_csv(self) -> None:
         path = None if self.out_dir is None else self.out_dir / "progress.csv"
@@ -570,7 +602,7 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
 
 
 # the sections of a checkpoint that load_agent reads; the rest (replay buffer, generators, a trainer's own) only resumes training
-POLICY_SECTIONS = ("format", "algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters", "interrupted")
+POLICY_SECTIONS = ("format", "algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters", "interrupted", "init_from")
 
 
 def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
