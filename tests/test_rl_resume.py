@@ -182,3 +182,15 @@ def test_warm_start_bad_input_names_what_differs(tmp_path):
     trained.train()
     with pytest.raises(ValueError, match="fresh run"):
         trained.warm_start(tmp_path / "run")
+
+
+def test_a_warm_started_run_fills_its_buffer_with_the_loaded_policy_before_learning(tmp_path):
+    """During learning_starts a loaded agent acts itself (here without noise: its deterministic action) and is not updated."""
+    Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, eval_every=0, progress=False), None, tmp_path / "run").train()
+    nxt = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.0, learning_starts=300), TrainConfig(rollouts=1, eval_every=0, progress=False))
+    nxt.warm_start(tmp_path / "run")
+    updates = nxt.agent.updates
+    nxt.train()  # one Pendulum episode: 200 steps, all before learning starts
+    obs, act = nxt.buffer.obs[:200], nxt.buffer.act[:200]
+    expected = torch.stack([torch.as_tensor(nxt.agent.act(o.numpy(), deterministic=True)) for o in obs]).float()
+    assert nxt.agent.updates == updates and torch.equal(act, expected)

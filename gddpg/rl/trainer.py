@@ -294,7 +294,7 @@ class Trainer:
         sums: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = {}
         while not done:
-            if self.warming_up():
+            if self.warming_up() and self.init_from is None:  # a loaded agent acts itself while the buffer fills
                 a = self.rng.uniform(-1.0, 1.0, sc.act_dim) * agent.action_range()  # times 1.0 is exact: unbounded agents unchanged
             else:
                 a = agent.act(o)
@@ -324,7 +324,7 @@ class Trainer:
         return row
 
     def warming_up(self) -> bool:
-        """Whether the next action is uniform random (the first ``learning_starts`` env steps), with no update."""
+        """Whether no update follows the next step (the first ``learning_starts`` env steps); its action is uniform random unless the agent was loaded (:meth:`warm_start`)."""
         return self.env_steps < self.config.learning_starts
 
     def update_agent(self) -> dict[str, torch.Tensor]:
@@ -510,7 +510,10 @@ class Trainer:
         moments, update count and noise state); the replay buffer, generators,
         counters and logs stay this run's own, so this run's env options and
         config may differ from the checkpoint's (for example tighter
-        clearances, or a force penalty). Call it before :meth:`train`. The
+        clearances, or a force penalty). During the first ``learning_starts``
+        env steps the loaded agent acts (with its exploration noise) instead
+        of uniform random actions, and no update is made: the new buffer
+        fills with its own behaviour first. Call it before :meth:`train`. The
         checkpoint is recorded in this run's checkpoints (``init_from``).
 
         Args:
