@@ -121,3 +121,5 @@ def test_init_from_starts_a_new_run_with_the_sources_config_and_the_given_env(tm
     assert "is a ddpg run; --algo is 'td3'" in capsys.readouterr().err
     assert main(["train", "--algo", "ddpg", "--out", str(nxt), "--resume", "--rollouts", "3", "--init-from", str(src)]) == 2
     assert "give one of them" in capsys.readouterr().err
+    assert main(["train", "--algo", "ddpg", "--out", str(tmp_path / "y"), "--rollouts", "1", "--keep-replay"]) == 2
+    assert "give --init-from too" in capsys.readouterr().err

@@ -168,6 +168,11 @@ def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
         assert nxt.config.noise_sigma == 0.05 and nxt.init_from == str(source)
     nxt.train()
     assert load_checkpoint(tmp_path / "next")["init_from"] == str(source)
+    kept = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc)
+    kept.warm_start(tmp_path / "first", keep_replay=True)  # the old run's transitions too
+    assert len(kept.buffer) == first.env_steps and torch.equal(kept.buffer.obs[: len(kept.buffer)], first.buffer.obs[: first.env_steps])
+    with pytest.raises(ValueError, match="holds no replay buffer"):
+        Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).warm_start(tmp_path / "policy.pt", keep_replay=True)
 
 
 def test_warm_start_bad_input_names_what_differs(tmp_path):

@@ -60,6 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or exported policy of the same --algo: "
         "its config is the checkpoint's with the flags given here applied, its env only what --task and --env say; replay buffer and counters start empty",
     )
+    parser.add_argument("--keep-replay", action="store_true", help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own")
     parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
@@ -95,6 +96,8 @@ def build(args: argparse.Namespace):
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out must be a directory (new, or holding a run to --resume); {args.out!r} is a file")
     init_from = getattr(args, "init_from", None)
+    if getattr(args, "keep_replay", False) and not init_from:
+        raise ValueError("--keep-replay loads the replay buffer of --init-from's checkpoint: give --init-from too")
     if args.resume:
         from gddpg.rl.trainer import load_checkpoint
 
@@ -140,7 +143,7 @@ def build(args: argparse.Namespace):
     tc = dataclasses.replace(TrainConfig(), **tc_changes)
     trainer = make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
     if init_from:
-        trainer.warm_start(init_from)
+        trainer.warm_start(init_from, keep_replay=getattr(args, "keep_replay", False))
     return trainer
 
 

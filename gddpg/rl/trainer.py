@@ -503,7 +503,7 @@ class Trainer:
         self.best = None if best is None else (float(best[0]), float(best[1]))
         self.init_from = state.get("init_from")
 
-    def warm_start(self, path: str | os.PathLike) -> None:
+    def warm_start(self, path: str | os.PathLike, keep_replay: bool = False) -> None:
         """Start this fresh run from the agent of another run's checkpoint: a curriculum's next stage.
 
         Only the agent is loaded (its networks, target networks, optimizer
@@ -518,6 +518,10 @@ class Trainer:
 
         Args:
             path: a checkpoint, ``best.pt`` or exported policy (:func:`export_policy`), or a run directory.
+            keep_replay: also load the checkpoint's replay buffer (R_2 for
+                guided-DDPG), so the new stage learns from the old stage's
+                transitions beside its own (their rewards are the old env's).
+                The checkpoint must hold one (an exported policy does not).
         """
         if self.rollout or self.agent.updates:
             raise ValueError(f"warm_start starts a fresh run from {str(path)!r}; this run has already taken {self.rollout} rollouts")
@@ -533,6 +537,10 @@ class Trainer:
         except (RuntimeError, KeyError, ValueError) as e:
             reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
             raise ValueError(f"init_from: the agent of {str(path)!r} does not fit this run's config (hidden_sizes and the algorithm's options must match the checkpoint's): {reason}") from e
+        if keep_replay:
+            if state.get("buffer") is None:
+                raise ValueError(f"keep_replay: {str(path)!r} holds no replay buffer (an exported policy, or a light checkpoint); use a checkpoint.pt or best.pt that `gddpg train` wrote")
+            self.buffer.load_state_dict(state["buffer"])
         self.init_from = str(path)
 
     def _trim_csv(self) -> None:
