@@ -110,6 +110,9 @@ FIGURES: dict[str, FigureSpec] = {
             ("w/o policy guidance", ("no-actor-guidance",)),
             ("DDPG + supervision in replay", ("ddpg-supervision-in-replay",)),
             ("DDPG", ("ddpg",)),
+            # beyond the paper's figure: eq. (15) as printed, and Alg. 1's schedule without trajectory optimization
+            ("eq. (15) as printed", ("critic-regression",)),
+            ("DDPG schedule, no supervisor", ("ddpg-schedule",)),
         ),
     ),
     # c = 1 is guided-DDPG's default, so a plain guided-ddpg run is the c = 1 curve
