@@ -506,9 +506,10 @@ class Trainer:
     def warm_start(self, path: str | os.PathLike, keep_replay: bool = False) -> None:
         """Start this fresh run from the agent of another run's checkpoint: a curriculum's next stage.
 
-        Only the agent is loaded (its networks, target networks, optimizer
-        moments, update count and noise state); the replay buffer, generators,
-        counters and logs stay this run's own, so this run's env options and
+        The agent is loaded (its networks, target networks, optimizer
+        moments, update count and noise state), and with ``keep_replay`` the
+        replay buffer; the generators, counters and logs (and otherwise the
+        buffer) stay this run's own, so this run's env options and
         config may differ from the checkpoint's (for example tighter
         clearances, or a force penalty). During the first ``learning_starts``
         env steps the loaded agent acts (with its exploration noise) instead
