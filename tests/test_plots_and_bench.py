@@ -3,6 +3,7 @@
 import csv
 
 import numpy as np
+import pytest
 
 from gddpg.experiments.analysis import first_reaching
 from gddpg.experiments.plots import load_progress, plot_learning_curves
@@ -57,3 +58,25 @@ def test_bench_updates_times_each_algorithm_and_bad_input_names_the_option(capsy
     assert "--init-var must be in (0, 10]" in capsys.readouterr().err
     assert main(["bench", "actor", "--", "--bc-steps", "0"]) == 2
     assert "--bc-steps must be an integer >= 1; got 0" in capsys.readouterr().err
+
+
+def test_unseated_ends_bands_rollouts_by_the_match_they_stopped_at():
+    from gddpg.benchmarks.supervisor import unseated_ends
+    from gddpg.sim.tasks import ujoint
+
+    g = ujoint(1e-4)  # matches at 0 and 8 mm, seated at 14 mm
+    assert g.stages == (0.0, 0.008) and g.depth == 0.014
+    depths = [-0.002, 0.0004, 0.003, 0.0081, 0.0079, 0.012, 0.0125]
+    lateral = [5e-3, 4e-3, 1e-3, 2e-3, 1e-3, 1e-4, 2e-4]
+    ends = unseated_ends([{"insertion_depth": d, "lateral_error": e} for d, e in zip(depths, lateral)], g.stages, g.depth)
+    assert [(name, n) for name, n, _ in ends] == [
+        ("at or above match 1 (0 mm)", 2),
+        ("between matches 1 and 2", 1),
+        ("at match 2 (8 mm)", 2),
+        ("past match 2, short of 14 mm", 2),
+    ]
+    assert [lat for _, _, lat in ends] == pytest.approx([4.5e-3, 1e-3, 1.5e-3, 1.5e-4])
+    # one match at the opening when a task has no stages (the Lego bricks)
+    lego = unseated_ends([{"insertion_depth": -1e-3, "lateral_error": 2e-3}], (), 0.006)
+    assert [(name, n) for name, n, _ in lego] == [("at or above match 1 (0 mm)", 1), ("past match 1, short of 6 mm", 0)]
+    assert np.isnan(lego[1][2])

@@ -15,7 +15,10 @@ with the cost points' velocities, as guided-DDPG's). Per seed it prints each ite
 the fraction of its rollouts seated at the end and the trust region's
 multiplier, then the rollouts until that fraction first reaches
 ``--threshold`` and the mean seated fraction over the iterations after that
-one. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
+one. Then where the rollouts that did not seat ended
+(:func:`unseated_ends`): how many stopped above the opening, at each shape
+match of the task (the U-joint has two) or past the last one short of full
+depth, with their median lateral error. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
 ``-`` where never reached or reached at the last iteration) and
 ``supervisor_median_rollouts_to_threshold <n>`` (``> budget`` where the
 median seed never got there).
@@ -29,6 +32,35 @@ import time
 from gddpg.experiments.analysis import Spread
 
 DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
+
+
+def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, tol: float = 5e-4) -> list[tuple[str, int, float]]:
+    """Where rollouts that did not seat ended: (band, count, median lateral error in m) for each depth band.
+
+    Args:
+        finals: the last ``info`` of each unseated rollout (``insertion_depth`` and ``lateral_error``, m).
+        stages: depths of the task's successive shape matches (:attr:`gddpg.sim.tasks.TaskGeometry.stages`);
+            empty means one match at the opening.
+        depth: full depth (m below the opening) at which the part is seated.
+        tol: half-width of the band "at a match" (m); the env's seated test allows 0.5 mm.
+
+    Bands, in order: at or above the first match (depth < stages[0] + tol), then for each
+    later match between it and the one before, and at it (within ``tol``), and last past the
+    last match, short of full depth. A band with no rollout has a median of NaN.
+    """
+    import numpy as np
+
+    marks = tuple(stages) or (0.0,)
+    names = [f"at or above match 1 ({1e3 * marks[0]:g} mm)"]
+    edges = [marks[0] + tol]
+    for i in range(1, len(marks)):
+        names += [f"between matches {i} and {i + 1}", f"at match {i + 1} ({1e3 * marks[i]:g} mm)"]
+        edges += [marks[i] - tol, marks[i] + tol]
+    names.append(f"past match {len(marks)}, short of {1e3 * depth:g} mm")
+    d = np.array([f["insertion_depth"] for f in finals], dtype=float)
+    lat = np.array([f["lateral_error"] for f in finals], dtype=float)
+    band = np.searchsorted(np.array(edges), d, side="right")  # index of the first edge above each depth
+    return [(name, int((band == k).sum()), float(np.median(lat[band == k])) if (band == k).any() else float("nan")) for k, name in enumerate(names)]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     import gddpg
     from gddpg.gps import AssemblyCost, TrajectoryOptimizer
     from gddpg.gps.cost import SUPERVISOR_L2
-    from gddpg.gps.trajopt import STATE_FUNCTIONS
+    from gddpg.gps.trajopt import STATE_FUNCTIONS, sample_data
     from gddpg.options import parse_env_options
 
     for name, v, lo in (("seeds", args.seeds, 1), ("iterations", args.iterations, 1), ("samples", args.samples, 2)):
@@ -98,9 +130,12 @@ def run(args: argparse.Namespace) -> int:
             state_fn=STATE_FUNCTIONS[args.state],
             reset_seed=1000 + seed if args.fixed_start else None,
         )
-        t0, first = time.perf_counter(), None
+        t0, first, unseated = time.perf_counter(), None, []
         for it in range(args.iterations):
-            log = opt.iterate()
+            # opt.iterate(), with its samples kept: a rejected update does not store them
+            samples = sample_data(opt.env, opt.policy, opt.n_samples, opt.rng, opt.reset_seed, opt.state_fn)
+            log = opt.update(samples)
+            unseated += [f for f, ok in zip(samples.finals, samples.success) if not ok]
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
             print(
@@ -108,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
                 + (f", {log.error}" if log.error else ""),
                 flush=True,
             )
+        geometry = env.unwrapped.geometry
         env.close()
         reached.append(first)
         rest = [] if first is None else [h.success_rate for h in opt.history[first // args.samples :]]
@@ -117,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
             f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
             f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
+        ends = ", ".join(f"{name} {n} (lateral {1e3 * lat:.2f} mm)" if n else f"{name} 0" for name, n, lat in unseated_ends(unseated, geometry.stages, geometry.depth))
+        print(f"seed {seed}: the {len(unseated)} unseated rollouts ended {ends}")
     print("supervisor_mean_seated_after_threshold " + " ".join("-" if a is None else f"{a:.2f}" for a in after))
     spread = Spread(reached, [budget if r is None else r for r in reached])  # an unreached seed: beyond the budget
     print(f"supervisor_median_rollouts_to_threshold {'> ' if spread.median_beyond else ''}{spread.median:g}")
