@@ -75,8 +75,21 @@ def test_unseated_ends_bands_rollouts_by_the_match_they_stopped_at():
         ("at match 2 (8 mm)", 2),
         ("past match 2, short of 14 mm", 2),
     ]
-    assert [lat for _, _, lat in ends] == pytest.approx([4.5e-3, 1e-3, 1.5e-3, 1.5e-4])
-    # one match at the opening when a task has no stages (the Lego bricks)
-    lego = unseated_ends([{"insertion_depth": -1e-3, "lateral_error": 2e-3}], (), 0.006)
+    assert [m["lateral_error"] for _, _, m in ends] == pytest.approx([4.5e-3, 1e-3, 1.5e-3, 1.5e-4])
+    # one match at the opening when a task has no stages (the Lego bricks); any info key gets its median
+    lego = unseated_ends([{"insertion_depth": -1e-3, "lateral_error": 2e-3, "contact_force": 3.0}], (), 0.006, keys=("contact_force",))
     assert [(name, n) for name, n, _ in lego] == [("at or above match 1 (0 mm)", 1), ("past match 1, short of 6 mm", 0)]
-    assert np.isnan(lego[1][2])
+    assert lego[0][2] == {"contact_force": 3.0} and np.isnan(lego[1][2]["contact_force"])
+
+
+def test_end_descent_reads_the_cost_points_heights():
+    """A part whose three points fall 1 mm per step descends 5 mm in 5 steps; one at rest does not."""
+    from gddpg.benchmarks.supervisor import end_descent
+    from gddpg.sim.layout import STATE_DIM, STATE_POINT_ERRORS
+
+    states = np.zeros((20, STATE_DIM))
+    heights = np.linspace(0.019, 0.0, 20)[:, None]  # 1 mm a step down to the target
+    states[:, STATE_POINT_ERRORS] = np.hstack([np.full((20, 2), 0.3), heights] * 3)  # x, y off (ignored), z per point
+    assert end_descent(states, 5) == pytest.approx(0.005)
+    states[-8:, STATE_POINT_ERRORS.start + 2 : STATE_POINT_ERRORS.stop : 3] = 0.004  # jammed 4 mm short for the last 8 steps
+    assert end_descent(states, 5) == pytest.approx(0.0)

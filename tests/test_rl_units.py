@@ -1,5 +1,6 @@
 """Known-answer tests of the RL pieces: eqs. (2), (3), (5), the replay buffer, noise, SAC's log-density, config checks."""
 
+import copy
 import math
 
 import gymnasium as gym
@@ -30,7 +31,6 @@ def test_a_known_return_bound_clips_only_the_targets_above_it():
 
 def test_ddpg_with_a_return_bound_regresses_on_the_clipped_target():
     """An update with ``return_upper_bound=0`` is the unbounded update with eq. (2)'s y clipped at 0, step for step."""
-    import copy
 
     torch.manual_seed(0)
     agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), gamma=0.9, return_upper_bound=0.0))
@@ -122,7 +122,6 @@ def test_ddpg_update_matches_eqs_2_to_5_by_hand():
         buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -float(i), np.full(3, 0.1 * i), i % 5 == 4)
     batch = buf.sample(8)
     # Expected: same steps written out by hand on copies.
-    import copy
 
     ref = copy.deepcopy(agent)
     with torch.no_grad():
@@ -167,9 +166,11 @@ def test_lean_adam_is_bit_identical_to_torch_fused_adam_and_checkpoints():
     restored.load_state_dict(opts[0].state_dict())  # a resumed run continues with the loaded moments
     opts[0] = restored
     steps(30)
+    restored.load_state_dict(copy.deepcopy(opts[1].state_dict()))  # loading into an optimizer that has stepped
+    steps(30)
     for p, q in zip(nets[0].parameters(), nets[1].parameters(), strict=True):
         assert torch.equal(p, q)
-    assert int(opts[0].state[next(nets[0].parameters())]["step"]) == 60
+    assert [int(opts[0].state[p]["step"]) for p in nets[0].parameters()] == [90] * 4
 
 
 def test_squashed_gaussian_logprob_matches_torch_distributions():
@@ -259,6 +260,10 @@ def test_action_bound_scales_the_tanh_actor_and_clips_its_exploration():
     fresh = DeterministicActor(5, 3, (8,), bound=0.3)
     fresh.load_state_dict(old)
     assert torch.equal(fresh.bound, torch.ones(3))
+    assert torch.equal(fresh(obs), actor(obs))
+    narrow = DeterministicActor(5, 3, (8,), bound=0.3)
+    actor.load_state_dict(narrow.state_dict())  # a full-range actor takes a checkpoint's narrower range
+    assert torch.equal(actor(obs), torch.tanh(narrow.net(obs)) * 0.3)
     agent = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05, noise_sigma=1.0))
     acts = np.array([agent.act(np.full(5, 50.0)) for _ in range(50)])
     assert np.abs(acts).max() == pytest.approx(0.05)  # σ = 1 noise is clipped to the range
@@ -285,6 +290,8 @@ def test_normalize_critic_action_feeds_the_critic_a_over_b():
     with torch.no_grad():
         assert torch.allclose(agent.critic(obs, act), plain(obs, act / 0.05))
         assert torch.allclose(agent.critic_target(obs, act), plain(obs, act / 0.05))
+        plain.load_state_dict(agent.critic.state_dict())  # an unscaled critic takes a checkpoint's scale
+        assert torch.equal(plain(obs, act), agent.critic(obs, act))
     unscaled = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05))
     assert torch.equal(unscaled.critic.action_scale, torch.ones(3))  # off by default: the env's action units
 

@@ -18,7 +18,9 @@ multiplier, then the rollouts until that fraction first reaches
 one. Then where the rollouts that did not seat ended
 (:func:`unseated_ends`): how many stopped above the opening, at each shape
 match of the task (the U-joint has two) or past the last one short of full
-depth, with their median lateral error. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
+depth, with their median lateral error, how far they still went down in the
+last ``END_STEPS`` control steps (:func:`end_descent`: about 0 when jammed or
+resting) and the contact force at the end. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
 ``-`` where never reached or reached at the last iteration) and
 ``supervisor_median_rollouts_to_threshold <n>`` (``> budget`` where the
 median seed never got there).
@@ -29,27 +31,29 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from gddpg.experiments.analysis import Spread
 
+END_STEPS = 10  # the window of end_descent: 0.4 s at the env's default 25 Hz control (control_dt 0.04 s)
 DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
 
 
-def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, tol: float = 5e-4) -> list[tuple[str, int, float]]:
-    """Where rollouts that did not seat ended: (band, count, median lateral error in m) for each depth band.
+def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, tol: float = 5e-4, keys: tuple[str, ...] = ("lateral_error",)) -> list[tuple[str, int, dict[str, float]]]:
+    """Where rollouts that did not seat ended: (band, count, {key: median}) for each depth band.
 
     Args:
-        finals: the last ``info`` of each unseated rollout (``insertion_depth`` and ``lateral_error``, m).
+        finals: the last ``info`` of each unseated rollout (``insertion_depth`` in m, and each of ``keys``).
         stages: depths of the task's successive shape matches (:attr:`gddpg.sim.tasks.TaskGeometry.stages`);
             empty means one match at the opening.
         depth: full depth (m below the opening) at which the part is seated.
         tol: half-width of the band "at a match" (m); the env's seated test allows 0.5 mm.
+        keys: the quantities whose median each band reports (default the lateral error, m).
 
     Bands, in order: at or above the first match (depth < stages[0] + tol), then for each
     later match between it and the one before, and at it (within ``tol``), and last past the
-    last match, short of full depth. A band with no rollout has a median of NaN.
+    last match, short of full depth. A band with no rollout has medians of NaN.
     """
-    import numpy as np
-
     marks = tuple(stages) or (0.0,)
     names = [f"at or above match 1 ({1e3 * marks[0]:g} mm)"]
     edges = [marks[0] + tol]
@@ -58,9 +62,25 @@ def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, t
         edges += [marks[i] - tol, marks[i] + tol]
     names.append(f"past match {len(marks)}, short of {1e3 * depth:g} mm")
     d = np.array([f["insertion_depth"] for f in finals], dtype=float)
-    lat = np.array([f["lateral_error"] for f in finals], dtype=float)
+    values = {k: np.array([f[k] for f in finals], dtype=float) for k in keys}
     band = np.searchsorted(np.array(edges), d, side="right")  # index of the first edge above each depth
-    return [(name, int((band == k).sum()), float(np.median(lat[band == k])) if (band == k).any() else float("nan")) for k, name in enumerate(names)]
+    return [(name, int((band == b).sum()), {k: float(np.median(v[band == b])) if (band == b).any() else float("nan") for k, v in values.items()}) for b, name in enumerate(names)]
+
+
+def end_descent(states: np.ndarray, steps: int) -> float:
+    """How far the part went down in a rollout's last ``steps`` control steps (m; the mean of its three cost points' heights).
+
+    Args:
+        states: the rollout's states, (T + 1, dX), with the cost points' errors at
+            :data:`gddpg.sim.layout.STATE_POINT_ERRORS` (every supervisor state keeps them there).
+        steps: how many of the last control steps, < T + 1.
+
+    About 0 for a part that is jammed or resting; positive while it still descends.
+    """
+    from gddpg.sim.layout import STATE_POINT_ERRORS
+
+    height = states[:, STATE_POINT_ERRORS][:, 2::3].mean(axis=1)  # z of each point minus its seated target
+    return float(height[-1 - steps] - height[-1])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -135,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
             # opt.iterate(), with its samples kept: a rejected update does not store them
             samples = sample_data(opt.env, opt.policy, opt.n_samples, opt.rng, opt.reset_seed, opt.state_fn)
             log = opt.update(samples)
-            unseated += [f for f, ok in zip(samples.finals, samples.success) if not ok]
+            unseated += [{**f, "descent": end_descent(x, END_STEPS)} for x, f, ok in zip(samples.X, samples.finals, samples.success, strict=True) if not ok]
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
             print(
@@ -153,8 +173,12 @@ def run(args: argparse.Namespace) -> int:
             f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
             f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
-        ends = ", ".join(f"{name} {n} (lateral {1e3 * lat:.2f} mm)" if n else f"{name} 0" for name, n, lat in unseated_ends(unseated, geometry.stages, geometry.depth))
-        print(f"seed {seed}: the {len(unseated)} unseated rollouts ended {ends}")
+        bands = unseated_ends(unseated, geometry.stages, geometry.depth, keys=("lateral_error", "descent", "contact_force"))
+        ends = ", ".join(
+            f"{name} {n} (lateral {1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} steps, contact {m['contact_force']:.1f} N)" if n else f"{name} 0"
+            for name, n, m in bands
+        )
+        print(f"seed {seed}: the {len(unseated)} unseated rollouts ended (medians) {ends}")
     print("supervisor_mean_seated_after_threshold " + " ".join("-" if a is None else f"{a:.2f}" for a in after))
     spread = Spread(reached, [budget if r is None else r for r in reached])  # an unreached seed: beyond the budget
     print(f"supervisor_median_rollouts_to_threshold {'> ' if spread.median_beyond else ''}{spread.median:g}")

@@ -30,8 +30,7 @@ class SupervisionBuffer(RingBuffer):
 
     def sample(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``n`` samples (s_i, a_i, Q_i^to) drawn uniformly with replacement."""
-        idx = self.sample_indices(n)
-        return self.obs[idx], self.act[idx], self.q[idx]
+        return self.sample_rows(n)
 
 
 __all__ = ["SupervisionBuffer"]

@@ -135,13 +135,19 @@ class Agent:
 class LeanAdam(torch.optim.Adam):
     """``torch.optim.Adam(fused=True)`` with the same arithmetic and less Python around it.
 
-    At DDPG's sizes one fused kernel does the arithmetic in about 0.5 ms, while
+    At DDPG's sizes one fused kernel does the arithmetic, while
     ``Optimizer.step``'s hooks, profiler scopes and per-step regrouping of the
     tensors cost about as much again; ``zero_grad`` adds about 0.2 ms
-    (measured, ``torch.profiler``, torch 2.13 CPU). After the first step
+    (measured, ``torch.profiler``, torch 2.13 CPU). Step hooks
+    (``register_step_pre_hook``) are therefore not run. After the first step
     (which builds the state through Adam's own code) :meth:`step` hands the
     same lists to the same kernel, so results are bit-identical
     (``tests/test_rl_units.py``); ``state_dict`` and ``load_state_dict`` are Adam's.
+
+    The lists are built once and kept (:meth:`_lists`) until
+    ``load_state_dict`` or a change in which parameters have gradients. The
+    step counts are views of one vector, so one ``add_`` counts the step for
+    every tensor: ``torch._foreach_add_`` on 0-d tensors is one add per tensor on CPU.
     Only what DDPG, TD3 and SAC use: one parameter group, no AMSGrad,
     ``maximize`` or gradient scaling.
     """
@@ -150,35 +156,57 @@ class LeanAdam(torch.optim.Adam):
         super().__init__(params, lr=lr, fused=True)
         if len(self.param_groups) != 1:
             raise ValueError("LeanAdam takes one parameter group")
+        self._kept: tuple | None = None
 
-    @torch.no_grad()
     def step(self, closure=None):  # noqa: D102 (Adam's)
-        group = self.param_groups[0]
-        params = [p for p in group["params"] if p.grad is not None]
-        states = [self.state[p] for p in params]
-        if closure is not None or not params or any("step" not in s for s in states):
+        params = [p for p in self.param_groups[0]["params"] if p.grad is not None]
+        lists = self._lists(params) if closure is None and params else None
+        if lists is None:
             return super().step(closure)  # the first step: Adam initializes its state
-        steps = [s["step"] for s in states]
-        torch._foreach_add_(steps, 1)
+        exp_avgs, exp_avg_sqs, steps, counter = lists
+        group = self.param_groups[0]
         beta1, beta2 = group["betas"]
-        torch._fused_adam_(
-            params,
-            [p.grad for p in params],
-            [s["exp_avg"] for s in states],
-            [s["exp_avg_sq"] for s in states],
-            [],
-            steps,
-            amsgrad=False,
-            lr=group["lr"],
-            beta1=beta1,
-            beta2=beta2,
-            weight_decay=group["weight_decay"],
-            eps=group["eps"],
-            maximize=False,
-            grad_scale=None,
-            found_inf=None,
-        )
+        with torch.no_grad():
+            counter.add_(1)
+            torch._fused_adam_(
+                params,
+                [p.grad for p in params],
+                exp_avgs,
+                exp_avg_sqs,
+                [],
+                steps,
+                amsgrad=False,
+                lr=group["lr"],
+                beta1=beta1,
+                beta2=beta2,
+                weight_decay=group["weight_decay"],
+                eps=group["eps"],
+                maximize=False,
+                grad_scale=None,
+                found_inf=None,
+            )
         return None
+
+    step.hooked = True  # keeps Optimizer from wrapping step in its profiler scope and step-hook loop (about 25 µs a call)
+
+    def _lists(self, params: list[torch.Tensor]) -> tuple | None:
+        """(exp_avg, exp_avg_sq, step lists, the step vector) of ``params``, kept between steps; None before Adam's state exists."""
+        kept = getattr(self, "_kept", None)  # absent on an unpickled copy (Optimizer pickles only its state)
+        if kept is not None and len(kept[0]) == len(params) and all(a is b for a, b in zip(kept[0], params, strict=True)):
+            return kept[1]
+        states = [self.state[p] for p in params]
+        if any("step" not in s for s in states):
+            return None
+        counter = torch.stack([s["step"].reshape(()) for s in states]).to(torch.float32)  # the same counts, now one vector
+        steps = list(counter.unbind())
+        for s, v in zip(states, steps, strict=True):
+            s["step"] = v
+        self._kept = (params, ([s["exp_avg"] for s in states], [s["exp_avg_sq"] for s in states], steps, counter))
+        return self._kept[1]
+
+    def load_state_dict(self, state_dict) -> None:  # noqa: D102 (Adam's; the kept lists point at the old state)
+        super().load_state_dict(state_dict)
+        self._kept = None
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         if not set_to_none:

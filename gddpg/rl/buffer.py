@@ -72,6 +72,15 @@ class RingBuffer:
             raise ValueError("cannot sample from an empty replay buffer")
         return torch.randint(0, self.size, (n,))
 
+    def sample_rows(self, n: int) -> tuple[torch.Tensor, ...]:
+        """``n`` rows drawn uniformly with replacement: one tensor per field, in ``fields`` order.
+
+        ``index_select`` copies the same rows as ``field[idx]`` at about half the
+        per-call cost (advanced indexing sets up a general gather each time).
+        """
+        idx = self.sample_indices(n)
+        return tuple(torch.index_select(getattr(self, k), 0, idx) for k in self.fields)
+
     def state_dict(self) -> dict[str, Any]:
         """The filled part only (a checkpoint of a small run stays small)."""
         n = self.size
@@ -125,5 +134,4 @@ class ReplayBuffer(RingBuffer):
 
     def sample(self, batch_size: int) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement."""
-        idx = self.sample_indices(batch_size)
-        return Batch(self.obs[idx], self.act[idx], self.rew[idx], self.next_obs[idx], self.done[idx])
+        return Batch(*self.sample_rows(batch_size))  # fields are declared in Batch's order

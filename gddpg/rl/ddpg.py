@@ -166,12 +166,12 @@ class DeterministicActorCritic(Agent):
         """Set the actor's range b (per action dimension, fractions of the env's bounds) in u_θ and its target copy."""
         b = torch.as_tensor(check_fractions("action bound", bound, tuple(self.actor.bound.shape)), dtype=torch.float32)
         for actor in (self.actor, self.actor_target):
-            actor.bound.copy_(b)
+            actor.set_bound(b)
         if self._critics_scaled:
             for critic in (self.critic, self.critic_target):
                 for q in critic.modules():
                     if isinstance(q, QCritic):
-                        q.action_scale.copy_(b)
+                        q.set_action_scale(b)
 
     def noise_state(self) -> Any:
         return None if self.noise is None else self.noise.state_dict()

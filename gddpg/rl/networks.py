@@ -10,12 +10,36 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SAC's clamp of log σ (Haarnoja et al. 2018 reference code)
 
 
-def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU, final_init: float | None = None) -> nn.Sequential:
+class MLP(nn.Sequential):
+    """An ``nn.Sequential`` whose forward calls its Linear and ReLU layers' kernels directly.
+
+    At DDPG's batch of 64, ``Module.__call__`` around each layer (hook checks,
+    then ``forward``, then ``F.relu``'s own Python) costs about a third of a
+    small network's forward pass. The operations are the same (``F.linear``,
+    ``torch.relu``), so the results are bit-identical; hooks registered on
+    the layers themselves are not run (hooks on the MLP are). Other layer
+    types are called as usual.
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for m in self._modules.values():
+            kind = type(m)
+            if kind is nn.Linear:
+                x = F.linear(x, m.weight, m.bias)
+            elif kind is nn.ReLU and not m.inplace:
+                x = torch.relu(x)
+            else:
+                x = m(x)
+        return x
+
+
+def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU, final_init: float | None = None) -> MLP:
     """Linear layers of widths ``sizes`` with ``activation`` between them (none after the last).
 
     Args:
@@ -32,7 +56,7 @@ def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU, final_init: flo
     if final_init is not None:
         nn.init.uniform_(layers[-1].weight, -final_init, final_init)
         nn.init.uniform_(layers[-1].bias, -final_init, final_init)
-    return nn.Sequential(*layers)
+    return MLP(*layers)
 
 
 class DeterministicActor(nn.Module):
@@ -54,13 +78,21 @@ class DeterministicActor(nn.Module):
         super().__init__()
         self.net = mlp([obs_dim, *hidden_sizes, act_dim], final_init=final_init)
         self.register_buffer("bound", torch.full((act_dim,), float(bound)))
+        self._full_range = bool(bound == 1.0)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs)) * self.bound  # times 1.0 is exact: the full-range actor is unchanged bit for bit
+        a = torch.tanh(self.net(obs))
+        return a if self._full_range else a * self.bound  # times 1.0 would be exact: skipping it only saves the operation
+
+    def set_bound(self, bound: torch.Tensor) -> None:
+        """Set b (per action dimension); write the buffer through here, so forward knows whether b = 1."""
+        self.bound.copy_(bound)
+        self._full_range = bool((self.bound == 1.0).all())
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
         _ones_if_missing(state_dict, prefix + "bound", self.bound)  # saved before the bound existed: the full range
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+        self._full_range = bool((self.bound == 1.0).all())
 
 
 def _ones_if_missing(state_dict: dict, key: str, like: torch.Tensor) -> None:
@@ -87,13 +119,21 @@ class QCritic(nn.Module):
         super().__init__()
         self.net = mlp([obs_dim + act_dim, *hidden_sizes, 1], final_init=final_init)
         self.register_buffer("action_scale", torch.ones(act_dim))
+        self._unscaled = True
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, act / self.action_scale], dim=-1)).squeeze(-1)  # x / 1.0 is exact
+        a = act if self._unscaled else act / self.action_scale  # x / 1.0 would be exact: skipping it only saves the operation
+        return self.net(torch.cat([obs, a], dim=-1)).squeeze(-1)
+
+    def set_action_scale(self, scale: torch.Tensor) -> None:
+        """Set c (per action dimension); write the buffer through here, so forward knows whether c = 1."""
+        self.action_scale.copy_(scale)
+        self._unscaled = bool((self.action_scale == 1.0).all())
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
         _ones_if_missing(state_dict, prefix + "action_scale", self.action_scale)
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+        self._unscaled = bool((self.action_scale == 1.0).all())
 
 
 class TwinQCritic(nn.Module):
