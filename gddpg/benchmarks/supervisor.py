@@ -18,7 +18,7 @@ multiplier, then the rollouts until that fraction first reaches
 one. Then where the rollouts that did not seat ended
 (:func:`unseated_ends`): how many stopped above the opening, at each shape
 match of the task (the U-joint has two) or past the last one short of full
-depth, with their median lateral error, how far they still went down in the
+depth, with their median depth and lateral error, how far they still went down in the
 last ``END_STEPS`` control steps (:func:`end_descent`: about 0 when jammed or
 resting) and the contact force at the end. Last two lines: ``supervisor_mean_seated_after_threshold`` (per seed,
 ``-`` where never reached or reached at the last iteration) and
@@ -173,9 +173,11 @@ def run(args: argparse.Namespace) -> int:
             f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
             f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
-        bands = unseated_ends(unseated, geometry.stages, geometry.depth, keys=("lateral_error", "descent", "contact_force"))
+        bands = unseated_ends(unseated, geometry.stages, geometry.depth, keys=("insertion_depth", "lateral_error", "descent", "contact_force"))
         ends = ", ".join(
-            f"{name} {n} (lateral {1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} steps, contact {m['contact_force']:.1f} N)" if n else f"{name} 0"
+            f"{name} {n} (depth {1e3 * m['insertion_depth']:.2f} mm, lateral {1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} steps, contact {m['contact_force']:.1f} N)"
+            if n
+            else f"{name} 0"
             for name, n, m in bands
         )
         print(f"seed {seed}: the {len(unseated)} unseated rollouts ended (medians) {ends}")
