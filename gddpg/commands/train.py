@@ -143,7 +143,7 @@ def build(args: argparse.Namespace):
     tc = dataclasses.replace(TrainConfig(), **tc_changes)
     trainer = make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
     if init_from:
-        trainer.warm_start(init_from, keep_replay=getattr(args, "keep_replay", False))
+        trainer.warm_start(init_from, keep_replay=getattr(args, "keep_replay", False), state=source)
     return trainer
 
 

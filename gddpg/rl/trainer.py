@@ -503,7 +503,7 @@ class Trainer:
         self.best = None if best is None else (float(best[0]), float(best[1]))
         self.init_from = state.get("init_from")
 
-    def warm_start(self, path: str | os.PathLike, keep_replay: bool = False) -> None:
+    def warm_start(self, path: str | os.PathLike, keep_replay: bool = False, *, state: dict[str, Any] | None = None) -> None:
         """Start this fresh run from the agent of another run's checkpoint: a curriculum's next stage.
 
         The agent is loaded (its networks, target networks, optimizer
@@ -523,10 +523,14 @@ class Trainer:
                 guided-DDPG), so the new stage learns from the old stage's
                 transitions beside its own (their rewards are the old env's).
                 The checkpoint must hold one (an exported policy does not).
+            state: the checkpoint at ``path`` if the caller has already read
+                it with :func:`load_checkpoint` (``gddpg train --init-from``
+                does, for its config), so that it is not read twice.
         """
         if self.rollout or self.agent.updates:
             raise ValueError(f"warm_start starts a fresh run from {str(path)!r}; this run has already taken {self.rollout} rollouts")
-        state = load_checkpoint(path)
+        if state is None:
+            state = load_checkpoint(path)
         if state["algo"] != self.algo:
             raise ValueError(f"init_from: {str(path)!r} is a {state['algo']} run; this run's algo is {self.algo!r} (they must match)")
         if (state["obs_dim"], state["act_dim"]) != (self.scaling.obs_dim, self.scaling.act_dim):
