@@ -14,7 +14,7 @@ import pytest  # noqa: E402
 from gddpg.cli import main  # noqa: E402
 from gddpg.commands.plot import sweep_setting  # noqa: E402
 from gddpg.experiments.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
-from gddpg.experiments.plots import plot_figure  # noqa: E402
+from gddpg.experiments.plots import figure_runs, plot_figure  # noqa: E402
 
 COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
 
@@ -157,6 +157,9 @@ def test_plot_figure_picks_the_figures_labels_in_order(tmp_path):
         assert _legend(plot_figure(runs, "fig6a"))[:2] == ["c = 1 (2 seeds)", "c = 10 (2 seeds)"]
     with pytest.warns(UserWarning, match="SAC"):
         assert _legend(plot_figure(runs, "fig6b", threshold=None)) == ["guided-DDPG (2 seeds)", "DDPG (2 seeds)", "TD3 (2 seeds)"]
+    # SAC at the paper's reward scale 10 is the SAC curve where both scales ran
+    both = {"sac": runs["ddpg"], "sac:reward_scale=10.0": runs["td3"]}
+    assert figure_runs(both, "fig6b")[1] == {"sac:reward_scale=10.0": "SAC"} and figure_runs({"sac": runs["ddpg"]}, "fig6b")[1] == {"sac": "SAC"}
     with pytest.raises(ValueError, match=r"fig6a shows guided-ddpg:c=1 or guided-ddpg, guided-ddpg:c=10, guided-ddpg:c=100; .* found \(ddpg\)"):
         plot_figure({"ddpg": runs["ddpg"]}, "fig6a")
     plt.close("all")
@@ -183,3 +186,47 @@ def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "empty"), "--figure", "table1"]) == 2
     assert "no runs in" in capsys.readouterr().err
     assert read_rows(tmp_path / "empty") == []
+
+
+def test_a_run_set_names_runs_from_several_sweeps(tmp_path, capsys):
+    # two sweeps, each with one seed; the run set puts them side by side under labels of its own
+    _write(tmp_path / "a" / "guided-ddpg@normalize_critic_action=true" / "seed0", _rows({100: 0.0, 200: 1.0}, 300))
+    _write(tmp_path / "b" / "guided-ddpg@normalize_critic_action=true" / "seed1", _rows({100: 1.0}, 300))
+    _write(tmp_path / "b" / "ddpg" / "seed1", _rows({100: 0.0, 300: 1.0}, 300))
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    spec = {
+        "task": "lego-2x2",
+        "rollouts": 300,
+        "runs": {"ddpg": ["../b/ddpg/seed1"], "guided-ddpg": ["../a/guided-ddpg@normalize_critic_action=true/seed0", "../b/guided-ddpg@normalize_critic_action=true/seed1"]},
+    }
+    (figs / "runs.json").write_text(json.dumps(spec))
+    runs = find_runs(figs)
+    assert list(runs) == ["guided-ddpg", "ddpg"]  # a sweep's label order, not the file's
+    assert [p.parent.parent.name for p in runs["guided-ddpg"]] == ["a", "b"]  # seeds in the listed order
+    s = summarize(runs, 0.9, 300)
+    assert [x.rollouts_to_threshold for x in s["guided-ddpg"].seeds] == [200, 100] and s["ddpg"].rollouts_to_threshold.median == 300
+    # the CLI reads the set's settings as a sweep.json's (the budget) and writes beside it
+    assert main(["plot", str(figs), "--figure", "table1"]) == 0
+    assert "budget 300 rollouts" in (figs / "table1.md").read_text() and "ratio ddpg / guided-ddpg median rollouts to threshold: 2.00" in capsys.readouterr().out
+    (figs / "other.json").write_text(json.dumps(spec))
+    with pytest.warns(UserWarning, match="no runs for TD3"):
+        assert main(["plot", str(figs / "other.json"), "--figure", "fig6b"]) == 0 and (figs / "fig6b.png").is_file()
+    # bad run sets: named in the error, with the path that is missing
+    for bad, match in (
+        ("{", "is not valid JSON"),
+        (json.dumps({"runs": {"ddpg": []}}), 'needs "runs"'),
+        (json.dumps({"runs": {"ddpg": ["../b/ddpg/seed7"]}}), r"'ddpg' names '../b/ddpg/seed7', which hold no progress.csv"),
+    ):
+        (figs / "bad.json").write_text(bad)
+        with pytest.raises(ValueError, match=match):
+            find_runs(figs / "bad.json")
+    plt.close("all")
+
+
+def test_a_run_longer_than_the_budget_is_measured_within_it(tmp_path):
+    # extended past the budget and reaching only after it: unreached within the budget, and bounded by the budget
+    _write(tmp_path / "ddpg" / "seed0", _rows({100: 0.0, 200: 0.0, 300: 1.0}, 300))
+    s = summarize(find_runs(tmp_path), 0.9, 200)["ddpg"]
+    assert s.reached == 0 and str(s.rollouts_to_threshold) == "> 200 [> 200–> 200]" and s.seeds[0].rollouts_run == 200 and s.incomplete == 0
+    assert summarize(find_runs(tmp_path), 0.9, 300)["ddpg"].rollouts_to_threshold.median == 300

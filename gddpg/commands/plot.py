@@ -1,21 +1,23 @@
-"""``python -m gddpg plot RUNS_DIR --figure {fig5,fig6a,fig6b,fig6c,table1}``: the paper's figures and Table I from a sweep.
+"""``python -m gddpg plot RUNS --figure {fig5,fig6a,fig6b,fig6c,table1}``: the paper's figures and Table I from a sweep.
 
-Reads ``RUNS_DIR/<label>/seed<k>/progress.csv`` (and ``RUNS_DIR/sweep.json``
-when present, for the task and the rollout budget), as ``python -m gddpg
-sweep`` writes them. A figure is saved as a PNG (default
-``RUNS_DIR/<figure>.png``); ``table1`` prints a Markdown table (rollouts and
-minutes to the threshold and to consistent success, with the paper's values)
-and writes it (default ``RUNS_DIR/table1.md``).
+Reads ``RUNS/<label>/seed<k>/progress.csv`` (and ``RUNS/sweep.json`` when
+present, for the task and the rollout budget), as ``python -m gddpg sweep``
+writes them; or, when RUNS is a run set (a ``.json`` file, or a directory
+holding ``runs.json``), the runs it names from several sweeps
+(:func:`gddpg.experiments.analysis.load_runs`). A figure is saved as a PNG
+(default ``<figure>.png`` in RUNS, or beside the run set file); ``table1``
+prints a Markdown table (rollouts and minutes to the threshold and to
+consistent success, with the paper's values) and writes it (default
+``table1.md`` there).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 from pathlib import Path
 
-from gddpg.experiments.analysis import find_runs, read_rows, summarize, table1_markdown
+from gddpg.experiments.analysis import load_runs, read_rows, summarize, table1_markdown
 
 # listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
 FIGURES = ("fig5", "fig6a", "fig6b", "fig6c", "table1")
@@ -27,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     Args:
         parser: the ``gddpg plot`` parser.
     """
-    parser.add_argument("runs_dir", type=Path, metavar="RUNS_DIR", help="a sweep's output: RUNS_DIR/<label>/seed<k>/progress.csv")
+    parser.add_argument("runs_dir", type=Path, metavar="RUNS", help="a sweep's output (RUNS/<label>/seed<k>/progress.csv), or a run set: a runs.json naming each label's seed directories")
     parser.add_argument(
         "--figure", required=True, choices=FIGURES, help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold"
     )
@@ -55,15 +57,14 @@ def run(args: argparse.Namespace) -> int:
     Args:
         args: the parsed flags of :func:`add_arguments`.
     """
-    runs = find_runs(args.runs_dir)
+    runs, sweep = load_runs(args.runs_dir)
     if not runs:
-        raise ValueError(f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them)")
+        raise ValueError(f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them), or a run set (runs.json)")
+    home = args.runs_dir if args.runs_dir.is_dir() else args.runs_dir.parent  # where outputs go by default
     lacking = [str(d) for dirs in runs.values() for d in dirs if args.metric not in _columns(d)]
     if lacking:
         columns = sorted({c for dirs in runs.values() for d in dirs for c in _columns(d)})
         raise ValueError(f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}")
-    sweep_json = args.runs_dir / "sweep.json"
-    sweep = json.loads(sweep_json.read_text()) if sweep_json.is_file() else {}
     threshold = args.threshold if args.threshold is not None else (0.9 if "success" in args.metric else None)
 
     if args.figure == "table1":
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--threshold is needed to measure {args.metric!r} (the 0.9 default is for success columns)")
         budget = args.budget or sweep.get("rollouts") or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
         text = table1_markdown(summarize(runs, threshold, int(budget), args.metric))
-        out = args.out or args.runs_dir / "table1.md"
+        out = args.out or home / "table1.md"
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
         print(text, end="")
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep_setting(sweep))
         fig.tight_layout()
-        out = args.out or args.runs_dir / f"{args.figure}.png"
+        out = args.out or home / f"{args.figure}.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=120)
     finally:

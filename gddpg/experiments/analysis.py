@@ -2,7 +2,9 @@
 
 Pure functions over ``progress.csv`` rows (``list[dict[str, str]]`` as
 :class:`csv.DictReader` gives them) and over the sweep layout
-``RUNS_DIR/<label>/seed<k>/progress.csv`` (:func:`find_runs`). A run that
+``RUNS_DIR/<label>/seed<k>/progress.csv`` (:func:`find_runs`), or a run set:
+a ``runs.json`` that names each label's seed directories when a figure's runs
+come from several sweeps (:func:`load_runs`). A run that
 never reaches the threshold within the budget counts as beyond the budget:
 medians and ranges over seeds that fall on such a run are lower bounds and
 are shown as ``> value``.
@@ -11,7 +13,9 @@ are shown as ``> value``.
 from __future__ import annotations
 
 import csv
+import json
 import math
+import os
 import re
 import statistics
 from dataclasses import dataclass
@@ -63,16 +67,71 @@ def dirname_label(name: str) -> str:
 def find_runs(runs_dir: str | Path) -> dict[str, list[Path]]:
     """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label dir>/seed<k>/`` holding a ``progress.csv``.
 
+    A run set (a ``.json`` file, or a directory holding ``runs.json``) gives
+    the runs it names instead: see :func:`load_runs`.
+
     Args:
-        runs_dir: the sweep's output directory (``python -m gddpg sweep --out``).
+        runs_dir: the sweep's output directory (``python -m gddpg sweep --out``), or a run set.
     """
-    root = Path(runs_dir)
-    found: dict[str, list[Path]] = {}
-    for label_dir in root.iterdir() if root.is_dir() else []:
-        seeds = sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key) if label_dir.is_dir() else []
-        if seeds:
-            found[dirname_label(label_dir.name)] = seeds
-    return dict(sorted(found.items(), key=lambda kv: _label_key(kv[0])))
+    return load_runs(runs_dir)[0]
+
+
+RUN_SET_FILE = "runs.json"
+
+
+def load_runs(path: str | Path) -> tuple[dict[str, list[Path]], dict]:
+    """(label -> run directories, settings) of a sweep directory or of a run set.
+
+    A sweep directory is read as :func:`find_runs` describes; its settings
+    are its ``sweep.json`` ({} without one). A run set is a JSON file (or a
+    directory holding ``runs.json``) for a figure or table whose runs come
+    from several sweeps, without copying or linking them::
+
+        {"about": "what the set is for",
+         "task": "lego-2x2", "env_options": {}, "rollouts": 3000,
+         "runs": {"guided-ddpg": ["../guided-norm/guided-ddpg@normalize_critic_action=true/seed0", ...],
+                  "ddpg": [...]}}
+
+    Each label's directories are relative to the file's own directory and
+    are kept in the order listed (their seeds may come from different
+    sweeps); labels are ordered as in a sweep. The keys besides ``runs``
+    (all optional) are its settings, read as a ``sweep.json``'s: ``task``
+    and ``env_options`` title the figures, ``rollouts`` is the default budget.
+
+    Args:
+        path: a sweep's output directory, a run set file, or a directory holding ``runs.json``.
+
+    Raises:
+        ValueError: for a run set that is not such a JSON object, or that names a directory without a ``progress.csv``.
+    """
+    root = Path(path)
+    if root.is_dir() and not (root / RUN_SET_FILE).is_file():
+        found: dict[str, list[Path]] = {}
+        for label_dir in root.iterdir():
+            seeds = sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key) if label_dir.is_dir() else []
+            if seeds:
+                found[dirname_label(label_dir.name)] = seeds
+        sweep_json = root / "sweep.json"
+        settings = json.loads(sweep_json.read_text()) if sweep_json.is_file() else {}
+        return dict(sorted(found.items(), key=lambda kv: _label_key(kv[0]))), settings
+    file = root / RUN_SET_FILE if root.is_dir() else root
+    if not file.is_file():
+        return {}, {}
+    try:
+        spec = json.loads(file.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"run set {str(file)!r} is not valid JSON ({e})") from e
+    runs = spec.get("runs") if isinstance(spec, dict) else None
+    if not isinstance(runs, dict) or not runs or not all(isinstance(v, list) and v and all(isinstance(d, str) for d in v) for v in runs.values()):
+        raise ValueError(f'run set {str(file)!r} needs "runs": {{label: [run directory, ...]}}, each label with at least one directory (relative to the file)')
+    out: dict[str, list[Path]] = {}
+    for label, dirs in runs.items():
+        out[label] = [Path(os.path.normpath(file.parent / d)) for d in dirs]
+        lacking = [d for d, full in zip(dirs, out[label]) if not (full / "progress.csv").is_file()]
+        if lacking:
+            raise ValueError(f"run set {str(file)!r}: {label!r} names {', '.join(map(repr, lacking))}, which hold no progress.csv (paths are relative to {str(file.parent)!r})")
+    settings = {k: v for k, v in spec.items() if k != "runs"}
+    return dict(sorted(out.items(), key=lambda kv: _label_key(kv[0]))), settings
 
 
 def _evaluations(rows: list[dict[str, str]], metric: str) -> list[tuple[int, float, float]]:
@@ -265,19 +324,21 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
 
     An unreached seed counts as beyond the rollouts it ran (the budget, or
     fewer for a run cut off early) and beyond its own wall time in minutes, so
-    a median or maximum that falls on it is a lower bound.
+    a median or maximum that falls on it is a lower bound. A run that went on
+    past the budget (one extended later) is measured on its first ``budget``
+    rollouts only, so every label is compared within the same budget.
 
     Args:
         runs: label -> run directories, as :func:`find_runs` gives them.
         threshold: the evaluation value to reach (0.9: the paper's 90 % success).
-        budget: the rollout budget per run (the sweep's ``--rollouts``).
+        budget: the rollout budget per run (the sweep's ``--rollouts``); rows past it are not read.
         metric: the ``progress.csv`` column measured.
     """
     out: dict[str, LabelSummary] = {}
     for label, dirs in runs.items():
         seeds = []
         for d in dirs:
-            rows = read_rows(d)
+            rows = [r for r in read_rows(d) if int(r["rollout"]) <= budget]
             r1, w1 = first_reaching(rows, threshold, metric)
             r2, w2 = consistent_reaching(rows, threshold, metric)
             evals = [v for _, _, v in _evaluations(rows, metric)]

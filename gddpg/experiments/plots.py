@@ -98,7 +98,8 @@ class FigureSpec:
     curves: tuple[tuple[str, tuple[str, ...]], ...]
 
 
-_ALGOS = (("guided-DDPG", ("guided-ddpg",)), ("DDPG", ("ddpg",)), ("TD3", ("td3",)), ("SAC", ("sac",)))
+# SAC at the paper's "tuned reward scale as 10" (Comparison of Different Algorithms) is shown where a sweep ran it beside the default scale
+_ALGOS = (("guided-DDPG", ("guided-ddpg",)), ("DDPG", ("ddpg",)), ("TD3", ("td3",)), ("SAC", ("sac:reward_scale=10", "sac")))
 
 FIGURES: dict[str, FigureSpec] = {
     "fig5": FigureSpec(
