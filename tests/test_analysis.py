@@ -140,6 +140,7 @@ def test_safety_columns_count_limit_crossings_before_the_threshold(tmp_path):
     # logs from before the safety columns: n/a, no ratio line
     old = summarize(_sweep(tmp_path / "old", {"ddpg": [100], "guided-ddpg": [100]}), 0.9, 600)
     assert old["ddpg"].crossings_to_threshold is None and "median rollouts over a safety limit" not in table1_markdown(old)
+    assert "| ddpg | 1 | 100 [100–100] | 10 [10–10] | 100 [100–100] | 10 [10–10] | 1/1 |\n" in table1_markdown(old)  # and no safety columns
 
 
 def _legend(ax) -> list[str]:

@@ -377,6 +377,9 @@ def test_fast_mode_stamps_every_new_figure(monkeypatch, capsys):
     fig, _ = plt.subplots()
     fig2 = plt.figure()
     assert [t.get_text() for t in fig.texts] == [course.FAST_STAMP] == [t.get_text() for t in fig2.texts]
+    with course.unstamped():  # a figure of shipped results is one in fast mode too
+        shipped, _ = plt.subplots()
+    assert shipped.texts == [] and [t.get_text() for t in plt.figure().texts] == [course.FAST_STAMP]
     plt.close("all")
     monkeypatch.setenv("FAST", "0")
     assert course.setup() is False and "full mode" in capsys.readouterr().out

@@ -40,6 +40,10 @@ def test_learning_curve_is_the_mean_over_seeds_with_the_min_max_band(tmp_path):
     band = ax.collections[0].get_paths()[0].vertices
     assert band[:, 1].min() == 0.0 and band[:, 1].max() == 1.0
     assert any(np.allclose(other.get_ydata(), 0.9) for other in ax.get_lines()[1:])  # the threshold line
+    # a seed that stopped at 20 is not carried on: at 30 and 40 the curve is the longer seed's alone
+    _write(tmp_path / "s2", [[10, 1.0, 1.0, "ddpg"], [20, 2.0, 1.0, "ddpg"], [30, 3.0, 0.0, "ddpg"], [40, 4.0, 0.2, "ddpg"]])
+    ax = plot_learning_curves({"algo": [tmp_path / "s0", tmp_path / "s2"]}, threshold=None)
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), [0.5, 1.0, 0.0, 0.2])
 
 
 def test_bench_updates_times_each_algorithm_and_bad_input_names_the_option(capsys):

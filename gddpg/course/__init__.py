@@ -17,8 +17,9 @@ message says what to write) or :class:`ExerciseWrong` (naming the wrong term).
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +75,17 @@ def stamp_figure(fig: Any) -> None:
     fig._gddpg_fast_stamp = True
 
 
+@contextlib.contextmanager
+def unstamped() -> Iterator[None]:
+    """Figures created inside are not stamped in fast mode: for figures of shipped results, which fast mode does not shrink."""
+    before = _STAMPING.get("paused", False)
+    _STAMPING["paused"] = True
+    try:
+        yield
+    finally:
+        _STAMPING["paused"] = before
+
+
 def setup(threads: int = 1) -> bool:
     """Notebook start-up: one torch thread, and in fast mode every new matplotlib figure stamped. Returns FAST."""
     fast = fast_mode()
@@ -90,7 +102,8 @@ def setup(threads: int = 1) -> bool:
 
         def figure(*args: Any, **kwargs: Any):
             fig = original(*args, **kwargs)
-            stamp_figure(fig)
+            if not _STAMPING.get("paused"):
+                stamp_figure(fig)
             return fig
 
         figure.__doc__ = original.__doc__
@@ -100,4 +113,4 @@ def setup(threads: int = 1) -> bool:
     return fast
 
 
-__all__ = ["FAST_STAMP", "ExerciseNotDone", "ExerciseWrong", "attempt", "fast_mode", "repo_root", "setup", "solutions_enabled", "stamp_figure"]
+__all__ = ["FAST_STAMP", "ExerciseNotDone", "ExerciseWrong", "attempt", "fast_mode", "repo_root", "setup", "solutions_enabled", "stamp_figure", "unstamped"]

@@ -412,19 +412,22 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
     if not summary:
         raise ValueError("table1_markdown: no runs to summarize")
     first = next(iter(summary.values()))
+    # logs from before the safety columns (peak_force, protective_stop) have none to show
+    safety_columns = any(s.crossings_to_threshold is not None or s.median_peak_force is not None for s in summary.values())
+    header = ["algorithm", "seeds", "rollouts to threshold", "minutes to threshold", "rollouts to consistent success", "minutes to consistent success", "reached"]
+    header += ["rollouts over a safety limit before threshold", "median peak force per rollout before threshold (N)"] if safety_columns else []
     lines = [
         f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] over seeds, > x: not reached within the run, a lower bound)",
         "",
-        "| algorithm | seeds | rollouts to threshold | minutes to threshold | rollouts to consistent success | minutes to consistent success | reached | rollouts over a safety limit before threshold | median peak force per rollout before threshold (N) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
     ]
     for s in summary.values():
         reached = f"{s.reached}/{len(s.seeds)}" + (f" ({s.incomplete} shorter than the budget)" if s.incomplete else "")
-        crossings = "n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold)
-        force = "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}"
-        lines.append(
-            f"| {s.label} | {len(s.seeds)} | {s.rollouts_to_threshold} | {s.minutes_to_threshold} | {s.rollouts_to_consistent} | {s.minutes_to_consistent} | {reached} | {crossings} | {force} |"
-        )
+        cells = [s.label, str(len(s.seeds)), str(s.rollouts_to_threshold), str(s.minutes_to_threshold), str(s.rollouts_to_consistent), str(s.minutes_to_consistent), reached]
+        if safety_columns:
+            cells += ["n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold), "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}"]
+        lines.append("| " + " | ".join(cells) + " |")
     ratio = ratio_line(summary)
     if ratio:
         lines += ["", ratio]

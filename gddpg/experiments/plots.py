@@ -49,6 +49,9 @@ def load_progress(run_dir) -> dict[str, np.ndarray]:
 def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", threshold: float | None = 0.9, ax=None, names: dict[str, str] | None = None):
     """Mean and min-max spread over seeds of ``metric`` against rollouts, one line per label.
 
+    Where a label's seeds ran different lengths, each rollout's mean and
+    spread are over the seeds that reached it (a short run is not extended).
+
     Args:
         runs: label -> list of run directories (one per seed).
         metric: a ``progress.csv`` column (``eval_success``, ``eval_return``, ``return``, ...);
@@ -72,9 +75,10 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
         if not curves:
             continue
         grid = curves[0][0] if len({len(c[0]) for c in curves}) == 1 else np.unique(np.concatenate([c[0] for c in curves]))
-        ys = np.array([np.interp(grid, x, y) for x, y in curves])
-        (line,) = ax.plot(grid, ys.mean(axis=0), ls=styles[k % len(styles)], label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
-        ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
+        # a seed counts only over the rollouts it ran: past a shorter run's end the mean and band are the others'
+        ys = np.array([np.where((grid >= x[0]) & (grid <= x[-1]), np.interp(grid, x, y), np.nan) for x, y in curves])
+        (line,) = ax.plot(grid, np.nanmean(ys, axis=0), ls=styles[k % len(styles)], label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
+        ax.fill_between(grid, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), color=line.get_color(), alpha=0.2)
     if threshold is not None:
         ax.axhline(threshold, color="k", ls="--", lw=1.0, alpha=0.5, label=f"success threshold {threshold:g}")
     ax.set_xlabel("rollouts")
