@@ -179,6 +179,8 @@ def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
     assert sweep_setting({"task": "lego-2x2", "env_options": {"torque_scale": 0.01, "start_radius": 0.005}}) == "lego-2x2, torque_scale=0.01, start_radius=0.005"
     assert sweep_setting({"task": "ujoint"}) == "ujoint" and sweep_setting({}) is None
     capsys.readouterr()
+    assert main(["plot", str(tmp_path), "--figure", "table1", "--budget", "0"]) == 2
+    assert "--budget must be an integer >= 1 (rollouts per run); got 0" in capsys.readouterr().err
     assert main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"]) == 2
     assert re.search("gddpg plot: error: --metric 'eval_sucess' is not a progress.csv column.*columns: env_steps", capsys.readouterr().err)
     with pytest.raises(SystemExit):  # argparse lists the five choices
@@ -231,3 +233,8 @@ def test_a_run_longer_than_the_budget_is_measured_within_it(tmp_path):
     s = summarize(find_runs(tmp_path), 0.9, 200)["ddpg"]
     assert s.reached == 0 and str(s.rollouts_to_threshold) == "> 200 [> 200–> 200]" and s.seeds[0].rollouts_run == 200 and s.incomplete == 0
     assert summarize(find_runs(tmp_path), 0.9, 300)["ddpg"].rollouts_to_threshold.median == 300
+    # its figure stops at the budget too
+    with pytest.warns(UserWarning):
+        line = plot_figure(find_runs(tmp_path), "fig6b", budget=200).get_lines()[0]
+    assert list(line.get_xdata()) == [100, 200]
+    plt.close("all")

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="output file (default RUNS_DIR/<figure>.png, RUNS_DIR/table1.md)")
     parser.add_argument("--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)")
     parser.add_argument("--threshold", type=float, default=None, help="value to reach (default 0.9 for a success column; required otherwise for table1)")
-    parser.add_argument("--budget", type=int, default=None, help="rollout budget per run (default: sweep.json's rollouts, else the most rollouts logged)")
+    parser.add_argument("--budget", type=int, default=None, help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)")
 
 
 def _columns(run: Path) -> list[str]:
@@ -57,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     Args:
         args: the parsed flags of :func:`add_arguments`.
     """
+    if args.budget is not None and args.budget < 1:
+        raise ValueError(f"--budget must be an integer >= 1 (rollouts per run); got {args.budget}")
     runs, sweep = load_runs(args.runs_dir)
     if not runs:
         raise ValueError(f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them), or a run set (runs.json)")
@@ -67,10 +69,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}")
     threshold = args.threshold if args.threshold is not None else (0.9 if "success" in args.metric else None)
 
+    # figures and Table I alike stop at the budget: a run extended past it (train --resume) is cut there
+    budget = args.budget or sweep.get("rollouts") or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
     if args.figure == "table1":
         if threshold is None:
             raise ValueError(f"--threshold is needed to measure {args.metric!r} (the 0.9 default is for success columns)")
-        budget = args.budget or sweep.get("rollouts") or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
         text = table1_markdown(summarize(runs, threshold, int(budget), args.metric))
         out = args.out or home / "table1.md"
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -88,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
-        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep_setting(sweep))
+        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep_setting(sweep), budget=int(budget))
         fig.tight_layout()
         out = args.out or home / f"{args.figure}.png"
         out.parent.mkdir(parents=True, exist_ok=True)

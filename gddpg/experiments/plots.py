@@ -46,7 +46,7 @@ def load_progress(run_dir) -> dict[str, np.ndarray]:
     return out
 
 
-def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", threshold: float | None = 0.9, ax=None, names: dict[str, str] | None = None):
+def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", threshold: float | None = 0.9, ax=None, names: dict[str, str] | None = None, budget: int | None = None):
     """Mean and min-max spread over seeds of ``metric`` against rollouts, one line per label.
 
     Where a label's seeds ran different lengths, each rollout's mean and
@@ -59,6 +59,7 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
         threshold: draw this success threshold (None: no line).
         ax: matplotlib axes to draw on (default: a new figure).
         names: label -> the name shown in the legend (default: the label itself).
+        budget: draw rollouts up to this one only (a run extended past the budget is cut there, as in Table I); None: all.
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
@@ -69,7 +70,7 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
             p = load_progress(d)
             if not p:  # a run that has not logged a rollout yet
                 continue
-            keep = ~np.isnan(p[metric])
+            keep = ~np.isnan(p[metric]) & (p["rollout"] <= (budget if budget is not None else np.inf))
             if keep.any():
                 curves.append((p["rollout"][keep], p[metric][keep]))
         if not curves:
@@ -166,7 +167,7 @@ def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], di
     return chosen, names, missing
 
 
-def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success", threshold: float | None = 0.9, ax=None, task: str | None = None):
+def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success", threshold: float | None = 0.9, ax=None, task: str | None = None, budget: int | None = None):
     """One of the paper's learning-curve figures (Fig. 5, 6a, 6b, 6c) from sweep runs: mean and min-max band over seeds against rollouts.
 
     Labels of the figure that are missing from ``runs`` are skipped with a warning; other labels in ``runs`` are ignored.
@@ -178,6 +179,7 @@ def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success"
         threshold: the success threshold line (None: none).
         ax: matplotlib axes to draw on (default: a new figure).
         task: the runs' task, for the title (and a warning when it is not the paper's for this figure).
+        budget: draw rollouts up to this one only (None: all); see :func:`plot_learning_curves`.
 
     Raises:
         ValueError: when none of the figure's labels is in ``runs``.
@@ -190,7 +192,7 @@ def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success"
         warnings.warn(f"{figure}: no runs for {', '.join(missing)}; skipped", stacklevel=2)
     if task is not None and spec.task not in task.lower():
         warnings.warn(f"{figure}: the paper ran it on {spec.task}; these runs are on {task}", stacklevel=2)
-    ax = plot_learning_curves(chosen, metric=metric, threshold=threshold, ax=ax, names=names)
+    ax = plot_learning_curves(chosen, metric=metric, threshold=threshold, ax=ax, names=names, budget=budget)
     counts = sorted({len(d) for d in chosen.values()})
     seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
     ax.set_title(f"{spec.title} ({task + ', ' if task else ''}{seeds} seed{'' if counts == [1] else 's'})")
