@@ -7,41 +7,43 @@ set -euo pipefail
 PY=${PY:-.venv/bin/python}
 export OPENBLAS_NUM_THREADS=1 PYTHONWARNINGS=ignore::UserWarning  # the warnings name the labels a figure lacks (e.g. TD3 in Table I's Fig. 6b)
 plot() { $PY -m gddpg plot "$@" > /dev/null; }
+# TABLES_ONLY=1 writes the tables only (tests/test_shipped_results.py checks them against the shipped ones)
+fig() { [ "${TABLES_ONLY:-0}" = 1 ] || plot "$@"; }
 
 P=results/lego-2x2-paper
 # Table I at the issue's 3000-rollout budget, and Fig. 6b with TD3 and SAC
 for set in $P/table1-3000 $P/fig6b; do
     plot $set --figure table1
-    plot $set --figure fig6b
-    plot $set --figure fig6b --metric peak_force --out $set/peak_force.png
+    fig $set --figure fig6b
+    fig $set --figure fig6b --metric peak_force --out $set/peak_force.png
 done
 # today's defaults against the tuned DDPG, and against DDPG's defaults at the budget of then
 plot $P/decide/tuned_ddpg.json --figure table1 --out $P/decide/table1_tuned_ddpg.md
-plot $P/decide/tuned_ddpg.json --figure fig6b --out $P/decide/fig6b_tuned_ddpg.png
-plot $P/decide/tuned_ddpg.json --figure fig6b --metric peak_force --out $P/decide/peak_force_tuned_ddpg.png
+fig $P/decide/tuned_ddpg.json --figure fig6b --out $P/decide/fig6b_tuned_ddpg.png
+fig $P/decide/tuned_ddpg.json --figure fig6b --metric peak_force --out $P/decide/peak_force_tuned_ddpg.png
 plot $P/decide/defaults.json --figure table1 --out $P/decide/table1_defaults.md
 # the bounded actor without the normalized critic, against DDPG's defaults
 plot $P/bound-clip --figure table1
-plot $P/bound-clip --figure fig6b
-plot $P/bound-clip --figure fig6b --metric peak_force --out $P/bound-clip/peak_force.png
+fig $P/bound-clip --figure fig6b
+fig $P/bound-clip --figure fig6b --metric peak_force --out $P/bound-clip/peak_force.png
 # Fig. 5 and Fig. 6a at today's defaults
-plot $P/fig5 --figure fig5
+fig $P/fig5 --figure fig5
 plot $P/fig5 --figure table1 --out $P/fig5/table.md
-plot $P/fig6a-defaults --figure fig6a
+fig $P/fig6a-defaults --figure fig6a
 plot $P/fig6a-defaults --figure table1 --out $P/fig6a-defaults/table.md
 # the earlier unbounded defaults (sweep directories of their own)
-plot $P/guided-ddpg --figure fig6b
-plot $P/guided-ddpg --figure fig6b --metric peak_force --out $P/guided-ddpg/peak_force.png
+fig $P/guided-ddpg --figure fig6b
+fig $P/guided-ddpg --figure fig6b --metric peak_force --out $P/guided-ddpg/peak_force.png
 plot $P/seed2 --figure table1
-plot $P/seed2 --figure fig6b --metric peak_force --out $P/seed2/peak_force.png
+fig $P/seed2 --figure fig6b --metric peak_force --out $P/seed2/peak_force.png
 # Fig. 6c, the U-joint; and the narrower torque range
 for dir in results/ujoint-paper; do
     plot $dir --figure table1
-    plot $dir --figure fig6c
-    plot $dir --figure fig6c --metric peak_force --out $dir/peak_force.png
+    fig $dir --figure fig6c
+    fig $dir --figure fig6c --metric peak_force --out $dir/peak_force.png
 done
 dir=results/lego-2x2-torque0.05
 plot $dir --figure table1
-plot $dir --figure fig6b
-plot $dir --figure fig6b --metric peak_force --out $dir/peak_force.png
-echo "redrawn: the full-torque figures and tables"
+fig $dir --figure fig6b
+fig $dir --figure fig6b --metric peak_force --out $dir/peak_force.png
+echo "redrawn: the full-torque tables$([ "${TABLES_ONLY:-0}" = 1 ] || echo " and figures")"
