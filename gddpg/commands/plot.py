@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--figure", required=True, choices=FIGURES, help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold"
     )
-    parser.add_argument("--out", type=Path, default=None, help="output file (default RUNS_DIR/<figure>.png, RUNS_DIR/table1.md)")
+    parser.add_argument("--out", type=Path, default=None, help="output file (default <figure>.png or table1.md in RUNS, or beside a run set file)")
     parser.add_argument("--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)")
     parser.add_argument("--threshold", type=float, default=None, help="value to reach (default 0.9 for a success column; required otherwise for table1)")
     parser.add_argument("--budget", type=int, default=None, help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)")
