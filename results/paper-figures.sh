@@ -36,12 +36,12 @@ fig $P/guided-ddpg --figure fig6b
 fig $P/guided-ddpg --figure fig6b --metric peak_force --out $P/guided-ddpg/peak_force.png
 plot $P/seed2 --figure table1
 fig $P/seed2 --figure fig6b --metric peak_force --out $P/seed2/peak_force.png
-# Fig. 6c, the U-joint; and the narrower torque range
-for dir in results/ujoint-paper; do
-    plot $dir --figure table1
-    fig $dir --figure fig6c
-    fig $dir --figure fig6c --metric peak_force --out $dir/peak_force.png
-done
+# Fig. 6c, the U-joint
+dir=results/ujoint-paper
+plot $dir --figure table1
+fig $dir --figure fig6c
+fig $dir --figure fig6c --metric peak_force --out $dir/peak_force.png
+# the narrower torque range
 dir=results/lego-2x2-torque0.05
 plot $dir --figure table1
 fig $dir --figure fig6b
