@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -21,6 +22,15 @@ FAST = dict(env_options=ENV, eval_every=1, eval_episodes=1)  # an evaluation eve
 def _rows(run_dir, drop=("wall_time",)):
     with open(run_dir / "progress.csv", newline="") as f:
         return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("core", ["Sandybridge", "SkylakeX"])
+def test_the_recorded_blas_core_is_the_kernel_openblas_runs(core):
+    """OPENBLAS_CORETYPE forces OpenBLAS's kernel at load time: the manifest must report the forced one, not a guess from the CPU."""
+    code = "import json; from gddpg.experiments.sweep import cpu_numerics; print(json.dumps(cpu_numerics()))"
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "OPENBLAS_CORETYPE": core}, capture_output=True, text=True, check=True)
+    got = json.loads(out.stdout)
+    assert got["blas_core"] == core and got["cpu"]
 
 
 def test_entries_resolve_to_an_algorithm_and_config_overrides():
@@ -70,6 +80,7 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
     assert manifest["command"] == "gddpg sweep test" and manifest["task"] == "lego-2x2" and manifest["env_options"] == ENV
     assert manifest["algos"] == ["guided-ddpg:c=10", "ddpg"] and manifest["seeds"] == [0, 1] and manifest["rollouts"] == 2
     assert manifest["eval_every"] == 1 and manifest["cpu_count"] >= 1 and manifest["torch"] and manifest["started"]
+    assert set(manifest) >= {"cpu", "blas_core"}
 
     # the same sweep again: nothing to do, nothing touched
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.json"}

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import ctypes
+import glob
 import json
 import multiprocessing as mp
 import os
@@ -252,6 +254,7 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
         "checkpoint_every": s.train.checkpoint_every,
         "cpu_count": os.cpu_count(),
         "platform": f"{platform.platform()} {platform.machine()}",
+        **cpu_numerics(),
         "python": platform.python_version(),
         "torch": torch.__version__,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -269,6 +272,31 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(new, indent=2) + "\n")
     return new
+
+
+def cpu_numerics() -> dict[str, str | None]:
+    """The machine's CPU model (``cpu``) and the OpenBLAS kernel NumPy runs on it (``blas_core``), None where unknown.
+
+    A seeded run is bit-identical only on the same kernels: OpenBLAS picks its
+    kernel for the CPU at load time, and the supervisor's linear algebra rounds
+    differently on another one (README, "Reproducibility"). Recorded in
+    ``sweep.json`` for the machine that ran the sweep command (a Ray worker may differ).
+    """
+    import numpy as np
+
+    cpu = platform.processor() or None
+    with contextlib.suppress(OSError):
+        cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")), cpu)
+    core = None
+    libs = glob.glob(os.path.join(os.path.dirname(np.__file__) + ".libs", "*openblas*"))  # a NumPy wheel's own OpenBLAS
+    for path in libs[:1]:
+        lib = ctypes.CDLL(path)
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_", "openblas_get_corename"):
+            if (f := getattr(lib, name, None)) is not None:
+                f.restype = ctypes.c_char_p
+                core = f().decode()
+                break
+    return {"cpu": cpu, "blas_core": core}
 
 
 def _command_line() -> str:
