@@ -29,6 +29,8 @@ fig $P/bound-clip --figure fig6b --metric peak_force --out $P/bound-clip/peak_fo
 # Fig. 5 and Fig. 6a at today's defaults
 fig $P/fig5 --figure fig5
 plot $P/fig5 --figure table1 --out $P/fig5/table.md
+fig $P/fig5-1500 --figure fig5  # at the 1500 rollouts, the unreached seeds rerun
+plot $P/fig5-1500 --figure table1 --out $P/fig5-1500/table.md
 fig $P/fig6a-defaults --figure fig6a
 plot $P/fig6a-defaults --figure table1 --out $P/fig6a-defaults/table.md
 # the earlier unbounded defaults (sweep directories of their own)
