@@ -12,6 +12,8 @@ by default (the bench's cost):
 - ``--velocity-weight v``: plus 1/2 v |v_p|^2 on the cost points' velocities (state 21:30), to slow the approach;
 - ``--horizon h``: the env's horizon (default the task's 150 steps, 6 s).
 
+and, to keep what it finds, ``--reject-factor`` (the bench's 5) and ``--samples`` N (the bench's 5).
+
     python results/ujoint-paper/supervisor-shaping/shaping.py --seed 0 --lateral-weight 10 > lat10-s0.log
 """
 
@@ -69,11 +71,13 @@ def main() -> None:
     p.add_argument("--lateral-weight", type=float, default=1.0)
     p.add_argument("--velocity-weight", type=float, default=0.0)
     p.add_argument("--horizon", type=int, default=None)
+    p.add_argument("--reject-factor", type=float, default=5.0, help="redo an update whose samples cost this many times the previous ones (the bench's 5)")
+    p.add_argument("--samples", type=int, default=5, help="rollouts per iteration N (the bench's 5)")
     a = p.parse_args()
     env = gddpg.make_env("ujoint", **({} if a.horizon is None else {"horizon": a.horizon}))
     full = env.unwrapped.geometry.depth
     cost = ShapedCost(l2=SUPERVISOR_L2, lateral=a.lateral_weight, velocity=a.velocity_weight)
-    opt = TrajectoryOptimizer(env, init_std=0.01, n_samples=5, reject_factor=5.0, seed=a.seed, cost_model=cost, state_fn=STATE_FUNCTIONS["point-velocities"])
+    opt = TrajectoryOptimizer(env, init_std=0.01, n_samples=a.samples, reject_factor=a.reject_factor, seed=a.seed, cost_model=cost, state_fn=STATE_FUNCTIONS["point-velocities"])
     t0 = time.time()
     for it in range(a.iterations):
         s = sample_data(opt.env, opt.policy, opt.n_samples, opt.rng, opt.reset_seed, opt.state_fn)
