@@ -289,13 +289,13 @@ def cpu_numerics() -> dict[str, str | None]:
         cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")), cpu)
     core = None
     libs = glob.glob(os.path.join(os.path.dirname(np.__file__) + ".libs", "*openblas*"))  # a NumPy wheel's own OpenBLAS
-    for path in libs[:1]:
-        lib = ctypes.CDLL(path)
-        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_", "openblas_get_corename"):
-            if (f := getattr(lib, name, None)) is not None:
-                f.restype = ctypes.c_char_p
-                core = f().decode()
-                break
+    if libs:
+        lib = ctypes.CDLL(libs[0])
+        names = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_", "openblas_get_corename")
+        getter = next((getattr(lib, n) for n in names if hasattr(lib, n)), None)
+        if getter is not None:
+            getter.restype = ctypes.c_char_p
+            core = getter().decode()
     return {"cpu": cpu, "blas_core": core}
 
 
