@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default 10)")
     parser.add_argument("--checkpoint-every", type=int, default=25, help="checkpoint every this many rollouts (default 25)")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes (default: the CPU count, at most the number of runs)")
-    parser.add_argument("--ray", metavar="ADDRESS", help="run on Ray instead: local (start Ray here), auto, or ray://host:10001")
+    parser.add_argument("--ray", metavar="ADDRESS", help="run on Ray instead: local (start Ray here), auto, or ray://host:10001; Ray 2.61 needs `ray get-auth-token --generate` before `ray start`")
 
 
 def run(args: argparse.Namespace) -> int:
