@@ -26,6 +26,9 @@ plot $P/decide/defaults.json --figure table1 --out $P/decide/table1_defaults.md
 plot $P/bound-clip --figure table1
 fig $P/bound-clip --figure fig6b
 fig $P/bound-clip --figure fig6b --metric peak_force --out $P/bound-clip/peak_force.png
+# guided-DDPG's seed 0 drawn again here and run to the 3000 rollouts: does it stay at 90 %?
+plot $P/guided-3000 --figure table1
+fig $P/guided-3000 --figure fig6b
 # Fig. 5 and Fig. 6a at today's defaults
 fig $P/fig5 --figure fig5
 plot $P/fig5 --figure table1 --out $P/fig5/table.md
