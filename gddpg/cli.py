@@ -43,7 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=f"gddpg {name}", description=COMMANDS[name][1])
     parser.add_argument("--debug", action="store_true", help="print the traceback of an error instead of one line")
     module.add_arguments(parser)
-    args = parser.parse_args(argv[1:])
+    from gddpg.options import attach_values
+
+    args = parser.parse_args(attach_values(parser, argv[1:]))
     try:
         return int(module.run(args) or 0)
     except ValueError as e:  # bad input found past argparse: the message names the option, no traceback
@@ -57,6 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(e, "signum", signal.SIGINT)
         print(f"gddpg {name}: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
         return 128 + signum
+    except OSError as e:  # a failed write or read (a full disk): the message names the path and the cause
+        if debug:
+            raise
+        where = f": {e.filename}" if e.filename and str(e.filename) not in str(e.strerror) else ""
+        print(f"gddpg {name}: error: {e.strerror or e}{where}", file=sys.stderr)
+        return 1
     except Exception as e:  # a run that failed: one line naming what failed; --debug shows where
         if debug:
             raise

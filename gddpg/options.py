@@ -1,30 +1,88 @@
 """The text grammar of option values: config fields (``gddpg train`` flags, ``gddpg sweep`` overrides) and env options (``--env KEY=VALUE``).
 
-One grammar for both commands: a tuple of integers is ``400x300`` (or
-``400,300`` where a comma is free), numbers as Python writes them (an
-integer also as ``1e6``), ``true``/``false``, ``none``.
+One grammar for every command's flags and options: a tuple of integers is
+``400x300`` (or ``400,300`` where a comma is free), numbers as Python writes
+them, an integer also as ``1e6`` or ``1_000`` (but not ``1.5``: an integer is
+integral), ``true``/``false``, ``none``. :func:`int_arg` is the argparse type
+of every integer flag (``--rollouts 1e6``), :func:`parse_field` the reader of
+config fields, :func:`parse_value` of untyped options (``--env KEY=VALUE``).
 """
 
 from __future__ import annotations
 
+import argparse
+import decimal
 import types
 import typing
 from typing import Any
 
+MAX_INT_DIGITS = 18  # an integer written 1e999999999 is refused, not expanded
+
+
+def parse_int(text: str) -> int:
+    """An integer from ``"1000"``, ``"1_000"``, ``"1e6"`` or ``"2.0"``; ValueError for ``"1.5"``, ``"1e-3"``, ``"abc"`` or more than 18 digits.
+
+    Args:
+        text: what was written.
+    """
+    t = text.strip()
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        d = decimal.Decimal(t)
+    except decimal.InvalidOperation:
+        raise ValueError(f"not an integer: {text!r}") from None
+    if not d.is_finite() or d != d.to_integral_value():
+        raise ValueError(f"not an integer: {text!r}")
+    if d and d.adjusted() >= MAX_INT_DIGITS:
+        raise ValueError(f"integer too large: {text!r} (at most {MAX_INT_DIGITS} digits)")
+    return int(d)
+
+
+def int_arg(text: str) -> int:
+    """The argparse ``type`` of an integer flag: :func:`parse_int` (``--rollouts 1e6``; argparse names the flag in the error)."""
+    return parse_int(text)
+
+
+int_arg.__name__ = "int"  # argparse's message: "argument --rollouts: invalid int value: '1.5'"
+
+
+def parse_sizes(text: str) -> tuple[int, ...]:
+    """``"400x300"`` or ``"400,300"`` -> ``(400, 300)``; ValueError for anything else (the config checks the sizes' range)."""
+    parts = text.replace(" ", "").replace("x", ",").split(",")
+    try:
+        return tuple(parse_int(x) for x in parts if x)
+    except ValueError:
+        raise ValueError(f"not integers written like 400x300: {text!r}") from None
+
 
 def parse_value(text: str) -> Any:
-    """``"3"`` → 3, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string (a value of unknown type, e.g. an env option)."""
+    """``"3"`` → 3, ``"1e3"`` → 1000, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string (a value of unknown type, e.g. an env option).
+
+    An integer written with an exponent and no point (``1e3``) is an int, as
+    :func:`parse_int` reads it; ``1e-4`` and ``2.5`` are floats.
+    """
     low = text.strip().lower()
     if low in ("true", "false"):
         return low == "true"
     if low in ("none", "null"):
         return None
-    for conv in (int, float):
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    if "e" in low and "." not in low and "-" not in low.partition("e")[2]:
         try:
-            return conv(text)
+            return parse_int(text)
         except ValueError:
             pass
-    return text
+    return value
 
 
 def parse_field(tp: Any, text: str) -> Any:
@@ -45,14 +103,14 @@ def parse_field(tp: Any, text: str) -> Any:
     if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
         return None if text.strip().lower() in ("none", "null") else parse_field(next(a for a in args if a is not type(None)), text)
     if typing.get_origin(tp) is tuple:
-        return tuple(int(x) for x in text.replace(" ", "").replace("x", ",").split(",") if x)
+        return parse_sizes(text)
     if tp is bool:
         low = text.strip().lower()
         if low not in ("true", "false", "1", "0"):
             raise ValueError(f"not a bool: {text!r}")
         return low in ("true", "1")
     if tp is int:
-        return int(float(text)) if "e" in text.lower() else int(text)
+        return parse_int(text)
     if tp is float:
         return float(text)
     return text
@@ -99,4 +157,31 @@ def parse_env_options(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
-__all__ = ["parse_env_options", "parse_field", "parse_options", "parse_value"]
+def out_arg(text: str) -> str:
+    """The argparse ``type`` of an output directory or file flag: not empty (an unset shell variable would write into the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a directory or file; got an empty string (an unset shell variable?)")
+    return text
+
+
+def attach_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--flag -5x3`` -> ``--flag=-5x3`` for each flag of ``parser`` that takes a value, so a value that starts with ``-`` reaches the flag's own check.
+
+    (argparse reads ``-5x3``, unlike ``-5``, as an option, and would answer "expected one argument".)
+
+    Args:
+        parser: the command's parser.
+        argv: its arguments.
+    """
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        action = parser._option_string_actions.get(prev) if prev.startswith("--") else None  # noqa: SLF001 (argparse has no public lookup)
+        if action is not None and action.nargs is None and len(tok) > 1 and tok[0] == "-" and (tok[1].isdigit() or tok[1] == "."):
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
+__all__ = ["attach_values", "int_arg", "out_arg", "parse_env_options", "parse_field", "parse_int", "parse_options", "parse_sizes", "parse_value"]

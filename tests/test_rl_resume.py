@@ -64,9 +64,10 @@ def test_same_seed_same_curve_other_seed_differs(tmp_path):
 def test_resume_cuts_csv_back_to_checkpoint(tmp_path):
     out = tmp_path / "run"
     Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out).train()
-    # Pretend the run went one rollout past its checkpoint before dying: a stale row 3.
-    with open(out / "progress.csv", "a") as f:
-        f.write("3" + "," * 11 + "\n")
+    # Pretend the run went one rollout past its checkpoint before dying: a stale row 3 (as wide as the header).
+    width = len(_rows(out / "progress.csv")[0])
+    with open(out / "progress.csv", "a", newline="") as f:
+        f.write("3" + "," * (width - 1) + "\r\n")
     tr = Trainer.from_checkpoint(out, train=TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, progress=False))
     tr.train()
     assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1", "2", "3"]

@@ -9,11 +9,20 @@ Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 ``--resume`` continues a run in DIR from its checkpoint, exactly;
 ``--init-from CKPT`` starts a new run from another run's agent (a
 curriculum's next stage: :meth:`gddpg.rl.trainer.Trainer.warm_start`).
+
+One process writes a run directory at a time: the command holds an OS lock
+on DIR (:mod:`gddpg.rl.rundir`) and a second one there exits 2 naming the
+first's pid. The checkpoint records the log's rows; ``--resume`` refuses
+(exit 2) a ``progress.csv`` that has lost, repeated or changed any of them,
+and ``--resume --repair-log`` keeps such a file aside as
+``progress.csv.damaged`` and rewrites it from the checkpoint's copy
+(:mod:`gddpg.rl.runlog`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import functools
 import signal
@@ -22,7 +31,7 @@ from pathlib import Path
 from typing import Any, get_args
 
 from gddpg.algorithms import load_algorithms, make_trainer
-from gddpg.options import parse_env_options, parse_field, parse_value
+from gddpg.options import int_arg, out_arg, parse_env_options, parse_field, parse_value
 from gddpg.rl.config import TrainConfig, field_types
 
 
@@ -30,11 +39,12 @@ def _converter(tp: Any):
     """An argparse ``type`` for a config field of type ``tp`` (:func:`gddpg.options.parse_field`)."""
     convert = functools.partial(parse_field, tp)
     args = get_args(tp)
+    name = lambda t: "tuple of integers (like 400x300)" if getattr(t, "__name__", "") == "tuple" else getattr(t, "__name__", "value")
     if type(None) in args:  # an optional field: "float (or none)"
         inner = next(a for a in args if a is not type(None))
-        convert.__name__ = f"{getattr(inner, '__name__', 'value')} (or none)"
+        convert.__name__ = f"{name(inner)} (or none)"
     else:
-        convert.__name__ = getattr(tp, "__name__", "value")  # argparse names it in its error
+        convert.__name__ = name(tp)  # argparse names it in its error
     return convert
 
 
@@ -51,9 +61,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     algos = sorted(load_algorithms())
     parser.add_argument("--algo", required=True, choices=algos, help="algorithm")
     parser.add_argument("--task", default="lego-2x2", help="gddpg task name or any Gymnasium id, e.g. Pendulum-v1 (default lego-2x2)")
-    parser.add_argument("--out", required=True, help="run directory: progress.csv and checkpoint.pt go here")
+    parser.add_argument("--out", required=True, type=out_arg, help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used)")
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records"
+    )
+    parser.add_argument(
+        "--repair-log",
+        action="store_true",
+        help="with --resume: if progress.csv does not match the checkpoint (rows missing, repeated or changed, or the file deleted), keep it as progress.csv.damaged and rewrite it from the checkpoint's copy",
+    )
     parser.add_argument(
         "--init-from",
         metavar="CKPT",
@@ -68,7 +85,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         if f.type in ("bool", bool):
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=f"default {f.default}")
         else:
-            g.add_argument(flag, type=int, default=None, help=f"default {f.default}")
+            g.add_argument(flag, type=int_arg, default=None, help=f"default {f.default}")
     g = parser.add_argument_group("algorithm hyperparameters (default: the chosen algorithm's config; see gddpg.rl.*Config docstrings)")
     registry = load_algorithms()
     for name, (tp, owners) in config_fields().items():
@@ -93,8 +110,9 @@ def build(args: argparse.Namespace):
     if tc_changes.get("rollouts", 1) < 1:
         raise ValueError(f"--rollouts must be an integer >= 1 (the number of training episodes); got {tc_changes['rollouts']}")
     overwrite = getattr(args, "overwrite", False)
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise ValueError(f"--out must be a directory (new, or holding a run to --resume); {args.out!r} is a file")
+    _check_out_path(args.out)
+    if getattr(args, "repair_log", False) and not args.resume:
+        raise ValueError("--repair-log rewrites the log of a run that --resume continues: give --resume too")
     init_from = getattr(args, "init_from", None)
     if getattr(args, "keep_replay", False) and not init_from:
         raise ValueError("--keep-replay loads the replay buffer of --init-from's checkpoint: give --init-from too")
@@ -124,7 +142,10 @@ def build(args: argparse.Namespace):
             raise ValueError(
                 f"--resume: the run in {args.out} already has {done} rollouts, which reaches {limit}: nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
             )
-        return Trainer.from_checkpoint(args.out, train=tc)
+        trainer = Trainer.from_checkpoint(args.out, train=tc, repair_log=getattr(args, "repair_log", False))
+        if trainer.log_repaired is not None:
+            print(f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy", file=sys.stderr)
+        return trainer
     _check_fresh_out(Path(args.out), overwrite)
     agent_cls = load_algorithms()[args.algo]
     owned = {f.name for f in dataclasses.fields(agent_cls.config_cls)}
@@ -150,9 +171,19 @@ def build(args: argparse.Namespace):
 RUN_FILES = ("checkpoint.pt", "best.pt", "progress.csv")
 
 
+def _check_out_path(out: str) -> None:
+    """ValueError unless ``out`` can be a run directory: not empty, not a file."""
+    if not str(out).strip():
+        raise ValueError("--out must name a directory; got an empty string (an unset shell variable?)")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise ValueError(f"--out must be a directory (new, or holding a run to --resume); {out!r} is a file")
+
+
 def _check_fresh_out(out: Path, overwrite: bool) -> None:
     """ValueError if ``out`` already holds a run (naming it and the ways on); with ``overwrite``, delete that run's files."""
     found = sorted({*(f for f in RUN_FILES if (out / f).exists()), *(p.name for p in out.glob("checkpoint_*.pt"))}) if out.is_dir() else []
+    if (out / "sweep.json").exists():
+        raise ValueError(f"--out {str(out)!r} holds a sweep (sweep.json): its runs are in {out}/<entry>/seed<k>/; give one of those with --resume, or a new --out directory")
     if not found:
         return
     if overwrite:
@@ -172,7 +203,22 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
-    trainer = build(args)
+    from gddpg.rl.rundir import hold
+
+    _check_out_path(args.out)
+    out = Path(args.out)
+    created = not out.exists()
+    try:
+        with hold(out, "--out"):  # before looking at what --out holds: a second process cannot slip in between
+            return _train(build(args))
+    finally:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # bad input found after the lock was taken leaves no empty directory behind
+
+
+def _train(trainer) -> int:
+    """Train a built trainer; the exit status (0 done, 1 failed, 128 + signal interrupted)."""
     from gddpg.rl.trainer import Interrupted, NonFiniteError
 
     try:

@@ -12,9 +12,10 @@ as the uninterrupted run would (bitwise, on CPU with the same thread count).
 
 from __future__ import annotations
 
+import contextlib
 import copy
-import csv
 import dataclasses
+import errno
 import math
 import os
 import signal
@@ -29,9 +30,12 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from gddpg.rl import runlog
 from gddpg.rl.base import Agent, get_algorithm
 from gddpg.rl.buffer import ReplayBuffer
 from gddpg.rl.config import AgentConfig, TrainConfig
+from gddpg.rl.rundir import hold
+from gddpg.rl.runlog import LOG_NAME, LogDamaged, RunLog, check_log
 from gddpg.rl.scaling import Scaling, policy_fn
 
 CHECKPOINT_FORMAT = 1
@@ -279,7 +283,8 @@ class Trainer:
         self.out_dir = None if out_dir is None else Path(out_dir)
         self.columns = list(BASE_COLUMNS) + list(agent_cls.loss_names)
         self.rows: list[dict[str, Any]] = []
-        self._new_log = True  # a fresh run replaces an old progress.csv in out_dir; a resumed one appends
+        self.log = RunLog(None if self.out_dir is None else self.out_dir / LOG_NAME)  # a fresh run replaces an old progress.csv; a resumed one appends
+        self.log_repaired: Path | None = None  # where a resume with repair_log kept the damaged log
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
 
@@ -355,6 +360,10 @@ class Trainer:
         A signal that arrives while a row is logged or a checkpoint written
         takes effect once that is done.
         """
+        with hold(self.out_dir, "out_dir") if self.out_dir is not None else contextlib.nullcontext():  # one writer per run directory
+            return self._train()
+
+    def _train(self) -> list[dict[str, Any]]:
         tc = self.train_config
         start_rows = len(self.rows)
         bar = tqdm(total=tc.rollouts, initial=self.rollout, disable=not tc.progress, desc=f"{self.algo} {self.task}", unit="rollout")
@@ -399,14 +408,15 @@ class Trainer:
         finally:
             self._light = False
         self.buffer.mark()
-        self._snapshot = (snap, len(self.rows))
+        self._snapshot = (snap, len(self.rows), len(self.log.lines))
 
     def _roll_back(self) -> None:
         """Put the run back as it was at the last :meth:`_mark_boundary`."""
-        snap, n_rows = self._snapshot
+        snap, n_rows, n_lines = self._snapshot
         self.buffer.rollback()
         self.load_state_dict(snap)
         del self.rows[n_rows:]
+        del self.log.lines[n_lines:]
         self._mark_boundary()
 
     def _keep_best(self, row: dict[str, Any]) -> None:
@@ -421,17 +431,8 @@ class Trainer:
             self.save(self.out_dir / "best.pt")
 
     def _log(self, row: dict[str, Any]) -> None:
+        self.log.append(self.columns, [_fmt(row.get(k)) for k in self.columns])
         self.rows.append(row)
-        if self.out_dir is None:
-            return
-        path = self.out_dir / "progress.csv"
-        new = self._new_log or not path.exists()
-        self._new_log = False
-        with open(path, "w" if new else "a", newline="") as f:
-            w = csv.writer(f)
-            if new:
-                w.writerow(self.columns)
-            w.writerow([_fmt(row.get(k)) for k in self.columns])
 
     # ----- checkpoints ----------------------------------------------------------
     def state_dict(self, interrupted: bool = False) -> dict[str, Any]:
@@ -458,13 +459,15 @@ class Trainer:
             raise ValueError("out_dir is None: pass a path to save")
         path = Path(path) if path is not None else self.out_dir / "checkpoint.pt"
         state = self.state_dict(interrupted)
+        if self.out_dir is not None and path.parent.resolve() == self.out_dir.resolve():
+            state["log"] = self.log.record()  # the log beside it, as it stands: a resume checks it against this
         atomic_save(state, path)
         if self.train_config.keep_checkpoints and self.out_dir is not None and path == self.out_dir / "checkpoint.pt":
             atomic_save(state, self.out_dir / f"checkpoint_{self.rollout:06d}.pt")
         return path
 
     @classmethod
-    def from_checkpoint(cls, path: str | os.PathLike, train: TrainConfig | None = None, out_dir: str | os.PathLike | None = None) -> Trainer:
+    def from_checkpoint(cls, path: str | os.PathLike, train: TrainConfig | None = None, out_dir: str | os.PathLike | None = None, repair_log: bool = False) -> Trainer:
         """Rebuild a run from a checkpoint and continue it with :meth:`train`.
 
         Args:
@@ -472,22 +475,37 @@ class Trainer:
             train: loop settings for the continuation (for example a larger
                 ``rollouts``); None keeps the checkpoint's. Its seed is ignored.
             out_dir: where to continue logging; None means the checkpoint's
-                directory. ``progress.csv`` there is cut back to the
-                checkpoint's rollout, so rows are never duplicated.
+                directory. ``progress.csv`` there must begin with the rows the
+                checkpoint records (:func:`gddpg.rl.runlog.check_log`: rows a
+                kill left past the checkpoint are cut off, so none is
+                duplicated); a log missing, truncated, edited or with a row
+                twice is a :class:`~gddpg.rl.runlog.LogDamaged` (a ValueError).
+            repair_log: instead, keep a damaged log aside (``progress.csv.damaged``,
+                :attr:`log_repaired`) and rewrite it from the checkpoint's copy of its rows.
         """
         state = load_checkpoint(path)
         if state.get("policy_only"):
             raise ValueError(f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training")
         agent_cls = get_algorithm(state["algo"])
         tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
-        out = Path(out_dir) if out_dir is not None else _checkpoint_file(path).parent
+        file = _checkpoint_file(path)
+        out = Path(out_dir) if out_dir is not None else file.parent
         registered = TRAINERS.get(state["algo"])
         if registered is not None and not issubclass(cls, registered):
             cls = registered
-        trainer = cls(state["algo"], state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out)
-        trainer.load_state_dict(state)
-        trainer._trim_csv()
-        trainer._new_log = False
+        with hold(out, "out_dir"):  # no other process may write the log while it is checked and cut
+            same_dir = out.exists() and out.resolve() == file.parent.resolve()
+            aside = None
+            try:
+                table = check_log(out / LOG_NAME, state.get("log"), int(state["counters"]["rollout"]), file, same_dir)
+            except LogDamaged:
+                if not repair_log:
+                    raise
+                table, aside = runlog.repair_log(out / LOG_NAME, state.get("log"), file)
+            trainer = cls(state["algo"], state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out)
+            trainer.load_state_dict(state)
+            trainer.log.load(table)
+            trainer.log_repaired = aside
         return trainer
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -548,36 +566,52 @@ class Trainer:
             self.buffer.load_state_dict(state["buffer"])
         self.init_from = str(path)
 
-    def _trim_csv(self) -> None:
-        path = None if self.out_dir is None else self.out_dir / "progress.csv"
-        if path is None or not path.exists():
-            return
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-        if not rows:
-            return
-        keep = [rows[0]] + [r for r in rows[1:] if len(r) == len(rows[0]) and r[0].isdigit() and int(r[0]) <= self.rollout]
-        if len(keep) == len(rows):
-            return
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # a kill while cutting the log leaves the old one
+
+class _Sink:
+    """A file for ``torch.save`` that remembers the OSError of a failed write (torch reports it as a RuntimeError without its errno)."""
+
+    def __init__(self, f: Any):
+        self.f, self.error = f, None
+
+    def write(self, data: Any) -> int:
         try:
-            with open(tmp, "w", newline="") as f:
-                csv.writer(f).writerows(keep)
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
+            return self.f.write(data)
+        except OSError as e:
+            self.error = e
+            raise
+
+    def flush(self) -> None:
+        self.f.flush()
+
+
+def write_error(e: OSError, path: Path) -> OSError:
+    """An OSError naming ``path``, the cause and its errno name (``No space left on device (ENOSPC)``), and that the file there is kept."""
+    cause = f"{os.strerror(e.errno)} ({errno.errorcode.get(e.errno, e.errno)})" if e.errno else str(e)
+    kept = f"; the previous {path.name} there is kept" if path.exists() else ""
+    return OSError(e.errno, f"cannot write {path}: {cause}{kept}")
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
-    """``torch.save`` to a temporary file beside ``path``, then rename it over ``path``: a kill never leaves a partial file."""
+    """``torch.save`` to a temporary file beside ``path``, then rename it over ``path``: a kill never leaves a partial file.
+
+    A failed write (a full disk) is an OSError naming ``path`` and the cause (:func:`write_error`); the file at ``path`` is left as it was.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    sink = None
     try:
         with open(tmp, "wb") as f:
-            torch.save(obj, f)
+            sink = _Sink(f)
+            torch.save(obj, sink)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OSError as e:
+        raise write_error(e, path) from e
+    except RuntimeError as e:
+        if sink is None or sink.error is None:
+            raise
+        raise write_error(sink.error, path) from e
     finally:
         tmp.unlink(missing_ok=True)
     return path
