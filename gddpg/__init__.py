@@ -53,4 +53,4 @@ import gymnasium as _gym  # noqa: E402
 
 for _id, _task in (("gddpg/LegoInsertion-v0", "lego-2x2"), ("gddpg/UJoint-v0", "ujoint")):
     if _id not in _gym.registry:
-        _gym.register(id=_id, entry_point="gddpg.sim.env:AssemblyEnv", kwargs={"task": _task})
+        _gym.register(id=_id, entry_point="gddpg.sim.env:registered_env", kwargs={"task": _task})

@@ -164,6 +164,16 @@ def out_arg(text: str) -> str:
     return text
 
 
+def out_path(text: str):
+    """:func:`out_arg` as a :class:`pathlib.Path`."""
+    from pathlib import Path
+
+    return Path(out_arg(text))
+
+
+out_path.__name__ = "path"
+
+
 def attach_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
     """``--flag -5x3`` -> ``--flag=-5x3`` for each flag of ``parser`` that takes a value, so a value that starts with ``-`` reaches the flag's own check.
 
@@ -184,4 +194,4 @@ def attach_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]
     return out
 
 
-__all__ = ["attach_values", "int_arg", "out_arg", "parse_env_options", "parse_field", "parse_int", "parse_options", "parse_sizes", "parse_value"]
+__all__ = ["attach_values", "int_arg", "out_arg", "out_path", "parse_env_options", "parse_field", "parse_int", "parse_options", "parse_sizes", "parse_value"]

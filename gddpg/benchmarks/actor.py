@@ -27,13 +27,13 @@ import copy
 import numpy as np
 import torch
 
-from gddpg.options import parse_env_options, parse_options
+from gddpg.options import int_arg, parse_env_options, parse_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--bc-steps", type=int, default=3000, help="Adam steps of the behaviour-cloning-only actor (>= 1; default 3000)")
+    parser.add_argument("--seed", type=int_arg, default=0)
+    parser.add_argument("--bc-steps", type=int_arg, default=3000, help="Adam steps of the behaviour-cloning-only actor (>= 1; default 3000)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: none, the headline setting; repeatable)")
     parser.add_argument("--set", action="append", metavar="KEY=VALUE", default=None, help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; repeatable)")
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from gddpg.options import int_arg
 from gddpg.sim.control import orientation_error, site_jacobian
 from gddpg.sim.env import FORCE_LIMIT, SPEED_LIMIT, AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion
@@ -156,8 +157,8 @@ def random_episodes(task: str, episodes: int, seed: int = 0, noise: float | None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--random-episodes", type=int, default=20, help="random full-torque episodes per task with the stop on (default 20)")
-    parser.add_argument("--unstopped-episodes", type=int, default=0, help="the same with the stop off, to show what it prevents (default 0; slow)")
+    parser.add_argument("--random-episodes", type=int_arg, default=20, help="random full-torque episodes per task with the stop on (default 20)")
+    parser.add_argument("--unstopped-episodes", type=int_arg, default=0, help="the same with the stop off, to show what it prevents (default 0; slow)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -22,14 +22,14 @@ import argparse
 
 import torch
 
-from gddpg.options import parse_env_options
+from gddpg.options import int_arg, parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", default="critic-regression", help="a key of gddpg.guided.VARIANTS (default critic-regression: eq. 15 as printed)")
     parser.add_argument("--task", default="lego-2x2")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--actor-rollouts", type=int, default=12, help="actor rollouts to follow after the supervisor's stages (>= 1)")
+    parser.add_argument("--seed", type=int_arg, default=0)
+    parser.add_argument("--actor-rollouts", type=int_arg, default=12, help="actor rollouts to follow after the supervisor's stages (>= 1)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: the env's defaults, the paper's regime; repeatable)")
 
 

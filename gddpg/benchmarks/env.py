@@ -17,6 +17,7 @@ import time
 import mujoco
 import numpy as np
 
+from gddpg.options import int_arg
 from gddpg.sim.env import AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion
 
@@ -24,8 +25,8 @@ from gddpg.sim.scripted import ScriptedInsertion
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
     parser.add_argument("--action-mode", default="torque", choices=["torque", "cartesian"])
-    parser.add_argument("--episodes", type=int, default=4, help="recorded episodes per repeat (>= 1)")
-    parser.add_argument("--repeats", type=int, default=5, help="alternating timing repeats (>= 1)")
+    parser.add_argument("--episodes", type=int_arg, default=4, help="recorded episodes per repeat (>= 1)")
+    parser.add_argument("--repeats", type=int_arg, default=5, help="alternating timing repeats (>= 1)")
 
 
 def _record(env: AssemblyEnv, episodes: int) -> list[tuple[np.ndarray, list[np.ndarray]]]:

@@ -20,14 +20,16 @@ import time
 
 import numpy as np
 
+from gddpg.options import int_arg
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--action-mode", choices=("torque", "cartesian"), default="torque", help="action space (torque: dU=6, the paper's simulation)")
-    parser.add_argument("--horizon", type=int, default=100, help="T, control steps per episode (env default 100)")
-    parser.add_argument("--samples", type=int, default=5, help="N, rollouts per iteration fed to fit_dynamics")
-    parser.add_argument("--prior-trajectories", type=int, default=20, help="trajectories in the GMM prior's buffer (reference: 20)")
-    parser.add_argument("--repeat", type=int, default=5, help="timed repetitions (median reported)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--horizon", type=int_arg, default=100, help="T, control steps per episode (env default 100)")
+    parser.add_argument("--samples", type=int_arg, default=5, help="N, rollouts per iteration fed to fit_dynamics")
+    parser.add_argument("--prior-trajectories", type=int_arg, default=20, help="trajectories in the GMM prior's buffer (reference: 20)")
+    parser.add_argument("--repeat", type=int_arg, default=5, help="timed repetitions (median reported)")
+    parser.add_argument("--seed", type=int_arg, default=0)
 
 
 def _median_ms(fn, repeat: int) -> tuple[float, object]:

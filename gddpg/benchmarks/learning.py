@@ -18,20 +18,20 @@ import argparse
 import os
 from pathlib import Path
 
-from gddpg.options import parse_env_options
+from gddpg.options import int_arg, out_path, parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
     parser.add_argument("--algos", default="guided-ddpg,ddpg", help="comma-separated algorithms or variants (gddpg sweep's --algos entries)")
-    parser.add_argument("--seeds", type=int, default=3, help="seeds 0 .. N-1 per algorithm (>= 1)")
-    parser.add_argument("--rollouts", type=int, default=600, help="rollout budget per run (>= 1)")
+    parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0 .. N-1 per algorithm (>= 1)")
+    parser.add_argument("--rollouts", type=int_arg, default=600, help="rollout budget per run (>= 1)")
     parser.add_argument("--threshold", type=float, default=0.9, help="evaluation success rate to reach, in (0, 1]")
-    parser.add_argument("--eval-every", type=int, default=20)
-    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--eval-every", type=int_arg, default=20)
+    parser.add_argument("--eval-episodes", type=int_arg, default=10)
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option for every run (repeatable)")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="parallel runs")
-    parser.add_argument("--out", type=Path, default=Path("runs/bench_learning"))
+    parser.add_argument("--workers", type=int_arg, default=min(2, os.cpu_count() or 1), help="parallel runs")
+    parser.add_argument("--out", type=out_path, default=Path("runs/bench_learning"))
 
 
 def run(args: argparse.Namespace) -> int:

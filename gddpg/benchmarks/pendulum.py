@@ -16,6 +16,7 @@ import argparse
 import statistics
 import time
 
+from gddpg.options import int_arg
 from gddpg.rl import TrainConfig, Trainer, get_algorithm
 
 # RL Baselines3 Zoo's hyperparams for Pendulum-v1 (gamma 0.98, lr 1e-3, Gaussian noise 0.1),
@@ -27,11 +28,11 @@ TARGETS = {"ddpg": -250.0, "td3": -200.0, "sac": -200.0}
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algos", default="ddpg,td3,sac", help="comma-separated algorithms (default: ddpg,td3,sac)")
-    parser.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per algorithm (default 3)")
-    parser.add_argument("--steps", type=int, default=20_000, help="env steps per run (default 20000 = 100 rollouts)")
-    parser.add_argument("--eval-episodes", type=int, default=10, help="deterministic evaluation episodes at the end (default 10)")
+    parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0..N-1 per algorithm (default 3)")
+    parser.add_argument("--steps", type=int_arg, default=20_000, help="env steps per run (default 20000 = 100 rollouts)")
+    parser.add_argument("--eval-episodes", type=int_arg, default=10, help="deterministic evaluation episodes at the end (default 10)")
     parser.add_argument("--out", default=None, help="keep each run's progress.csv and checkpoint under OUT/ALGO_sSEED (default: nothing kept)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--threads", type=int_arg, default=1, help="torch threads (default 1)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -22,17 +22,19 @@ import time
 import numpy as np
 import torch
 
+from gddpg.options import int_arg
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--batch-size", type=int, default=64, help="minibatch size (default 64, the paper's N_dd)")
+    parser.add_argument("--batch-size", type=int_arg, default=64, help="minibatch size (default 64, the paper's N_dd)")
     parser.add_argument("--hidden-sizes", default="400,300", help="hidden widths of actor and critic (default 400,300: DDPG's and SB3 DDPG's default)")
-    parser.add_argument("--updates", type=int, default=1000, help="updates per timed repeat (default 1000)")
-    parser.add_argument("--repeats", type=int, default=5, help="timed repeats per learner, alternating (default 5)")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads for both (default 1)")
-    parser.add_argument("--buffer", type=int, default=100_000, help="transitions in each replay buffer (default 100000)")
+    parser.add_argument("--updates", type=int_arg, default=1000, help="updates per timed repeat (default 1000)")
+    parser.add_argument("--repeats", type=int_arg, default=5, help="timed repeats per learner, alternating (default 5)")
+    parser.add_argument("--threads", type=int_arg, default=1, help="torch CPU threads for both (default 1)")
+    parser.add_argument("--buffer", type=int_arg, default=100_000, help="transitions in each replay buffer (default 100000)")
     parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu", help="cpu: this process's CPU time (default; robust to other load), wall: elapsed time")
-    parser.add_argument("--obs-dim", type=int, default=30, help="observation size (default 30, lego-2x2)")
-    parser.add_argument("--act-dim", type=int, default=6, help="action size (default 6, lego-2x2 torque mode)")
+    parser.add_argument("--obs-dim", type=int_arg, default=30, help="observation size (default 30, lego-2x2)")
+    parser.add_argument("--act-dim", type=int_arg, default=6, help="action size (default 6, lego-2x2 torque mode)")
 
 
 def _data(n: int, obs_dim: int, act_dim: int) -> dict[str, np.ndarray]:

@@ -34,6 +34,7 @@ import time
 import numpy as np
 
 from gddpg.experiments.analysis import Spread
+from gddpg.options import int_arg
 
 END_STEPS = 10  # the window of end_descent: 0.4 s at the env's default 25 Hz control (control_dt 0.04 s)
 DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
@@ -88,9 +89,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env", action="append", metavar="KEY=VALUE", help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of the shipped sweeps is torque_scale=0.01)"
     )
-    parser.add_argument("--seeds", type=int, default=3, help="seeds 0..n-1 (default 3)")
-    parser.add_argument("--iterations", type=int, default=30, help="iterations per seed (default 30: 150 rollouts)")
-    parser.add_argument("--samples", type=int, default=5, help="rollouts per iteration N (default 5, guided-DDPG's trajopt_samples)")
+    parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0..n-1 (default 3)")
+    parser.add_argument("--iterations", type=int_arg, default=30, help="iterations per seed (default 30: 150 rollouts)")
+    parser.add_argument("--samples", type=int_arg, default=5, help="rollouts per iteration N (default 5, guided-DDPG's trajopt_samples)")
     parser.add_argument("--init-std", type=float, default=0.01, help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the big joints)")
     parser.add_argument("--init-var", type=float, default=None, help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale times the limits)")
     parser.add_argument(

@@ -17,6 +17,7 @@ import time
 
 import torch
 
+from gddpg.options import int_arg
 from gddpg.rl.buffer import Batch
 
 ALGOS = ("ddpg", "guided-ddpg", "td3", "sac")
@@ -24,11 +25,11 @@ ALGOS = ("ddpg", "guided-ddpg", "td3", "sac")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algos", default=",".join(ALGOS), help=f"comma-separated, of {', '.join(ALGOS)} (default all)")
-    parser.add_argument("--updates", type=int, default=200, help="updates per timed repeat (default 200)")
-    parser.add_argument("--repeats", type=int, default=5, help="timed repeats per algorithm, alternating (default 5)")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1, as each sweep run has)")
-    parser.add_argument("--obs-dim", type=int, default=30, help="observation size (default 30, lego-2x2)")
-    parser.add_argument("--act-dim", type=int, default=6, help="action size (default 6, lego-2x2 torque mode)")
+    parser.add_argument("--updates", type=int_arg, default=200, help="updates per timed repeat (default 200)")
+    parser.add_argument("--repeats", type=int_arg, default=5, help="timed repeats per algorithm, alternating (default 5)")
+    parser.add_argument("--threads", type=int_arg, default=1, help="torch CPU threads (default 1, as each sweep run has)")
+    parser.add_argument("--obs-dim", type=int_arg, default=30, help="observation size (default 30, lego-2x2)")
+    parser.add_argument("--act-dim", type=int_arg, default=6, help="action size (default 6, lego-2x2 torque mode)")
 
 
 def _batch(n: int, obs_dim: int, act_dim: int, g: torch.Generator) -> Batch:

@@ -18,14 +18,15 @@ import time
 
 import numpy as np
 
+from gddpg.options import int_arg
 from gddpg.sim.env import AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
-    parser.add_argument("--episodes", type=int, default=3, help="recorded episodes per repeat (>= 1)")
-    parser.add_argument("--repeats", type=int, default=7, help="alternating timing repeats (>= 1)")
+    parser.add_argument("--episodes", type=int_arg, default=3, help="recorded episodes per repeat (>= 1)")
+    parser.add_argument("--repeats", type=int_arg, default=7, help="alternating timing repeats (>= 1)")
     parser.add_argument("--fps", type=float, default=25.0, help="frame-rate cap of the live viewer, in (0, 240]")
 
 

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from gddpg.experiments.adapt import DEFAULT_CLEARANCES, DEFAULT_OFFSETS_MM, DEFAULT_SHAPES, adaptability_table, format_markdown, plot_grid
+from gddpg.options import int_arg, out_arg
 
 
 def _floats(option: str):
@@ -22,8 +23,8 @@ def _floats(option: str):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task); or 'spiral', the spiral-search baseline (on --task with --env)")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per condition (default 20)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
+    parser.add_argument("--episodes", type=int_arg, default=20, help="episodes per condition (default 20)")
+    parser.add_argument("--seed", type=int_arg, default=0, help="seed of the episodes' resets (default 0)")
     parser.add_argument(
         "--offsets",
         type=_floats("--offsets"),
@@ -39,19 +40,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--shapes", type=lambda s: [v.strip() for v in s.split(",") if v.strip()], default=list(DEFAULT_SHAPES), help=f"other tasks, comma-separated (default {','.join(DEFAULT_SHAPES)}; '' for none)"
     )
-    parser.add_argument("--out", type=Path, default=None, help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png)")
+    parser.add_argument(
+        "--out", type=out_arg, default=None, help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png); one process writes it at a time (a second exits 2)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
-    from gddpg.algorithms import load_agent
-    from gddpg.experiments.evaluation import BASELINES
-    from gddpg.options import parse_env_options
-
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
     if args.episodes < 1:  # before loading the checkpoint: fail fast
         raise ValueError(f"--episodes must be an integer >= 1; got {args.episodes}")
     grid = not args.no_grid
+    if args.out is None:
+        return _study(args, grid)
+    from gddpg.rundir import hold
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise ValueError(f"--out is the file the table goes to; {str(out)!r} is a directory")
+    with hold(out.parent, "--out", file=out.name):  # two studies writing one table would interleave it
+        return _study(args, grid)
+
+
+def _study(args: argparse.Namespace, grid: bool) -> int:
+    """Run the study and print (and with --out write) its table."""
+    from gddpg.algorithms import load_agent
+    from gddpg.experiments.evaluation import BASELINES
+    from gddpg.options import parse_env_options
+
     if str(args.checkpoint) in BASELINES:
         options = parse_env_options(args.env)
         rows = adaptability_table(str(args.checkpoint), args.episodes, args.seed, args.offsets, args.clearances, args.shapes, not args.no_progress, grid, args.task, options)
@@ -65,15 +81,16 @@ def run(args: argparse.Namespace) -> int:
     text = format_markdown(rows, title)
     print(text, end="")
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text, encoding="utf-8")
-        print(f"wrote {args.out}")
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        print(f"wrote {out}")
         if grid and args.offsets and args.clearances:
             import matplotlib
 
             matplotlib.use("Agg")
             ax = plot_grid(rows, title)
-            figure = args.out.with_suffix(".png")
+            figure = out.with_suffix(".png")
             ax.figure.savefig(figure, dpi=120, bbox_inches="tight")
             print(f"wrote {figure}")
     return 0

@@ -21,6 +21,7 @@ import argparse
 import csv
 from pathlib import Path
 
+from gddpg.options import int_arg, out_path
 from gddpg.sim.env import AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 
@@ -34,13 +35,13 @@ DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "sup
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
+    parser.add_argument("--out", type=out_path, default=Path("runs/demo"), help="output folder")
     parser.add_argument("--scripted", action="store_true", help="run the scripted insertion (physics yardstick) instead of training")
     parser.add_argument("--algo", default="guided-ddpg", help="algorithm to train (default guided-ddpg)")
     parser.add_argument("--variant", default=DEMO_VARIANT, help=f"guided-DDPG supervision variant, one of gddpg.guided.VARIANTS (default {DEMO_VARIANT})")
-    parser.add_argument("--rollouts", type=int, default=DEMO_ROLLOUTS, help=f"training budget in rollouts (default {DEMO_ROLLOUTS})")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episodes", type=int, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
+    parser.add_argument("--rollouts", type=int_arg, default=DEMO_ROLLOUTS, help=f"training budget in rollouts (default {DEMO_ROLLOUTS})")
+    parser.add_argument("--seed", type=int_arg, default=0)
+    parser.add_argument("--episodes", type=int_arg, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
     parser.add_argument("--action-mode", default=None, choices=["torque", "cartesian"], help=f"default: torque for --scripted, {DEMO_ACTION_MODE} for training")
     parser.add_argument(

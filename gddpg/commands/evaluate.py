@@ -14,13 +14,14 @@ from __future__ import annotations
 import argparse
 
 from gddpg.experiments.evaluation import BASELINES, check_episodes, checkpoint_env, evaluate_baseline, evaluate_checkpoint
+from gddpg.options import int_arg
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("checkpoint", help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)")
     parser.add_argument("--task", default=None, help="task name or Gymnasium id (default: the checkpoint's)")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes' resets (default 0)")
+    parser.add_argument("--episodes", type=int_arg, default=10, help="episodes (default 10)")
+    parser.add_argument("--seed", type=int_arg, default=0, help="seed of the episodes' resets (default 0)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
     parser.add_argument("--clearance", type=float, default=None, help="assembly tasks: clearance in m, [0, 0.002] (default: the checkpoint's)")
     parser.add_argument("--hole-offset", type=float, default=None, help="assembly tasks: radius of the unknown hole offset in m (default: the checkpoint's)")

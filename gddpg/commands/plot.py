@@ -14,10 +14,10 @@ consistent success, with the paper's values) and writes it (default
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
 from gddpg.experiments.analysis import load_runs, read_rows, summarize, table1_markdown
+from gddpg.options import int_arg, out_path
 
 # listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
 FIGURES = ("fig5", "fig6a", "fig6b", "fig6c", "table1")
@@ -33,15 +33,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--figure", required=True, choices=FIGURES, help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold"
     )
-    parser.add_argument("--out", type=Path, default=None, help="output file (default <figure>.png or table1.md in RUNS, or beside a run set file)")
+    parser.add_argument("--out", type=out_path, default=None, help="output file (default <figure>.png or table1.md in RUNS, or beside a run set file)")
     parser.add_argument("--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)")
     parser.add_argument("--threshold", type=float, default=None, help="value to reach (default 0.9 for a success column; required otherwise for table1)")
-    parser.add_argument("--budget", type=int, default=None, help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)")
+    parser.add_argument(
+        "--budget", type=int_arg, default=None, help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)"
+    )
 
 
 def _columns(run: Path) -> list[str]:
-    with open(run / "progress.csv", newline="") as f:
-        return next(csv.reader(f), [])
+    from gddpg.runlog import read_log
+
+    return read_log(run / "progress.csv")[0]  # a damaged or header-only log is a ValueError naming it
 
 
 def sweep_setting(sweep: dict) -> str | None:

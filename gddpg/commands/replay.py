@@ -9,7 +9,8 @@ checkpoint as ``replay.html`` unless ``--out`` says otherwise.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+
+from gddpg.options import int_arg, out_path
 
 
 def require_meshcat(what: str) -> None:
@@ -22,8 +23,8 @@ def require_meshcat(what: str) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt")
-    parser.add_argument("--out", type=Path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)")
-    parser.add_argument("--seed", type=int, default=0, help="reset seed of the episode (default 0)")
+    parser.add_argument("--out", type=out_path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)")
+    parser.add_argument("--seed", type=int_arg, default=0, help="reset seed of the episode (default 0)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
 
 

@@ -11,12 +11,12 @@ Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 curriculum's next stage: :meth:`gddpg.rl.trainer.Trainer.warm_start`).
 
 One process writes a run directory at a time: the command holds an OS lock
-on DIR (:mod:`gddpg.rl.rundir`) and a second one there exits 2 naming the
+on DIR (:mod:`gddpg.rundir`) and a second one there exits 2 naming the
 first's pid. The checkpoint records the log's rows; ``--resume`` refuses
 (exit 2) a ``progress.csv`` that has lost, repeated or changed any of them,
 and ``--resume --repair-log`` keeps such a file aside as
 ``progress.csv.damaged`` and rewrites it from the checkpoint's copy
-(:mod:`gddpg.rl.runlog`).
+(:mod:`gddpg.runlog`).
 """
 
 from __future__ import annotations
@@ -203,7 +203,7 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
-    from gddpg.rl.rundir import hold
+    from gddpg.rundir import hold
 
     _check_out_path(args.out)
     out = Path(args.out)

@@ -12,7 +12,6 @@ are shown as ``> value``.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -31,14 +30,19 @@ KNOWN_ORDER = ["guided-ddpg", "ddpg", "no-critic-guidance", "no-actor-guidance",
 def read_rows(run_dir: str | Path) -> list[dict[str, str]]:
     """The rows of ``run_dir/progress.csv`` as strings by column ([] when the file is missing).
 
+    A file that is not UTF-8 CSV, has a row of the wrong width, or holds no rows is a ValueError naming it
+    (:func:`gddpg.runlog.read_log`).
+
     Args:
         run_dir: a run directory (one seed of one label).
     """
+    from gddpg.runlog import read_log
+
     path = Path(run_dir) / "progress.csv"
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    header, rows = read_log(path)  # a damaged file is a ValueError naming it
+    return [dict(zip(header, r, strict=True)) for r in rows]
 
 
 def _label_key(label: str) -> tuple[int, str]:

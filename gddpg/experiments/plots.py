@@ -31,11 +31,9 @@ def plot_insertion_trace(trace: dict[str, np.ndarray], title: str = "scripted in
 
 def load_progress(run_dir) -> dict[str, np.ndarray]:
     """A run's ``progress.csv`` as float arrays by column (blank cells are NaN; text columns are kept as strings)."""
-    import csv
-    from pathlib import Path
+    from gddpg.experiments.analysis import read_rows
 
-    with open(Path(run_dir) / "progress.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_rows(run_dir)
     out: dict[str, np.ndarray] = {}
     for key in rows[0] if rows else []:
         values = [r[key] for r in rows]

@@ -13,7 +13,11 @@ the run's label; its directory is the label with ``:`` written ``@``
 Rerunning the same command skips finished runs and resumes interrupted ones
 from their checkpoints (exactly); a larger ``--rollouts`` extends every run.
 Each run is one process with one torch thread; a failed run is reported in
-the summary without stopping the others. In Python::
+the summary without stopping the others. Everything is checked before the
+first run starts (every override as ``gddpg train`` checks it, the grid's
+size against ``max_runs``, the output directory); the sweep holds the lock
+on ``OUT`` and each run on its own directory (:mod:`gddpg.rundir`), so a
+second sweep or a ``gddpg train`` on the same directory exits 2. In Python::
 
     from gddpg.experiments.sweep import plan, run_sweep
     from gddpg.experiments.analysis import find_runs
@@ -43,14 +47,15 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
-from gddpg.algorithms import load_algorithms, resolve
+from gddpg.algorithms import get_algorithm, load_algorithms, resolve
 from gddpg.experiments.analysis import label_dirname
-from gddpg.options import parse_field
+from gddpg.options import parse_field, parse_int
 from gddpg.rl.config import TrainConfig, field_types
 
 RUN_FILES = ("progress.csv", "checkpoint.pt", "best.pt")
 LABEL = re.compile(r"[A-Za-z0-9._=:-]+")
 POLL_S = 2.0  # how often the parent reads the runs' progress.csv
+MAX_RUNS = 1000  # the grid size a sweep starts without --max-runs
 
 
 @dataclass
@@ -133,27 +138,65 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
             raise ValueError(f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are {', '.join(sorted(types))}")
         try:
             overrides[key] = parse_field(types[key], text)
-        except ValueError:
-            overrides[key] = text  # the config's validation names the field when the run starts
+        except ValueError as e:
+            raise ValueError(f"--algos entry {entry!r}: {key} must be a {_type_name(types[key])}; got {text!r} ({e})") from None
+    try:  # the checks `gddpg train` makes of the same values, before any run starts
+        get_algorithm(algo).config_cls().replace(**overrides)
+    except ValueError as e:
+        raise ValueError(f"--algos entry {entry!r}: {e}") from None
     return algo, overrides
 
 
-def parse_seeds(text: str) -> list[int]:
+def _type_name(tp: Any) -> str:
+    text = getattr(tp, "__name__", None) or str(tp)
+    return "tuple of integers (like 64x64)" if text == "tuple" else text.replace("typing.", "").replace("NoneType", "none")
+
+
+def seed_ranges(text: str) -> list[range]:
+    """The ranges ``--seeds`` lists, checked but not expanded (``0-100000000`` is two numbers here, not 10^8 seeds).
+
+    Args:
+        text: the ``--seeds`` value (see :func:`parse_seeds`).
+    """
+    ranges = []
+    for part in text.split(","):
+        lo, dash, hi = part.strip().partition("-")
+        try:
+            a, b = parse_int(lo), parse_int(hi if dash else lo)
+        except ValueError:
+            raise ValueError(f"--seeds must be non-negative integers like 0-4, 0,2,5 or 3; got {text!r}") from None
+        if a < 0 or b >= 2**32:
+            raise ValueError(f"--seeds must lie in [0, 4294967295]; got {text!r}")
+        if a > b:
+            raise ValueError(f"--seeds range {part!r} is empty (write low-high)")
+        ranges.append(range(a, b + 1))
+    return ranges
+
+
+def check_grid(n_entries: int, n_seeds: int, max_runs: int = MAX_RUNS) -> int:
+    """The number of runs of ``n_entries`` x ``n_seeds``; ValueError saying how many when it is more than ``max_runs``.
+
+    Args:
+        n_entries: ``--algos`` entries.
+        n_seeds: seeds.
+        max_runs: the most runs to start (``--max-runs``).
+    """
+    n = n_entries * n_seeds
+    if n > max_runs:
+        raise ValueError(f"the grid would start {n} runs ({n_entries} --algos entries x {n_seeds} seeds), more than --max-runs {max_runs}: give fewer seeds or entries, or a larger --max-runs")
+    return n
+
+
+def parse_seeds(text: str, max_seeds: int = MAX_RUNS) -> list[int]:
     """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"0,2,5"`` -> [0, 2, 5]; ``"3"`` -> [3] (ranges and lists mix: ``0-2,7``).
 
     Args:
         text: the ``--seeds`` value; non-negative integers, each at most once.
+        max_seeds: ValueError (before expanding the ranges) when they hold more seeds than this.
     """
-    seeds: list[int] = []
-    for part in text.split(","):
-        lo, dash, hi = part.strip().partition("-")
-        try:
-            a, b = int(lo), int(hi if dash else lo)
-        except ValueError:
-            raise ValueError(f"--seeds must be non-negative integers like 0-4, 0,2,5 or 3; got {text!r}") from None
-        if a > b:
-            raise ValueError(f"--seeds range {part!r} is empty (write low-high)")
-        seeds += range(a, b + 1)
+    ranges = seed_ranges(text)
+    check_grid(1, sum(map(len, ranges)), max_seeds)
+    seeds = [s for r in ranges for s in r]
     if len(set(seeds)) < len(seeds):
         raise ValueError(f"--seeds lists a seed twice: {text!r}")
     return seeds
@@ -183,10 +226,12 @@ def plan(
         eval_episodes: episodes per evaluation.
         checkpoint_every: checkpoint every this many rollouts (interrupted runs resume from the last one).
 
-    Config values are validated when a run starts: a bad one fails that run only.
+    Every value is checked here, before any run starts (ValueError naming it): the overrides as ``gddpg train`` checks
+    them, the env options by making the env once, and ``out``, which must not be a file or a run directory of ``gddpg train``.
     """
     from gddpg import make_env
 
+    check_sweep_out(out)
     if not algos or not seeds:
         raise ValueError("a sweep needs at least one --algos entry and one seed")
     if len(set(algos)) < len(algos):
@@ -206,6 +251,19 @@ def plan(
             train.validate()
             specs.append(RunSpec(entry, algo, overrides, task, env_options, train, Path(out)))
     return specs
+
+
+def check_sweep_out(out: str | os.PathLike) -> Path:
+    """``out`` as a Path if it can be a sweep directory (new, or a sweep's); ValueError for an empty name, a file, or a ``gddpg train`` run directory."""
+    if not str(out).strip():
+        raise ValueError("--out must name a directory; got an empty string (an unset shell variable?)")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out must be a directory (new, or a sweep's); {str(out)!r} is a file")
+    found = [f for f in RUN_FILES if (out / f).exists()]
+    if found and not (out / "sweep.json").exists():
+        raise ValueError(f"--out {str(out)!r} holds a run of `gddpg train` ({', '.join(found)}), not a sweep: give a new directory (a sweep writes OUT/<entry>/seed<k>/ and OUT/sweep.json)")
+    return out
 
 
 def _progress(run_dir: Path) -> tuple[int, list[float], float]:
@@ -316,8 +374,10 @@ def train_run(spec: RunSpec, directory: Path) -> None:
         directory: where progress.csv and the checkpoints are (``spec.run_dir``, or a Ray worker's temporary dir).
     """
     from gddpg.algorithms import start_or_resume
+    from gddpg.rundir import hold
 
-    start_or_resume(spec.algo, spec.task, spec.overrides, spec.train, spec.env_options, directory).train()
+    with hold(directory, "run directory"):  # one writer: a `gddpg train --resume` there meanwhile is refused, and refuses this
+        start_or_resume(spec.algo, spec.task, spec.overrides, spec.train, spec.env_options, directory).train()
 
 
 def _attempt(spec: RunSpec, directory: Path) -> tuple[str, str | None]:
@@ -327,6 +387,8 @@ def _attempt(spec: RunSpec, directory: Path) -> tuple[str, str | None]:
         return "done", None
     except KeyboardInterrupt:  # the Trainer has saved a checkpoint
         return "interrupted", None
+    except ValueError as e:  # what the run found wrong with its directory (a damaged log, another writer): its message says it
+        return "failed", str(e)
     except Exception as e:
         traceback.print_exc()
         return "failed", f"{type(e).__name__}: {e}"
@@ -519,8 +581,20 @@ def run_sweep(specs: list[RunSpec], workers: int | None = None, ray_address: str
     Ctrl-C stops the runs (each saves a checkpoint) and returns, with those runs ``interrupted``; a rerun resumes them.
     A run that raises is ``failed``, with its error; the others go on.
     """
+    from gddpg.rundir import hold
+
     if ray_address:
         _ray()  # fail before writing anything
+    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
+        raise ValueError(f"--workers must be an integer >= 1 (parallel processes); got {workers!r}")
+    with contextlib.ExitStack() as locks:
+        for out in dict.fromkeys(s.out for s in specs):
+            check_sweep_out(out)
+            locks.enter_context(hold(out, "--out"))  # one sweep per directory
+        return _run_sweep(specs, workers, ray_address, report_every, command)
+
+
+def _run_sweep(specs: list[RunSpec], workers: int | None, ray_address: str | None, report_every: float, command: str | None) -> list[RunResult]:
     for out in dict.fromkeys(s.out for s in specs):
         write_manifest([s for s in specs if s.out == out], command)
     results = [RunResult(s, "not started") for s in specs]

@@ -30,13 +30,13 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from gddpg.rl import runlog
+from gddpg import runlog
 from gddpg.rl.base import Agent, get_algorithm
 from gddpg.rl.buffer import ReplayBuffer
 from gddpg.rl.config import AgentConfig, TrainConfig
-from gddpg.rl.rundir import hold
-from gddpg.rl.runlog import LOG_NAME, LogDamaged, RunLog, check_log
 from gddpg.rl.scaling import Scaling, policy_fn
+from gddpg.rundir import hold
+from gddpg.runlog import LOG_NAME, LogDamaged, RunLog, check_log
 
 CHECKPOINT_FORMAT = 1
 # the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see episode_stats)
@@ -476,10 +476,10 @@ class Trainer:
                 ``rollouts``); None keeps the checkpoint's. Its seed is ignored.
             out_dir: where to continue logging; None means the checkpoint's
                 directory. ``progress.csv`` there must begin with the rows the
-                checkpoint records (:func:`gddpg.rl.runlog.check_log`: rows a
+                checkpoint records (:func:`gddpg.runlog.check_log`: rows a
                 kill left past the checkpoint are cut off, so none is
                 duplicated); a log missing, truncated, edited or with a row
-                twice is a :class:`~gddpg.rl.runlog.LogDamaged` (a ValueError).
+                twice is a :class:`~gddpg.runlog.LogDamaged` (a ValueError).
             repair_log: instead, keep a damaged log aside (``progress.csv.damaged``,
                 :attr:`log_repaired`) and rewrite it from the checkpoint's copy of its rows.
         """

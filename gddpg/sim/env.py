@@ -221,6 +221,7 @@ class AssemblyEnv(gym.Env):
         self._velocity = np.zeros(6)
         self._peak_force, self._peak_speed, self._stop, self._start_cost, self._seated_at = 0.0, 0.0, None, 0.0, None
         self._step_force = 0.0  # the current step's peak wrist force (N)
+        self._has_reset, self._closed = False, False  # Gymnasium's order: reset before step, nothing after close
 
     # ----- kinematics helpers -------------------------------------------------
     def _solve_ik(self, q0: np.ndarray, pos: np.ndarray, iters: int = 100) -> np.ndarray:
@@ -256,6 +257,11 @@ class AssemblyEnv(gym.Env):
 
     # ----- gymnasium API ------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode (Gymnasium's ``reset``); the env takes no reset ``options`` (a key there is a ValueError)."""
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("reset() on a closed AssemblyEnv: make a new env")
+        if options:
+            raise ValueError(f"reset options {', '.join(map(repr, options))} are not options of AssemblyEnv.reset, which takes none (the env's options go to make_env)")
         super().reset(seed=seed)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
@@ -280,12 +286,22 @@ class AssemblyEnv(gym.Env):
         self._last_action = np.zeros(self.action_space.shape)
         self._peak_force, self._peak_speed, self._stop, self._seated_at, self._step_force = 0.0, 0.0, None, None, 0.0
         self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
+        self._has_reset = True
         return self._observation(), self._info(0.0)
 
+    def close(self) -> None:
+        self._closed = True
+        super().close()
+
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        """One control step (Gymnasium's ``step``): ``action`` must have exactly the action space's shape; before ``reset`` or after ``close`` it raises."""
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("step() on a closed AssemblyEnv: make a new env")
+        if not self._has_reset:
+            raise gym.error.ResetNeeded("step() before reset(): call env.reset() first")
+        action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}; got {action.shape}")
+            raise ValueError(f"action must have shape {self.action_space.shape} (the action space's); got {action.shape}")
         if not np.all(np.isfinite(action)):
             raise ValueError("action must be finite")
         action = np.clip(action, -1.0, 1.0)
@@ -420,6 +436,19 @@ def _disc(rng: np.random.Generator, radius: float) -> np.ndarray:
         return np.zeros(2)
     r, a = radius * math.sqrt(rng.uniform()), rng.uniform(0.0, 2 * math.pi)
     return np.array([r * math.cos(a), r * math.sin(a)])
+
+
+def registered_env(**options) -> AssemblyEnv:
+    """The entry point of the Gymnasium ids (``gddpg/LegoInsertion-v0``): an option AssemblyEnv does not have is a ValueError naming it."""
+    names = [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p != "self"]
+    unknown = sorted(set(options) - set(names))
+    if unknown:
+        raise ValueError(f"env option {', '.join(unknown)} is not an option of AssemblyEnv; its options are {', '.join(names)}")
+    return AssemblyEnv(**options)
+
+
+registered_env.__signature__ = inspect.Signature([p for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if p.name != "self"])
+registered_env.metadata = AssemblyEnv.metadata  # gymnasium.make reads its entry point's render modes
 
 
 def make_env(task: str = "lego-2x2", **options) -> gym.Env:

@@ -79,11 +79,11 @@ def _describe(path: Path) -> tuple[int | None, str]:
     return (int(pid) if pid.isdigit() else None), command
 
 
-def _acquire(directory: Path, option: str) -> tuple[Path, int]:
-    """Open and flock ``directory/.lock`` (creating both as needed); the lock file's resolved path and descriptor."""
+def _acquire(directory: Path, option: str, name: str, shown: Path) -> tuple[Path, int]:
+    """Open and flock ``directory/name`` (creating both as needed); the lock file's resolved path and descriptor."""
     while True:
         directory.mkdir(parents=True, exist_ok=True)
-        path = directory.resolve() / LOCK_NAME
+        path = directory.resolve() / name
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -94,7 +94,7 @@ def _acquire(directory: Path, option: str) -> tuple[Path, int]:
             pid, command = _describe(path)
             who = f"pid {pid}" if pid is not None else "a process whose pid could not be read"
             raise RunDirBusy(
-                f"{option} {str(directory)!r} is being written by another process ({who}{': ' + command if command else ''}); "
+                f"{option} {str(shown)!r} is being written by another process ({who}{': ' + command if command else ''}); "
                 "one process writes a run directory at a time: wait for it to end (or stop it), or give another directory",
                 pid,
                 command,
@@ -115,18 +115,20 @@ def _command() -> str:
 
 
 @contextlib.contextmanager
-def hold(directory: str | os.PathLike, option: str = "--out") -> Iterator[Path]:
+def hold(directory: str | os.PathLike, option: str = "--out", file: str | None = None) -> Iterator[Path]:
     """Hold the exclusive lock on ``directory`` (created if missing) for the ``with`` block; yields the lock file.
 
     Args:
         directory: the run (or sweep) directory.
         option: how the error names the directory (``--out``, ``run directory``).
+        file: lock only this one output file in ``directory`` (``gddpg adapt --out``'s table), by ``.FILE.lock``.
 
     Raises:
         RunDirBusy: another process holds it (the message names its pid and command).
     """
     d = Path(directory)
-    key = d.resolve() / LOCK_NAME if d.exists() else None
+    name = LOCK_NAME if file is None else f".{file}.lock"
+    key = d.resolve() / name if d.exists() else None
     if key is not None and key in _held:
         _held[key][1] += 1
         try:
@@ -134,12 +136,13 @@ def hold(directory: str | os.PathLike, option: str = "--out") -> Iterator[Path]:
         finally:
             _held[key][1] -= 1
         return
-    path, fd = _acquire(d, option)
+    path, fd = _acquire(d, option, name, d if file is None else d / file)
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()} {_command()}\n".encode())
     _held[path] = [fd, 1]
     try:
-        remove_orphans(d)
+        if file is None:
+            remove_orphans(d)
         yield path
     finally:
         _held[path][1] -= 1
