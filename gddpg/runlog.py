@@ -18,6 +18,7 @@ holds no rows is a ValueError naming it.
 from __future__ import annotations
 
 import csv
+import errno
 import hashlib
 import io
 import os
@@ -127,8 +128,9 @@ class RunLog:
         try:
             with open(self.path, "w" if new else "a", newline="") as f:
                 f.write(text)
-        except OSError as e:
-            raise OSError(e.errno, f"cannot write the log {self.path}: {e.strerror or e}") from e
+        except OSError as e:  # a full disk: the rows written whole stay, a resume cuts a partial one off
+            cause = f"{os.strerror(e.errno)} ({errno.errorcode.get(e.errno, e.errno)})" if e.errno else str(e)
+            raise OSError(e.errno, f"cannot write the log {self.path}: {cause}") from e
         self.lines += [format_row(columns), line] if new else [line]
 
     def text(self) -> str:

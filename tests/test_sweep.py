@@ -112,10 +112,16 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
 def test_a_failing_run_is_reported_and_the_others_finish(tmp_path, capsys):
     out = tmp_path / "sweep"
     argv = ["sweep", "--algos", "ddpg:batch_size=0,td3", "--seeds", "0", "--rollouts", "2", "--env", "horizon=20", "--eval-episodes", "1", "--out", str(out)]
+    assert main(argv) == 2  # a bad override is bad input, found before any run starts
+    assert "--algos entry 'ddpg:batch_size=0': batch_size must be an integer in [1" in capsys.readouterr().err and not out.exists()
+    (out / "ddpg" / "seed0").mkdir(parents=True)
+    (out / "ddpg" / "seed0" / "checkpoint.pt").write_text("not a checkpoint")  # a run that fails when it starts
+    argv[argv.index("ddpg:batch_size=0,td3")] = "ddpg,td3"
     assert main(argv) == 1
     summary = capsys.readouterr().out
-    assert "ddpg:batch_size=0    0 failed" in summary and "batch_size must be an integer in [1" in summary
-    assert "td3                  0 done               2" in summary
+    table = [line.split()[:4] for line in summary.splitlines()]
+    assert ["ddpg", "0", "failed", "0"] in table and "cannot be read" in summary
+    assert ["td3", "0", "done", "2"] in table
     assert [r["rollout"] for r in _rows(out / "td3" / "seed0")] == ["1", "2"]
     assert find_runs(out) == {"td3": [out / "td3" / "seed0"]}
     assert main(["sweep", "--algos", "dqn", "--rollouts", "2", "--out", str(out)]) == 2
