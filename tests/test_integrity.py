@@ -354,3 +354,26 @@ def test_bad_input_on_any_command_is_one_line(argv, tmp_path, capsys):
         rc = e.code
     err = capsys.readouterr().err
     assert rc == 2 and "Traceback" not in err and err.strip(), (argv, err)
+
+
+# sweep and adapt take the lock too: a directory (or a table file) held by another process is refused, naming its pid
+HOLDER = """
+import sys, time
+from gddpg.rundir import hold
+with hold(sys.argv[1], file=sys.argv[2] or None):
+    print("held", flush=True)
+    time.sleep(120)
+"""
+
+
+@pytest.mark.parametrize(("file", "argv"), [("", ["sweep", "--algos", "ddpg", "--rollouts", "1", "--out", "{d}"]), ("t.md", ["adapt", "spiral", "--episodes", "1", "--out", "{d}/t.md"])])
+def test_sweep_and_adapt_refuse_a_held_output(tmp_path, file, argv):
+    d = tmp_path / "out"
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(d), file], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        assert_error(gddpg(*[a.replace("{d}", str(d)) for a in argv]), 2, f"is being written by another process (pid {holder.pid}")
+    finally:
+        holder.kill()
+        holder.wait()
+    assert not (d / "sweep.json").exists() and not (d / "t.md").exists()

@@ -358,7 +358,11 @@ class Trainer:
         state is saved, and :class:`Interrupted` (a KeyboardInterrupt) is
         raised; resuming from it continues exactly as the uninterrupted run.
         A signal that arrives while a row is logged or a checkpoint written
-        takes effect once that is done.
+        takes effect once that is done. While it runs it holds the lock on
+        ``out_dir`` (:func:`gddpg.rundir.hold`): another process training
+        there is refused (:class:`gddpg.rundir.RunDirBusy`, a ValueError).
+        Every checkpoint records the log beside it
+        (:meth:`gddpg.runlog.RunLog.record`), which :meth:`from_checkpoint` checks.
         """
         with hold(self.out_dir, "out_dir") if self.out_dir is not None else contextlib.nullcontext():  # one writer per run directory
             return self._train()
