@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from test_bad_input import assert_error
 
 from gddpg.cli import main
 from gddpg.rl.trainer import load_checkpoint
@@ -31,14 +32,6 @@ def gddpg(*argv, code=None, cwd=None, timeout=120):
     cmd = [sys.executable, *(["-c", code] if code else ["-m", "gddpg"]), *map(str, argv)]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd or ROOT, env=ENV, timeout=timeout)
     return p.returncode, p.stdout, p.stderr
-
-
-def assert_error(result, status, *phrases):
-    rc, out, err = result
-    assert rc == status, (rc, out, err)
-    assert "Traceback" not in err + out, err
-    for phrase in phrases:
-        assert phrase in err, (phrase, err)
 
 
 def rows(path):
@@ -322,13 +315,16 @@ def test_env_keeps_gymnasiums_contract():
 
 
 # one grammar for numbers: --rollouts 2e0 as a config int is read, 1.5 is not an integer; --hidden-sizes -5x3 reaches its check
-def test_one_grammar_for_numbers(tmp_path):
+def test_one_grammar_for_numbers(tmp_path, capsys):
     rc, out, err = gddpg("train", *FAST, "--rollouts", "2e0", "--env", "horizon=4e0", "--out", tmp_path / "run")
     assert rc == 0, err
     assert [r["rollout"] for r in rows(tmp_path / "run" / "progress.csv")] == ["1", "2"] and load_checkpoint(tmp_path / "run")["env_options"]["horizon"] == 4
-    assert_error(gddpg("train", *FAST, "--rollouts", "1.5", "--out", tmp_path / "x"), 2, "argument --rollouts: invalid int value: '1.5'")
     assert_error(gddpg("train", *FAST, "--rollouts", "1", "--hidden-sizes", "-5x3", "--out", tmp_path / "x"), 2, "hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got (-5, 3)")
-    assert_error(gddpg("sweep", "--algos", "ddpg", "--rollouts", "1e-3", "--out", tmp_path / "sw"), 2, "argument --rollouts: invalid int value: '1e-3'")
+    for argv in (["train", *FAST, "--rollouts", "1.5", "--out", str(tmp_path / "x")], ["sweep", "--algos", "ddpg", "--rollouts", "1e-3", "--out", str(tmp_path / "sw")]):
+        with pytest.raises(SystemExit) as exit_info:  # argparse's error, as the subprocess above would print it
+            main(argv)
+        assert exit_info.value.code == 2
+        assert f"argument --rollouts: invalid int value: '{argv[argv.index('--rollouts') + 1]}'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists() and not (tmp_path / "sw").exists()
 
 
