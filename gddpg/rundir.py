@@ -19,12 +19,17 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
 import re
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # Windows: no flock; the directory is not locked there (the checks of the log still hold)
+    fcntl = None
 
 LOCK_NAME = ".lock"
 TMP_FILE = re.compile(r"\..+\.(\d+)\.tmp")  # atomic_save's ".checkpoint.pt.1234.tmp"
@@ -85,6 +90,8 @@ def _acquire(directory: Path, option: str, name: str, shown: Path) -> tuple[Path
         directory.mkdir(parents=True, exist_ok=True)
         path = directory.resolve() / name
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        if fcntl is None:
+            return path, fd
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as e:
@@ -92,6 +99,11 @@ def _acquire(directory: Path, option: str, name: str, shown: Path) -> tuple[Path
             if e.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
             pid, command = _describe(path)
+            for _ in range(20):  # the holder writes its pid just after taking the lock
+                if pid is not None:
+                    break
+                time.sleep(0.025)
+                pid, command = _describe(path)
             who = f"pid {pid}" if pid is not None else "a process whose pid could not be read"
             raise RunDirBusy(
                 f"{option} {str(shown)!r} is being written by another process ({who}{': ' + command if command else ''}); "
@@ -153,10 +165,4 @@ def hold(directory: str | os.PathLike, option: str = "--out", file: str | None =
             os.close(fd)
 
 
-def holds(directory: str | os.PathLike) -> bool:
-    """Whether this process holds the lock on ``directory``."""
-    d = Path(directory)
-    return d.exists() and d.resolve() / LOCK_NAME in _held
-
-
-__all__ = ["LOCK_NAME", "RunDirBusy", "hold", "holds", "remove_orphans"]
+__all__ = ["LOCK_NAME", "RunDirBusy", "hold", "remove_orphans"]
