@@ -373,3 +373,14 @@ def test_sweep_and_adapt_refuse_a_held_output(tmp_path, file, argv):
         holder.kill()
         holder.wait()
     assert not (d / "sweep.json").exists() and not (d / "t.md").exists()
+
+
+def test_integer_grammar():
+    from gddpg.options import parse_field, parse_int, parse_value
+
+    assert [parse_int(t) for t in ("1000", "1_000", "1e6", "2.0", " 3 ", "-1e3")] == [1000, 1000, 1000000, 2, 3, -1000]
+    for bad in ("1.5", "1e-3", "abc", "inf", "nan", "1e999999999", ""):
+        with pytest.raises(ValueError, match="integer"):
+            parse_int(bad)
+    assert parse_field(int, "1e6") == 1000000 and parse_field(tuple[int, ...], "400x300") == (400, 300)
+    assert [parse_value(t) for t in ("1e3", "1e-4", "2.5", "7", "x")] == [1000, 1e-4, 2.5, 7, "x"] and type(parse_value("1e3")) is int
