@@ -34,6 +34,15 @@ def gddpg(*argv, code=None, cwd=None, timeout=120):
     return p.returncode, p.stdout, p.stderr
 
 
+def in_process(argv, capsys):
+    """``gddpg ARGV`` in this process (the case's subprocess test is beside it): (exit status, "", stderr)."""
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as e:  # argparse's own errors
+        rc = e.code
+    return rc, "", capsys.readouterr().err
+
+
 def rows(path):
     with open(path, newline="") as f:
         return [{k: v for k, v in r.items() if k != "wall_time"} for r in csv.DictReader(f)]
@@ -122,9 +131,10 @@ def test_deleted_log_is_refused_then_rewritten(runs, tmp_path):
 @pytest.mark.parametrize(
     ("where", "phrase"), [(3, "the row of rollout 3 appears twice (lines 4 and 5): a duplicated row"), (12, "row 13, after the 12 rows the checkpoint records, is rollout 12, not rollout 13")]
 )
-def test_duplicated_row_is_refused(runs, tmp_path, where, phrase):
+def test_duplicated_row_is_refused(runs, tmp_path, capsys, where, phrase):
     run = damaged(runs, tmp_path, lambda lines: lines[: where + 1] + [lines[where]] + lines[where + 1 :])
-    assert_error(resume(run), 2, f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}: {phrase}")
+    argv = ["train", "--algo", "ddpg", "--out", run, "--resume", "--rollouts", "14", "--no-progress"]
+    assert_error(resume(run) if where == 3 else in_process(argv, capsys), 2, f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}: {phrase}")
 
 
 def test_changed_row_is_refused(runs, tmp_path):
@@ -150,9 +160,10 @@ def test_rows_a_kill_left_past_the_checkpoint_are_cut_off(runs, tmp_path):
 
 
 # --out "": refused, nothing written into the current directory
-def test_empty_out_is_refused(tmp_path):
+def test_empty_out_is_refused(tmp_path, capsys, monkeypatch):
     assert_error(gddpg("train", *FAST, "--rollouts", "1", "--out", "", cwd=tmp_path), 2, "--out", "empty")
-    assert_error(gddpg("sweep", "--algos", "ddpg", "--rollouts", "1", "--out", "", cwd=tmp_path), 2, "--out", "empty")
+    monkeypatch.chdir(tmp_path)
+    assert_error(in_process(["sweep", "--algos", "ddpg", "--rollouts", "1", "--out", ""], capsys), 2, "--out", "empty")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -160,8 +171,9 @@ def test_empty_out_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("entry", "phrase"), [("ddpg:noise_sigma=abc", "noise_sigma must be a float; got 'abc'"), ("ddpg:noise_sigma=-1", "noise_sigma must be a number in [0, 10]"), ("guided-ddpg:c=nan", "c must be")]
 )
-def test_sweep_overrides_are_checked_before_any_run(tmp_path, entry, phrase):
-    assert_error(gddpg("sweep", "--algos", entry, "--rollouts", "1", "--out", tmp_path / "sw"), 2, f"--algos entry {entry!r}", phrase)
+def test_sweep_overrides_are_checked_before_any_run(tmp_path, capsys, entry, phrase):
+    argv = ["sweep", "--algos", entry, "--rollouts", "1", "--out", tmp_path / "sw"]
+    assert_error(gddpg(*argv) if entry.endswith("abc") else in_process(argv, capsys), 2, f"--algos entry {entry!r}", phrase)
     assert not (tmp_path / "sw").exists()
 
 
@@ -172,8 +184,9 @@ def test_sweep_grid_size_is_limited(tmp_path):
 
 
 @pytest.mark.parametrize("workers", ["0", "-3"])
-def test_sweep_workers_at_least_one(tmp_path, workers):
-    assert_error(gddpg("sweep", "--algos", "ddpg", "--workers", workers, "--rollouts", "1", "--out", tmp_path / "sw"), 2, "--workers must be an integer >= 1")
+def test_sweep_workers_at_least_one(tmp_path, capsys, workers):
+    argv = ["sweep", "--algos", "ddpg", "--workers", workers, "--rollouts", "1", "--out", tmp_path / "sw"]
+    assert_error(gddpg(*argv) if workers == "0" else in_process(argv, capsys), 2, "--workers must be an integer >= 1")
     assert not (tmp_path / "sw").exists()
 
 
@@ -227,20 +240,21 @@ def test_disk_full_names_the_cause_and_keeps_the_checkpoint(tmp_path):
 
 
 # garbled or header-only progress.csv given to train --resume or plot: the file is named
-def test_garbled_or_header_only_log_names_the_file(runs, tmp_path):
+def test_garbled_or_header_only_log_names_the_file(runs, tmp_path, capsys):
     garbled = damaged(runs, tmp_path, lambda lines: lines[:3] + [b"\xa3\xff" + lines[3]] + lines[4:])
     assert_error(resume(garbled), 2, f"{garbled / 'progress.csv'} is damaged or not a gddpg log: byte 0xa3 at offset")
     header_only = tmp_path / "h"
     shutil.copytree(runs / "base", header_only)
     (header_only / "progress.csv").write_bytes((header_only / "progress.csv").read_bytes().splitlines(keepends=True)[0])
-    assert_error(resume(header_only), 2, f"{header_only / 'progress.csv'} does not match", "rows of rollouts 1-12 are missing")
+    argv = ["train", "--algo", "ddpg", "--out", header_only, "--resume", "--rollouts", "14", "--no-progress"]
+    assert_error(in_process(argv, capsys), 2, f"{header_only / 'progress.csv'} does not match", "rows of rollouts 1-12 are missing")
     sweep = tmp_path / "sweep"
     for name, source in (("garbled", garbled), ("header", header_only)):
         d = sweep / name / "ddpg" / "seed0"
         d.mkdir(parents=True)
         shutil.copy(source / "progress.csv", d / "progress.csv")
     assert_error(gddpg("plot", sweep / "garbled", "--figure", "fig6b"), 2, f"{sweep / 'garbled' / 'ddpg' / 'seed0' / 'progress.csv'} is damaged")
-    assert_error(gddpg("plot", sweep / "header", "--figure", "table1"), 2, f"{sweep / 'header' / 'ddpg' / 'seed0' / 'progress.csv'} holds only its header")
+    assert_error(in_process(["plot", sweep / "header", "--figure", "table1"], capsys), 2, f"{sweep / 'header' / 'ddpg' / 'seed0' / 'progress.csv'} holds only its header")
 
 
 # SIGKILL while best.pt (or a checkpoint) is written: the next start removes the orphaned temporary file
