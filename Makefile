@@ -1,5 +1,6 @@
-# gddpg: `make demo` runs the main job, `make test` runs every test (notebooks included).
-# Both create .venv from environment.txt when it is missing or older than environment.txt.
+# gddpg: `make demo` runs the main job, `make test` runs every test (notebooks included), `make course` opens the
+# notebooks, `make docs` builds the documentation site offline (build/site/), `make docs-test` checks it in Chromium.
+# Each creates .venv from environment.txt when it is missing or older than environment.txt.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -7,7 +8,7 @@ PY := $(VENV)/bin/python
 export OPENBLAS_NUM_THREADS ?= 1
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint format bench clean
+.PHONY: demo test lint format bench clean course docs docs-test
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,12 +31,24 @@ format: $(STAMP)
 test: $(STAMP) lint
 	bash tests/ensure_chromium.sh
 	bash tests/ensure_mathjax.sh
-	$(PY) -m pytest tests
+	$(PY) -m pytest -m "not docs" tests
 	FAST=1 GDDPG_SOLUTIONS=1 $(PY) -m pytest --nbmake --nbmake-timeout=600 notebooks
+
+course: $(STAMP)
+	$(VENV)/bin/jupyter lab notebooks/
+
+# Every notebook executed in fast mode, the results pages, the replays, the CLI and API references; offline.
+docs: $(STAMP)
+	$(PY) docs/build.py
+
+# Builds a subset of the site (every page, one notebook) and opens it in headless Chromium.
+docs-test: $(STAMP)
+	bash tests/ensure_chromium.sh
+	$(PY) -m pytest -m docs tests/test_docs_site.py
 
 bench: $(STAMP)
 	$(PY) -m gddpg bench env
 	$(PY) -m gddpg bench viz
 
 clean:
-	rm -rf runs .pytest_cache
+	rm -rf runs .pytest_cache build
