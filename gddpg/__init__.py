@@ -1,6 +1,6 @@
 """gddpg: guided-DDPG for high-precision assembly (Fan, Luo, Tomizuka, ICRA 2019).
 
-The layers (README, "Layout"): :mod:`gddpg.sim` the simulated task; the
+The layers (README, "Layout"; the documentation's guide, "Layout of the package"): :mod:`gddpg.sim` the simulated task; the
 learners :mod:`gddpg.rl`, :mod:`gddpg.gps` and :mod:`gddpg.guided`;
 :mod:`gddpg.algorithms` the table of algorithms; :mod:`gddpg.experiments`;
 :mod:`gddpg.commands` the command line.
@@ -17,7 +17,7 @@ from gddpg.sim.tasks import TASKS
 __all__ = ["AssemblyEnv", "TASKS", "make_env"]
 __version__ = "0.1.0"
 
-# Module paths before the package was layered (issue 16) -> where the module is now. ``import gddpg.env`` and the
+# Module paths of the flat package layout -> where the module is now. ``import gddpg.env`` and the
 # like keep working: they give the moved module itself (one object, so monkeypatching either name patches both).
 MOVED = {
     **{f"gddpg.{m}": f"gddpg.sim.{m}" for m in ("tasks", "env", "control", "cost", "scripted", "spiral")},

@@ -12,11 +12,10 @@ R_1 and R_2 filled), then measures, from the same episode start:
   speed and the supervision loss.
 
 Last line: ``actor_action_growth X``, the largest |u| of the first rollout's
-last step over the supervisor's median |a|. Measured (README, "Guided-DDPG,
-measured"): at full joint torques and ``--set supervisor_action_bound=0`` (the
-paper as printed) the actor leaves R_1's action scale within that one rollout
-although it matches R_1 to a loss of 0.001 (growth 35.7); with the default
-bound from R_1, 4.7.
+last step over the supervisor's median |a|: how far the deterministic policy
+gradient moves the actor outside R_1's action scale while eq. (16) holds it at
+R_1's states (``--set supervisor_action_bound=0`` is the paper as printed; the
+documentation's bounded-actor page has the measurements).
 """
 
 from __future__ import annotations

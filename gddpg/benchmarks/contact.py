@@ -3,7 +3,7 @@
 Each scenario drives the part with a wrench (or from an initial velocity) for a
 fixed time, stepping physics with ``substep_diagnostics`` so the deepest
 contact penetration over every 1 ms substep is seen, and reports it with the
-peak contact force. The scenarios are the rows of README's "Physics" table and
+peak contact force. The scenarios are the rows of the physics page's bounds table and
 are also the seeded cases of ``tests/test_physics.py``:
 
 - ``press``: pushing down on the rim, laterally off the opening, with a force

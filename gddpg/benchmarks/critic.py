@@ -9,8 +9,8 @@ behaviour-cloning distance ||u(s_i) - a_i||^2; and on R_2 the critic at the
 actor's actions. The last line is the headline: the critic's advantage of the
 actor's actions over the supervisor's, mean Q(s_i, u(s_i)) - Q(s_i, a_i).
 A positive advantage means the critic tells the actor to leave the
-supervisor's actions (measured: eq. 15 as printed does that in the first
-epoch, see README "Guided-DDPG, measured"). With the default one-sided
+supervisor's actions (eq. 15 as printed can do that in the first epoch; the
+documentation's Fig. 5 page has the measurement). With the default one-sided
 target (eq. 15 as a lower bound, ``guided-ddpg``) the term acts only while
 Q(s_i, a_i) < Q^to: the Q(s,a), Q^to and MC columns show on which side of
 the true value the critic is.

@@ -26,10 +26,10 @@ from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 
 DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
 DEMO_ACTION_MODE = "cartesian"
-DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; README "Guided-DDPG, measured" compares the variants
-# The cartesian-mode noise the demo's README figures were measured with. gddpg's guided-DDPG defaults are
+DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; the Fig. 5 results page compares the variants
+# The cartesian-mode noise the demo trains with (docs/settings/demo.md). gddpg's guided-DDPG defaults are
 # set for full joint torques (1 % of the limits); in cartesian mode 1 % of max_velocity is 0.2 mm/s, with
-# which trajectory optimization alone seated nothing (3 seeds x 150 rollouts, README "Benchmarks").
+# which trajectory optimization alone seated nothing (3 seeds x 150 rollouts, ``bench supervisor --env action_mode=cartesian``).
 DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0}  # the demo's measured setting
 
 

@@ -13,7 +13,7 @@ from gddpg.course import repo_root
 # fast mode only: smaller runs under unchanged labels (N_trajopt = 1, 2 samples per supervisor stage, N_ddpg = 2)
 TINY_GUIDED = dict(n_ddpg=2, trajopt_samples=2, n_trajopt=1, hidden_sizes=(64, 64), batch_size=32)
 TINY_OTHER = dict(hidden_sizes=(64, 64), batch_size=32, learning_starts=40)
-# the README's Table I measurement, used where a shipped sweep has no sweep.json
+# the shipped Table I measurement, used where a shipped sweep has no sweep.json
 FULL_SETTINGS = {"env_options": {"torque_scale": 0.01}, "seeds": [0, 1, 2], "rollouts": 600, "eval_every": 20, "eval_episodes": 10}
 FAST_SETTINGS = {"env_options": {"horizon": 20}, "seeds": [0], "rollouts": 8, "eval_every": 2, "eval_episodes": 1}
 

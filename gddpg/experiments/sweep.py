@@ -279,7 +279,7 @@ def cpu_numerics() -> dict[str, str | None]:
 
     A seeded run is bit-identical only on the same kernels: OpenBLAS picks its
     kernel for the CPU at load time, and the supervisor's linear algebra rounds
-    differently on another one (README, "Reproducibility"). Recorded in
+    differently on another one (the guide, "Reproducing the paper's experiments", Reproducibility). Recorded in
     ``sweep.json`` for the machine that ran the sweep command (a Ray worker may differ).
     """
     import numpy as np

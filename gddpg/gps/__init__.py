@@ -1,7 +1,10 @@
 """Guided Policy Search trajectory optimization: the semi-supervisor of guided-DDPG.
 
 Paper (Fan, Luo, Tomizuka, ICRA 2019) Sec. II-B and III, eqs. (13)-(15),
-Alg. 1 lines 5-10. Pure numpy. One concept per module:
+Alg. 1 lines 5-10. The algorithms are NumPy (no torch); the only MuJoCo call is
+:func:`~gddpg.gps.trajopt.state_with_point_velocities`, which reads the cost
+points' Jacobians from the env's model (and imports ``mujoco`` when it runs).
+One concept per module:
 
 * :mod:`~gddpg.gps.dynamics`: :class:`LinearGaussianDynamics`, :func:`fit_dynamics`, :class:`DynamicsPrior` (GMM prior).
 * :mod:`~gddpg.gps.policy`: :class:`LinearGaussianPolicy`, :func:`linearize_policy`, :class:`ActorController`.

@@ -113,13 +113,13 @@ class AssemblyCost:
     from the hole the quadratic expansion is almost linear in the approach
     direction. LQR on a linear cost wants an unbounded step: only the KL bound
     stops it, the predicted improvement overshoots what the samples then
-    show, and the trust region shrinks (measured: step_mult at its 0.01 floor
-    by iteration 21-29 at full torque). A quadratic term gives the model a
+    show, and the trust region shrinks toward its floor. A quadratic term gives the model a
     minimum at the target and curvature l2 in every direction; the
     controller covariance Q_uu^-1 then also narrows as the cost-to-go grows
     steeper. With l2 = 1000 /m the l1 term (gradient 1) dominates below
     1/l2 = 1 mm, the scale of the start disc, so the sub-millimetre end is
-    still the paper's norm; see README "bench supervisor" for measurements.
+    still the paper's norm (``python -m gddpg bench supervisor`` measures it; the
+    documentation's supervisor page has the figures).
 
     Args:
         point_slice: where the stacked point errors (P x 3, m) sit in the state (the env's :data:`~gddpg.sim.env.STATE_POINT_ERRORS`, 12:21).
@@ -128,11 +128,7 @@ class AssemblyCost:
             over samples, and when one sample is seated (curvature
             1/sqrt(alpha) = 1e4 at 0.1 mm smoothing) and the others are
             millimetres away, the averaged quadratic overstates their cost.
-            Measured on lego-2x2, cartesian, T = 100, 10 iterations, seed 0,
-            without the wrench in the state: success 0.2 and the quadratic
-            Q at t=0 -1.78 against a Monte Carlo return of -1.07 with 1e-8;
-            success 0.6 and -0.89 against -0.93 with 1e-6. The GPS reference
-            smooths with 1e-5.
+            The GPS reference smooths with 1e-5.
         l2: weight of the quadratic term, 1/m (0: the paper's cost as printed, smoothed).
     """
 
@@ -228,7 +224,7 @@ def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
     observation has no clock, and the replay buffer bootstraps through the
     time limit), while the supervisor's backward pass ends at T: its Q^to
     falls toward zero near the horizon wherever the part is, and regressing
-    the critic onto that (measured: lego-2x2, cartesian mode) drags the
+    the critic onto that drags the
     critic's values in the supervisor's region below its own estimates and
     drives the actor away. Charging the final cost 1/(1 - gamma) times makes
     Q^to the discounted value of staying where the rollout ended, the same

@@ -214,10 +214,9 @@ def implausible_supervision(q: np.ndarray, rewards: np.ndarray, gamma: float, dy
 
     Rejected: a non-finite value, or one more than :data:`ABSURD_Q_FACTOR`
     times the largest magnitude of the samples' own discounted returns (with
-    the stationary tail; at least 1). Measured (issue 12: full torque,
-    ``trajopt_noise`` 0.01 in action units, rollout 273): the fitted
-    quadratic Q reached -7e147 where the real return was -24, and the float32
-    buffer could not hold it. The cause is named in the message when
+    the stationary tail; at least 1). A fitted quadratic Q can grow
+    geometrically over the horizon, far beyond any real return and beyond
+    what the float32 buffer holds. The cause is named in the message when
     ``dynamics`` and ``policy`` are given: the closed loop of the final
     controller's gains under the model fitted to its 5 samples.
 

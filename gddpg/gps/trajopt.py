@@ -6,8 +6,9 @@ GMM prior that persists across iterations), expand the cost around the
 samples, adapt the trust region from the previous update's predicted and
 actual improvement, and solve eq. (13) by the dual of eq. (14)
 (``constrained_update``) with the previous controller as p_hat. Used alone
-this is the "GPS-style model-based" baseline; guided-DDPG (issue 6) calls
-the same pieces with the linearized actor as p_hat at the first sub-iteration.
+this is the "GPS-style model-based" baseline; guided-DDPG
+(:mod:`gddpg.guided.algorithm`) calls the same pieces with the linearized
+actor as p_hat at the first sub-iteration (Alg. 1 lines 4 and 8).
 """
 
 from __future__ import annotations
@@ -73,11 +74,9 @@ def state_without_wrench(env: Any) -> np.ndarray:
 
     The wrench changes by newtons over a fraction of a millimetre of contact,
     and a linear model of it, propagated over the horizon, predicts a wildly
-    spread state (Laplace estimates of 1e4 to 1e9 against rollout costs of ~2,
-    then a collapsed trust region). Measured on lego-2x2, cartesian, T = 100,
-    10 iterations of :class:`TrajectoryOptimizer`, seed 0: with the full state
-    the cost went 2.99 -> 2.16 with no success; with this state 2.99 -> 1.34
-    and 3 of 5 rollouts seated at the last iteration.
+    spread state: Laplace estimates of the cost far above the rollouts' own
+    costs, then a collapsed trust region. The paper keeps the wrench in the
+    state; the documentation's supervisor page compares the two states.
     """
     return env.unwrapped.get_state()[: STATE_WRENCH.start]
 
@@ -412,15 +411,12 @@ class TrajectoryOptimizer:
     def _reject(self, samples: Samples, sample_cost: float) -> IterationLog:
         """The last update made the real system much worse: shrink the trust region tenfold and redo the update from the previous samples.
 
-        A backtracking step on epsilon. GPS itself has none: its trust region
-        only shrinks at the next adaptation, from a model refitted to the bad
-        samples. Measured at full torque (lego-2x2, seed 4, ``bench
-        supervisor`` with l2 = 1000): one update took the mean cost from 1.47
-        to 193 (the arm left by about 1.2 m) and the optimizer never came back
-        in 25 more iterations: the cost expansion 1 m from the hole, where the
-        l2 term pushes in proportion to the distance, and a prior filled with
-        those samples. The rejected samples go neither into the prior nor
-        into the fit.
+        A backtracking step on epsilon, the KL bound of eq. (13). GPS itself
+        has none: its trust region only shrinks at the next adaptation, from a
+        model refitted to the bad samples. At full joint torques one update can
+        throw the arm far from the hole, where the cost expansion and a prior
+        filled with those samples may never bring it back. The rejected
+        samples go neither into the prior nor into the fit.
         """
         prev_policy, prev_dyn, prev_cost = self._prev
         tr = self.trust_region

@@ -22,7 +22,9 @@ class GuidedDDPGConfig(DDPGConfig):
     """Guided-DDPG hyperparameters: DDPG's (batch N_dd = 64, |R_2| = 1e6, soft update 0.001) plus Alg. 1's.
 
     Paper, Sec. IV-A: EP = 100, N_ddpg = 21, N_trajopt = 3, N_inc = 15,
-    |R_1| = 2000, N_to = N_dd = 64, c = 1.
+    |R_1| = 2000, N_to = N_dd = 64, c = 1. Options that go beyond the paper as
+    printed say which value restores it; the measurements behind their
+    defaults are on the documentation's results pages (``docs/results/``).
 
     Args:
         epochs: EP, epochs of Alg. 1 (after the last one the actor keeps exploring without supervisor).
@@ -32,71 +34,56 @@ class GuidedDDPGConfig(DDPGConfig):
         trajopt_samples: rollouts per ``sample_data`` call (not in the paper; GPS's usual 5).
         r1_size: |R_1|, capacity of the supervision buffer (transitions).
         supervision_batch: N_to, supervision samples per update (eqs. 15-16).
-        c: decay constant of w_to = c / (c + N_roll).
+        c: decay constant of w_to = c / (c + N_roll) (Sec. III).
         critic_guidance: eq. (15)'s supervision term (False: Fig. 5's "w/o critic guidance").
         critic_target: how eq. (15) uses Q^to: "regression" (as printed,
-            (Q - Q^to)^2) or "lower_bound" (default, max(0, Q^to - Q)^2).
-            Q^to is the value of the supervisor's own policy, so it bounds
-            the optimal Q that DDPG's critic estimates from below; see
-            :func:`gddpg.guided.losses.critic_supervision_loss` for what the regression does.
+            (Q - Q^to)^2) or "lower_bound" (max(0, Q^to - Q)^2). Q^to is the
+            value of the supervisor's own policy, so it bounds the optimal Q
+            that DDPG's critic estimates from below; see
+            :func:`gddpg.guided.losses.critic_supervision_loss`.
         actor_guidance: eq. (16)'s supervision term (False: "w/o policy guidance").
         trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
         q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
         trajopt_noise: std of the exploration noise added to the actor when the
             supervisor samples it, as a fraction of the actuator limits
-            (:func:`gddpg.gps.trajopt.action_std`): in torque mode 0.01 is
-            1.5 N m on the UR5's first three joints and 0.28 N m on the
-            wrist whatever the env's ``torque_scale`` (an action std of 1.0 at
-            ``torque_scale=0.01``, 0.01 at the default 1.0); in cartesian
-            mode a fraction of ``max_velocity``. It is the covariance that
-            :func:`gddpg.gps.linearize_policy` needs for a deterministic
-            actor, and it sets how far the KL bound lets each trajectory
-            update move the mean. Until issue 12 this was in action units
-            with default 1.0: at full torque a 150 N m std, with which the
-            supervisor seated no sample (README, "Guided-DDPG, measured").
-        trajopt_l2: the quadratic point term of the supervisor's cost, 1/m
-            (:class:`gddpg.gps.AssemblyCost` ``l2``; 0 is the paper's cost as
-            printed). It shapes only what the trajectory optimizer minimizes:
-            Q^to is computed on the paper's cost, in the critic's reward scale.
+            (:func:`gddpg.gps.trajopt.action_std`), whatever the env's
+            ``torque_scale``: in torque mode 0.01 is 1.5 N m on the UR5's first
+            three joints and 0.28 N m on the wrist (an action std of 1.0 at
+            ``torque_scale=0.01``, 0.01 at 1.0); in cartesian mode a fraction of
+            ``max_velocity``. It is the covariance that
+            :func:`gddpg.gps.linearize_policy` needs for a deterministic actor
+            (Alg. 1 line 8), and it sets how far the KL bound of eq. (13) lets
+            each trajectory update move the mean.
+        trajopt_l2: weight (1/m) of a quadratic point term in the supervisor's
+            cost only (:class:`gddpg.gps.AssemblyCost` ``l2``; 0 is the paper's
+            cost as printed). It shapes what the trajectory optimizer
+            minimizes; Q^to is computed on the paper's cost, in the critic's
+            reward scale.
         base_kl_step: the trust region's base KL step per time step (GPS reference: 0.2).
-        noise_sigma: the actor's exploration noise (DDPG's OU σ, normalized action
-            units), 0.01 here, not DDPG's 0.2: at full joint torques 0.2 is a
-            30 N m std that throws the arm (a zero actor with it moved the brick
-            a median 0.96 m; every supervisor epoch after the first then started
-            from a discarded arm, cost 131-140 against 1.5 at the start), and
-            0.01 is the std the supervisor assumes for the actor when it
-            linearizes it (``trajopt_noise`` at ``torque_scale=1``). The gentle
-            regime's shipped runs used 0.2 (``--noise-sigma 0.2``).
+        noise_sigma: the actor's exploration noise (DDPG's OU σ, normalized
+            action units, a fraction of the actuator limits). At full joint
+            torques DDPG's 0.2 is a 30 N m std that throws the arm; a value
+            equal to ``trajopt_noise`` makes the actor explore with the std the
+            supervisor assumes when it linearizes it.
         supervisor_state: the supervisor's state, a key of
             :data:`gddpg.gps.trajopt.STATE_FUNCTIONS`: "point-velocities"
-            (default: GPS's end-effector point velocities added; trajectory
-            optimization alone then reached 90 % seated in a median 55
-            rollouts over 5 seeds, against 130 without them, README
-            "The supervisor at full joint torques"), "no-wrench", or
-            "full" (the wrench kept, as the paper does; measured here, linear
-            models of contact forces blow up over the horizon, see
+            (the wrench left out and the cost points' velocities added, as GPS
+            does), "no-wrench", or "full" (the wrench kept, as the paper does;
+            linear models of contact forces diverge over the horizon, see
             :func:`gddpg.gps.trajopt.state_without_wrench`).
         supervisor_action_bound: k; if > 0, when R_1 is first filled (Alg. 1
             line 11 of epoch 0, before the actor's first update) the actor's
-            range per joint becomes k times the largest |a| the supervisor's
-            final samples used on that joint, capped at ``action_bound``: the
-            supervisor then sets the scale of the actor's exploration, not only
-            its centre. From then on the supervisor's own rollouts are clipped
-            to that range too (:func:`gddpg.gps.sample_data`'s
-            ``action_bound``). Default 1; 0 is the paper as printed (the actor
-            keeps ``action_bound``, the supervisor the whole range), and every
-            run before this option existed. Why (README,
-            "Guided-DDPG, measured"): at full joint torques the deterministic
-            policy gradient drives the tanh actor to the torque limits within
-            its first rollout, wherever R_1 does not hold it; and a
-            linear-Gaussian fit of a bounded actor (line 8) extrapolates past
-            its range a few mm off its samples. With k = 1, 3 seeds of 3 reached 90 %
-            evaluation success at full torque (at 440, 560, 440 rollouts); with 0, none in 1000.
-        normalize_critic_action: DDPG's option (the critic sees a / b, the
-            actor's range); guided-DDPG's default is on: with k = 1 it reached
-            90 % at 300 / 440 / 260 rollouts on seeds 0 / 1 / 2, against 440 /
-            560 / 440 without it (README, "Guided-DDPG, measured"). With k = 0
-            the range stays 1 and a / 1 is exact, so it changes nothing there.
+            range per joint becomes b_j = k max_i |a_ij| over the supervisor's
+            final samples, capped at ``action_bound``, and the actor is
+            u = b ⊙ tanh(MLP(s)): the supervisor sets the scale of the actor's
+            exploration, not only its centre. From then on the supervisor's own
+            rollouts are clipped to ±b too (:func:`gddpg.gps.sample_data`'s
+            ``action_bound``), since a linear-Gaussian controller has no range
+            of its own. 0 is the paper as printed (the actor keeps
+            ``action_bound``, the supervisor the whole range).
+        normalize_critic_action: DDPG's option: the critic sees a / b, the
+            action over the actor's range. With ``supervisor_action_bound=0``
+            the range is 1 and a / 1 is exact, so it changes nothing there.
 
     A checkpoint written before an option existed resumes with that option's
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.

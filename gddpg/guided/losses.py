@@ -28,12 +28,12 @@ def critic_supervision_loss(q_sup: torch.Tensor, q_to: torch.Tensor, target: str
     ``target="regression"`` is the term as printed. ``"lower_bound"`` keeps
     only the part where the critic is below Q^to, max(0, Q^to - Q)^2: Q^to is
     what the supervisor's own policy earns after (s_i, a_i), and DDPG's critic
-    estimates the optimal Q, which is at least that. Measured (lego-2x2,
-    torque mode, seed 0, first epoch): the bootstrapped critic still sits
-    near 0 (soft target updates of 0.001) while Q^to is about -2, so the
-    regression pulls Q down at the supervisor's actions only; the critic then
-    rates the actor's own actions above the supervisor's (Q(s_i, u(s_i))
-    -0.6 against Q(s_i, a_i) -1.0) and the actor is driven away from them.
+    estimates the optimal Q, which is at least that. A critic bootstrapped
+    from an output near 0 with rewards <= 0 approaches its values from above,
+    so the regression pulls Q down at the supervisor's actions only, and can
+    make the critic rate the actor's own actions above the supervisor's
+    (``python -m gddpg bench critic`` measures it; the documentation's Fig. 5
+    page has the figures).
 
     Args:
         q_sup: Q_phi(s_i, a_i) on the supervision batch, (N_to,).

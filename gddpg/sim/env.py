@@ -1,6 +1,6 @@
 """The assembly environment: a UR5 inserting a held part into a fixture.
 
-Layouts (all documented in README's "Observations" table):
+Layouts (documented in the guide's "The tasks and the environment" page):
 
 observation (float64, 30) — what the policy sees, each block divided by a
 typical magnitude so every entry is of order one:
@@ -47,8 +47,8 @@ from gddpg.validation import check_choice, check_count, check_number
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
 ACTION_MODES = ("torque", "cartesian")
 SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
-# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; README,
-# "The physics"). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
+# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; the
+# documentation's physics page). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
 # power and force limiting. The speed limit is not UR's factory 1.5 m/s: an impact overshoots by about
 # speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
 # (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.

@@ -19,7 +19,7 @@ mode, or :class:`gddpg.sim.control.CartesianController`'s law in torque mode,
 exactly as :class:`gddpg.sim.scripted.ScriptedInsertion`'s do. It is a policy
 (``reset()``, ``__call__(obs) -> action``) for ``gddpg evaluate`` / ``adapt``.
 
-Defaults (documented in README, "Industrial baseline"): a pitch of 0.1 mm,
+Defaults (documented in the guide, "Reproducing the paper's experiments", the industrial baseline): a pitch of 0.1 mm,
 about the capture range at 0.1 mm clearance with the 20 µm edge break; 10 N
 of search force (a typical setting of force-controlled search skills, and
 small against the 150 N protective-stop limit); 10 mm/s along the spiral,
