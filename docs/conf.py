@@ -2,8 +2,11 @@
 
 import os
 import sys
+import types
 
 sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..")))  # build.py also sets PYTHONPATH
+# autosummary imports every submodule; gddpg.__main__ would run the CLI on import: stand in an empty module
+sys.modules.setdefault("gddpg.__main__", types.ModuleType("gddpg.__main__"))
 
 project = "gddpg"
 author = "gddpg developers"
