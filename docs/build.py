@@ -161,10 +161,13 @@ def cli_reference() -> str:
         parser.add_argument("--debug", action="store_true", help="print the traceback of an error instead of one line")
         module.add_arguments(parser)
         lines += ["", f"(gddpg-{name})=", f"## gddpg {name}", "", help_, "", "```text", parser.format_help().rstrip(), "```"]
-        subparsers = [a for a in parser._actions if isinstance(a, ap._SubParsersAction)]
-        for group in subparsers:
-            for sub_name, sub in group.choices.items():
-                lines += ["", f"### gddpg {name} {sub_name}", "", "```text", sub.format_help().rstrip(), "```"]
+        if name == "bench":  # each benchmark's own parser, built as gddpg.benchmarks.run builds it
+            from gddpg import benchmarks
+
+            for bench, bench_help in sorted(benchmarks.BENCHMARKS.items()):
+                sub = ap.ArgumentParser(prog=f"gddpg bench {bench}", description=bench_help)
+                importlib.import_module(f"gddpg.benchmarks.{bench}").add_arguments(sub)
+                lines += ["", f"### gddpg bench {bench}", "", "```text", sub.format_help().rstrip(), "```"]
     return "\n".join(lines) + "\n"
 
 

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sphinx  # noqa: E402,F401  (the site's generator: environment.txt pins it; missing, the test fails, never skips)
 
 pytest.importorskip("meshcat")
-pytest.importorskip("sphinx")
 from test_viz_browser import brick_pixels, chromium  # noqa: E402  (the same Chromium lookup and brick-red test)
 
 pytestmark = [pytest.mark.docs, pytest.mark.browser, pytest.mark.slow]
@@ -175,10 +175,10 @@ def test_no_page_loads_from_the_network(site):
 
 
 def test_reference_pages_cover_the_code(site):
-    from gddpg import cli
+    from gddpg import benchmarks, cli
 
     text = (site / "reference" / "cli.html").read_text(encoding="utf-8")
-    for name in cli.COMMANDS:
+    for name in [*cli.COMMANDS, *(f"bench {b}" for b in benchmarks.BENCHMARKS)]:
         assert f"gddpg {name}" in text, f"the CLI reference lacks `gddpg {name}`"
     assert "--supervisor-action-bound" in text, "the train command's flags are not in the CLI reference"
     api = "".join(p.read_text(encoding="utf-8") for p in (site / "reference" / "generated").glob("gddpg.guided*.html"))
