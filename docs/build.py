@@ -219,6 +219,10 @@ def record_replays(dest: Path) -> list[str]:
 
     # 2. DDPG at full joint torques: no DDPG policy is shipped, so this is DDPG's first rollout, an untrained
     #    actor (seed 0) with its default exploration noise (OU, sigma 0.2 of the torque limits)
+    import torch
+
+    torch.manual_seed(0)  # the networks draw from torch's global generator: seed it, so every build records the same episode
+    torch.set_num_threads(1)
     env = gddpg.make_env("lego-2x2", torque_scale=1.0)
     ddpg = DDPG(env.observation_space.shape[0], env.action_space.shape[0], DDPGConfig(), seed=0)
     scaling = Scaling(env.observation_space, env.action_space)
