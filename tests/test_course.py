@@ -1,6 +1,6 @@
 """The notebook exercises' checks (gddpg.course.checks): each rejects plausible wrong answers, naming the wrong term, and accepts the right one.
 
-WRONG lists, per check, the wrong answers it must reject (the README's notebook table
+WRONG lists, per check, the wrong answers it must reject (the course page's notebook table, docs/course/index.md
 counts them); the reference solutions are also checked against the package's own
 implementations (lqr, kl_divergence, the guided losses).
 """
