@@ -1,9 +1,13 @@
 """The guided losses of eqs. (15)-(16) as pure functions of tensors, and the supervision weight w_to.
 
-Eq. (15), the critic:
+Eq. (15), the critic::
+
     min_phi (1/N_dd) sum_j (y_j - Q_phi(s_j, a_j))^2 + w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2
-Eq. (16), the actor (sign corrected, see :func:`actor_supervision_loss`):
+
+Eq. (16), the actor (sign corrected, see :func:`actor_supervision_loss`)::
+
     max_theta (1/N_dd) sum_j Q(s_j, u_theta(s_j)) - w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
+
 with w_to = c / (c + N_roll) (Sec. III). The first terms are DDPG's
 (:func:`gddpg.rl.ddpg.critic_regression_loss`, :func:`gddpg.rl.ddpg.actor_ascent_loss`);
 these are the second terms.

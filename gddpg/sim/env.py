@@ -1,29 +1,29 @@
 """The assembly environment: a UR5 inserting a held part into a fixture.
 
-Layouts (documented in the guide's "The tasks and the environment" page):
+Layouts (documented in the guide's "The tasks and the environment" page)::
 
-observation (float64, 30) — what the policy sees, each block divided by a
-typical magnitude so every entry is of order one:
-  [0:3]   part position in the *estimated* hole frame        / 0.01 m
-  [3:6]   part orientation error (rotation vector)           / 0.1 rad
-  [6:9]   part linear velocity (world)                       / 0.05 m/s
-  [9:12]  part angular velocity (world)                      / 0.5 rad/s
-  [12:15] wrist force (sensor frame)                         / 10 N
-  [15:18] wrist torque (sensor frame)                        / 1 N m
-  [18:24] joint positions                                    / pi rad
-  [24:30] joint velocities                                   / 1 rad/s
+    observation (float64, 30) — what the policy sees, each block divided by a
+    typical magnitude so every entry is of order one:
+      [0:3]   part position in the *estimated* hole frame        / 0.01 m
+      [3:6]   part orientation error (rotation vector)           / 0.1 rad
+      [6:9]   part linear velocity (world)                       / 0.05 m/s
+      [9:12]  part angular velocity (world)                      / 0.5 rad/s
+      [12:15] wrist force (sensor frame)                         / 10 N
+      [15:18] wrist torque (sensor frame)                        / 1 N m
+      [18:24] joint positions                                    / pi rad
+      [24:30] joint velocities                                   / 1 rad/s
 
-state (float64, 27) — a Markov state for trajectory optimization, SI units:
-  [0:6] joint positions, [6:12] joint velocities, [12:21] the three cost
-  points of the part minus their seated targets (true hole), [21:27] the
-  wrist force/torque (the paper keeps F/T in the state).
+    state (float64, 27) — a Markov state for trajectory optimization, SI units:
+      [0:6] joint positions, [6:12] joint velocities, [12:21] the three cost
+      points of the part minus their seated targets (true hole), [21:27] the
+      wrist force/torque (the paper keeps F/T in the state).
 
-action (float32 in [-1, 1]):
-  torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
-    28) N m, on top of gravity compensation;
-  cartesian mode (3): part translational velocity command, times
-    ``max_velocity``, tracked by :class:`gddpg.sim.control.CartesianController`
-    running every ``lowlevel_dt``.
+    action (float32 in [-1, 1]):
+      torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
+        28) N m, on top of gravity compensation;
+      cartesian mode (3): part translational velocity command, times
+        ``max_velocity``, tracked by :class:`gddpg.sim.control.CartesianController`
+        running every ``lowlevel_dt``.
 
 Cost (paper, Section IV-A): l(s, a) = 1e-4 ||a||_2 + sum_p ||FK_p(s) - p_tgt||_2
 over the three cost points; reward = -l.
