@@ -171,6 +171,23 @@ def cli_reference() -> str:
     return "\n".join(lines) + "\n"
 
 
+def supervisor_figure(out: Path) -> Path:
+    """The supervisor's seated fraction per sub-iteration inside guided-DDPG, from the shipped guided-3000 logs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    sys.path.insert(0, str(ROOT))
+    from gddpg.experiments.plots import plot_learning_curves
+
+    runs = sorted((ROOT / "results/lego-2x2-paper/guided-3000").glob("guided-ddpg*/seed*"))
+    ax = plot_learning_curves({"guided-DDPG's supervisor": runs}, metric="trajopt_success", threshold=None)
+    ax.set_title("The semi-supervisor inside guided-DDPG: fraction of its samples seated (lego-2x2, full torque)")
+    ax.set_ylabel("samples seated")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ax.figure.savefig(out, dpi=120, bbox_inches="tight")
+    return out
+
+
 def defaults_table() -> str:
     """Markdown table of guided-DDPG's config defaults, read from the dataclass (the paper regime's page includes it)."""
     import dataclasses
@@ -274,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         names = execute_notebooks(args.notebooks, src / "course", args.workers, args.timeout)
         (src / "course" / "_list.md").write_text(course_list(src / "course", names), encoding="utf-8")
         print(f"copied {copy_shipped(src / 'shipped')} figures and tables from results/")
+        print(f"drew {supervisor_figure(src / 'shipped' / 'drawn' / 'supervisor_trajopt_success.png').name}")
         print("recording replays ...", flush=True)
         record_replays(src / "_extra" / "replays")
         (src / "reference" / "cli.md").write_text(cli_reference(), encoding="utf-8")
