@@ -183,3 +183,15 @@ def test_reference_pages_cover_the_code(site):
     assert "--supervisor-action-bound" in text, "the train command's flags are not in the CLI reference"
     api = "".join(p.read_text(encoding="utf-8") for p in (site / "reference" / "generated").glob("gddpg.guided*.html"))
     assert "GuidedDDPGConfig" in api and "critic_supervision_loss" in api, "the API reference lacks guided-DDPG's config and losses"
+
+
+@pytest.mark.parametrize("name", ["table1", "fig5", "fig6", "adaptability", "supervisor"])
+def test_results_page_has_its_figure_the_papers_number_and_the_command(site, name):
+    page = site / "results" / f"{name}.html"
+    html = page.read_text(encoding="utf-8")
+    images = [src for src in visible(html).images if "_images/" in src]
+    assert images, f"results/{name}: no figure"
+    for src in images:
+        assert (page.parent / src).resolve().is_file(), f"results/{name}: figure {src} is missing from the site"
+    assert "paper" in html.lower(), f"results/{name}: the paper's number is not beside ours"
+    assert "python -m gddpg" in re.sub(r"<[^>]+>", "", html), f"results/{name}: no command regenerates its figure"
