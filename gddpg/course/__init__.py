@@ -1,23 +1,31 @@
 """The notebooks as a course: fast mode, hidden reference solutions, checks, sweep plumbing.
 
 A notebook exercise is a function stub (a cell tagged ``exercise``) raising
-``NotImplementedError("exercise: ...")`` and a check cell (tagged ``check``)::
+``NotImplementedError("exercise: ...")``, whose message says what to write (never
+the formula), and a check cell (tagged ``check``)::
 
     my_critic_target = course.attempt(my_critic_target, "critic_target")
-    checks.critic_target(my_critic_target)
+    checks.check_critic_target(my_critic_target)
 
-:func:`attempt` returns the learner's function unchanged, unless the
-environment variable ``GDDPG_SOLUTIONS=1`` is set (``make test`` sets it):
-then it returns the reference solution of :mod:`gddpg.course.solutions`, so
-the notebook runs end to end. The checks (:mod:`gddpg.course.checks`) run the
-function on randomized inputs where every term matters, compare it with the
-reference, and raise :class:`ExerciseNotDone` (the stub is untouched: the
-message says what to write) or :class:`ExerciseWrong` (naming the wrong term).
+:func:`attempt` returns the learner's function, wrapped so that a cell calling
+it while it is still the stub says "finish exercise N first" in one line;
+with the environment variable ``GDDPG_SOLUTIONS=1`` (``make test`` sets it)
+it returns the reference solution of :mod:`gddpg.course.solutions` instead,
+so the notebook runs end to end. The checks (:mod:`gddpg.course.checks`) run
+the function on randomized inputs where every term matters, compare it with
+the reference, and raise :class:`ExerciseNotDone` (the stub is untouched) or
+:class:`ExerciseWrong` (naming the wrong term, or showing got against
+expected). Both render as one line in Jupyter.
+
+Stuck? :func:`hint` gives a ladder of hints per exercise (level 3 is the
+formula), and :func:`reveal` prints the reference solution's source.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -26,12 +34,20 @@ from typing import Any
 FAST_STAMP = "FAST mode: budgets shrunk, not a result"
 
 
-class ExerciseNotDone(AssertionError):
+class _OneLine(AssertionError):
+    """An exercise's feedback: IPython shows it as one line, not a traceback through the checks."""
+
+    def _render_traceback_(self) -> list[str]:
+        # IPython calls this instead of formatting the traceback (IPython.core.interactiveshell.showtraceback)
+        return [f"\x1b[1;31m{type(self).__name__}\x1b[0m: {self}"]
+
+
+class ExerciseNotDone(_OneLine):
     """The exercise stub still raises NotImplementedError: write the function (the message says what)."""
 
 
-class ExerciseWrong(AssertionError):
-    """The learner's function disagrees with the reference; the message names the wrong term."""
+class ExerciseWrong(_OneLine):
+    """The learner's function disagrees with the reference; the message names the wrong term or shows got against expected."""
 
 
 def fast_mode() -> bool:
@@ -44,15 +60,78 @@ def solutions_enabled() -> bool:
     return os.environ.get("GDDPG_SOLUTIONS") == "1"
 
 
+def unfinished(name: str, message: str = "") -> ExerciseNotDone:
+    """The one-line error of exercise ``name`` still being its stub: "finish exercise N first", and where to find a hint."""
+    from gddpg.course.hints import HINTS
+
+    number = HINTS[name].number if name in HINTS else "?"
+    what = f" ({message})" if message else ""
+    return ExerciseNotDone(f"finish exercise {number} first: '{name}' is still the stub{what}; hint('{name}') gives a hint")
+
+
 def attempt(fn: Callable, name: str) -> Callable:
-    """The function a check should test: ``fn`` (the learner's), or with GDDPG_SOLUTIONS=1 the reference ``name``."""
+    """The function a check should test: ``fn`` (the learner's), or with GDDPG_SOLUTIONS=1 the reference ``name``.
+
+    The learner's function comes back wrapped: while it still raises the stub's NotImplementedError, any cell
+    that calls it stops with :func:`unfinished`'s one line instead of a traceback.
+    """
     if not solutions_enabled():
-        return fn
+        if getattr(fn, "_gddpg_exercise", None) == name:
+            return fn
+
+        @functools.wraps(fn)
+        def learners(*args: Any, **kwargs: Any) -> Any:
+            try:
+                result = fn(*args, **kwargs)
+            except NotImplementedError as e:
+                raise unfinished(name, str(e)) from None
+            if inspect.isgenerator(result):  # a generator's stub raises on its first next(), not at the call
+                return _guarded(result, name)
+            return result
+
+        learners._gddpg_exercise = name
+        return learners
     from gddpg.course import solutions
 
     ref = getattr(solutions, name)
     print(f"GDDPG_SOLUTIONS=1: checking the reference solution of '{name}' instead of your {getattr(fn, '__name__', 'function')}")
     return ref
+
+
+def _guarded(gen: Any, name: str) -> Any:
+    try:
+        first = next(gen)
+    except NotImplementedError as e:
+        raise unfinished(name, str(e)) from None
+    except StopIteration as stop:
+        return stop.value
+    yield first
+    return (yield from gen)
+
+
+def hint(name: str, level: int = 1) -> None:
+    """Print hint ``level`` (1: what the function must do, 2: how, 3: the formula) of exercise ``name``."""
+    from gddpg.course.hints import HINTS
+
+    if name not in HINTS:
+        raise ValueError(f"hint: unknown exercise {name!r}; one of {', '.join(sorted(HINTS))}")
+    entry = HINTS[name]
+    if not isinstance(level, int) or not 1 <= level <= len(entry.levels):
+        raise ValueError(f"hint: level must be an integer in [1, {len(entry.levels)}]; got {level!r}")
+    more = f"  (more: hint({name!r}, {level + 1}))" if level < len(entry.levels) else f"  (the solution: reveal({name!r}))"
+    print(f"exercise {entry.number} ({name}), hint {level}/{len(entry.levels)}: {entry.levels[level - 1]}{more}")
+
+
+def reveal(name: str) -> str:
+    """Print (and return) the source of the reference solution ``name`` in :mod:`gddpg.course.solutions`: try the hints first."""
+    from gddpg.course import solutions
+    from gddpg.course.hints import HINTS
+
+    if name not in HINTS:
+        raise ValueError(f"reveal: unknown exercise {name!r}; one of {', '.join(sorted(HINTS))}")
+    source = inspect.getsource(getattr(solutions, name))
+    print(source)
+    return source
 
 
 def repo_root(start: Path | None = None) -> Path:
@@ -113,4 +192,18 @@ def setup(threads: int = 1) -> bool:
     return fast
 
 
-__all__ = ["FAST_STAMP", "ExerciseNotDone", "ExerciseWrong", "attempt", "fast_mode", "repo_root", "setup", "solutions_enabled", "stamp_figure", "unstamped"]
+__all__ = [
+    "FAST_STAMP",
+    "ExerciseNotDone",
+    "ExerciseWrong",
+    "attempt",
+    "fast_mode",
+    "hint",
+    "repo_root",
+    "reveal",
+    "setup",
+    "solutions_enabled",
+    "stamp_figure",
+    "unfinished",
+    "unstamped",
+]

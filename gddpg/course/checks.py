@@ -10,6 +10,7 @@ holds, per check, the wrong answers it must reject and the right one it accepts.
 
 from __future__ import annotations
 
+import inspect
 import math
 import statistics
 from collections.abc import Callable
@@ -18,7 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gddpg.course import ExerciseNotDone, ExerciseWrong
+from gddpg.course import ExerciseWrong, unfinished
 from gddpg.course import solutions as ref
 from gddpg.sim.env import SUCCESS_TOLERANCE
 
@@ -27,7 +28,7 @@ def _call(fn: Callable, name: str, *args: Any) -> Any:
     try:
         return fn(*args)
     except NotImplementedError as e:
-        raise ExerciseNotDone(f"exercise '{name}' is not written yet. {e}".strip()) from None
+        raise unfinished(name, str(e)) from None
 
 
 def _as_np(x: Any) -> Any:
@@ -49,13 +50,44 @@ def _close(a: Any, b: Any, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=rtol, atol=atol, equal_nan=True))
 
 
-def _diagnose(name: str, got: Any, expected: Any, mistakes: list[tuple[str, Any]], otherwise: str, rtol: float = 1e-6, atol: float = 1e-9) -> None:
+def _flat(x: Any) -> np.ndarray | None:
+    x = _as_np(x)
+    try:
+        if isinstance(x, list):
+            return np.concatenate([np.ravel(np.asarray(_as_np(v), float)) for v in x]) if x else np.zeros(0)
+        return np.ravel(np.asarray(x, float))
+    except (TypeError, ValueError):
+        return None
+
+
+def got_vs_expected(got: Any, expected: Any, where: Callable[[int], str] | None = None) -> str:
+    """Where ``got`` and ``expected`` differ most, in numbers: "got 0.412 against expected 0.824 at element 3 of 5 (inputs)".
+
+    Args:
+        got: the learner's result (tensor, array, number, or a list/tuple of those).
+        expected: the reference result, the same structure.
+        where: element index -> a description of the check's input there (optional).
+    """
+    g, e = _flat(got), _flat(expected)
+    if g is None:
+        return f"got {type(_as_np(got)).__name__} {str(got)[:60]!r}, expected numbers"
+    if g.shape != e.shape:
+        shape = getattr(_as_np(got), "shape", None)
+        return f"got {g.size} numbers{f' (shape {tuple(shape)})' if shape is not None else ''}, expected {e.size}{f' (shape {tuple(np.shape(_as_np(expected)))})' if not isinstance(_as_np(expected), list) else ''}"
+    bad = np.abs(np.nan_to_num(g - e, nan=np.inf))
+    i = int(np.argmax(bad))
+    at = f" at element {i} of {e.size}" if e.size > 1 else ""
+    inputs = f" (input: {where(i)})" if where is not None else ""
+    return f"got {g[i]:.6g} against expected {e[i]:.6g}{at}{inputs}"
+
+
+def _diagnose(name: str, got: Any, expected: Any, mistakes: list[tuple[str, Any]], otherwise: str, rtol: float = 1e-6, atol: float = 1e-9, where: Callable[[int], str] | None = None) -> None:
     if _close(got, expected, rtol, atol):
         return
     for message, wrong in mistakes:
         if _close(got, wrong, rtol, atol):
             raise ExerciseWrong(f"{name}: {message}")
-    raise ExerciseWrong(f"{name}: {otherwise}")
+    raise ExerciseWrong(f"{name}: {otherwise}: {got_vs_expected(got, expected, where)}")
 
 
 def _done(msg: str) -> str:
@@ -117,6 +149,7 @@ def check_critic_target(fn: Callable, seed: int = 0) -> str:
             ("it bootstraps only at terminal states: use (1 - done), not done", rew + gamma * done * next_q),
         ],
         "differs from y = r + gamma (1 - done) Q' (eq. 2) on random batches",
+        where=lambda i: f"rew {float(rew[i]):.4g}, done {float(done[i]):.0f}, next_q {float(next_q[i]):.4g}, gamma {gamma:.4g}",
     )
     return _done(f"y = r + gamma (1 - done) Q' on {n} random transitions (gamma {gamma:.3f})")
 
@@ -152,7 +185,7 @@ def check_actor_loss(fn: Callable, seed: int = 0) -> str:
     try:
         got, grads, has_graph = _actor_grads(fn, seed)
     except NotImplementedError as e:
-        raise ExerciseNotDone(f"exercise 'actor_loss' is not written yet. {e}") from None
+        raise unfinished("actor_loss", str(e)) from None
     expected, ref_grads, _ = _actor_grads(ref.actor_loss, seed)
 
     def variant(f: Callable) -> torch.Tensor:
@@ -199,6 +232,95 @@ def check_soft_update(fn: Callable, seed: int = 0) -> str:
         "the target differs from tau source + (1 - tau) target (eq. 5)",
     )
     return _done(f"target <- tau source + (1 - tau) target, in place (tau {tau:.3f})")
+
+
+def _ddpg_case(seed: int):
+    from gddpg.rl import DDPG, DDPGConfig
+    from gddpg.rl.buffer import Batch
+
+    torch.manual_seed(seed)
+    obs_dim, act_dim, n = 5, 2, 32
+    agent = DDPG(obs_dim, act_dim, DDPGConfig(hidden_sizes=(16, 16), tau=0.05, batch_size=n), seed=seed)
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():  # target networks that differ from the online ones, so a target from the wrong pair shows
+        for p in [*agent.actor_target.parameters(), *agent.critic_target.parameters()]:
+            p.add_(0.3 * torch.randn(p.shape, generator=g))
+    batches = []
+    for _ in range(3):  # three updates in a row: gradients left over from one update show in the next
+        obs, next_obs = torch.randn(n, obs_dim, generator=g), torch.randn(n, obs_dim, generator=g)
+        act, rew = torch.rand(n, act_dim, generator=g) * 2 - 1, -torch.rand(n, generator=g)
+        batches.append(Batch(obs, act, rew, next_obs, (torch.rand(n, generator=g) < 0.3).float()))
+    return agent, batches
+
+
+def _params(agent: Any) -> list[torch.Tensor]:
+    return [p.detach().clone() for net in (agent.actor, agent.critic, agent.actor_target, agent.critic_target) for p in net.parameters()]
+
+
+def _ddpg_variant(agent: Any, batch: Any, online_target: bool = False, actor_first: bool = False, targets: bool = True, zero: bool = True) -> None:
+    c = agent.config
+    with torch.no_grad():
+        actor, critic = (agent.actor, agent.critic) if online_target else (agent.actor_target, agent.critic_target)
+        y = ref.critic_target(batch.rew, batch.done, critic(batch.next_obs, actor(batch.next_obs)), c.gamma)
+
+    def critic_step() -> None:
+        if zero:
+            agent.critic_opt.zero_grad()
+        ((agent.critic(batch.obs, batch.act) - y) ** 2).mean().backward()
+        agent.critic_opt.step()
+
+    def actor_step() -> None:
+        if zero:
+            agent.actor_opt.zero_grad()
+        ref.actor_loss(agent.critic, agent.actor, batch.obs).backward()
+        agent.actor_opt.step()
+
+    for step in (actor_step, critic_step) if actor_first else (critic_step, actor_step):
+        step()
+    if targets:
+        ref.soft_update([*agent.actor_target.parameters(), *agent.critic_target.parameters()], [*agent.actor.parameters(), *agent.critic.parameters()], c.tau)
+
+
+def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
+    """``fn(agent, batch)`` updates a DDPG agent in place by eqs. (2)-(5); three updates compared with ``DDPG.update``'s."""
+    import copy
+
+    agent, batches = _ddpg_case(seed)
+    start = _params(agent)
+    library = copy.deepcopy(agent)
+    for b in batches:
+        library.update(b)
+    mine = copy.deepcopy(agent)
+    for b in batches:
+        _call(fn, "ddpg_update", mine, b)
+    got, expected = _params(mine), _params(library)
+    if all(torch.equal(a, b) for a, b in zip(got, start)):
+        raise ExerciseWrong("ddpg_update: the agent did not change: step its optimizers (agent.critic_opt, agent.actor_opt) and move its target networks")
+
+    def variant(**kw: bool) -> list[torch.Tensor]:
+        a = copy.deepcopy(agent)
+        for b in batches:
+            _ddpg_variant(a, b, **kw)
+        return _params(a)
+
+    n_online = sum(1 for net in (agent.actor, agent.critic) for _ in net.parameters())
+    if _close(got[:n_online], expected[:n_online], 1e-5, 1e-7) and all(torch.equal(a, b) for a, b in zip(got[n_online:], start[n_online:])):
+        raise ExerciseWrong("ddpg_update: the target networks never moved: end with the soft update of eq. (5) for the actor's and the critic's targets")
+    _diagnose(
+        "ddpg_update",
+        got,
+        expected,
+        [
+            ("its critic target uses the online networks: y comes from agent.actor_target and agent.critic_target (eq. 2), which trail the online ones", variant(online_target=True)),
+            ("it updates the actor before the critic: the critic regresses first, and the actor then ascends the critic just updated", variant(actor_first=True)),
+            ("its gradients pile up from one update to the next: zero each optimizer's gradients before its backward pass", variant(zero=False)),
+            ("the target networks never moved: end with the soft update of eq. (5) for the actor's and the critic's targets", variant(targets=False)),
+        ],
+        "its parameters after three updates differ from DDPG.update's",
+        rtol=1e-5,
+        atol=1e-7,
+    )
+    return _done(f"three updates (critic, actor, targets) leave every parameter as DDPG.update does ({len(expected)} tensors, tau {agent.config.tau})")
 
 
 # ----- 02 ---------------------------------------------------------------------------
@@ -291,8 +413,9 @@ def check_step_kl(fn: Callable, seed: int = 0) -> str:
             ("it computes KL(p_hat || p): eq. (13) is D_KL(p || p_hat), expectations under the new controller p, precision of p_hat", [reversed_kl(*a) for a in cases]),
             ("it misses the -dU (the action dimension) inside the bracket", [no_dU(*a) for a in cases]),
         ],
-        "differs from 1/2 [tr(P_hat S) - dU + log|S_hat|/|S| + dm^T P_hat dm + tr(dK^T P_hat dK Sigma_x)]",
+        "differs from E_x KL(p(u|x) || p_hat(u|x)) on random steps",
         rtol=1e-7,
+        where=lambda i: f"random step {i}, dU {len(cases[i][3])}",
     )
     return _done(f"E_x KL(p(u|x) || p_hat(u|x)) matches on {len(cases)} random steps")
 
@@ -345,6 +468,102 @@ def check_eta_step(fn: Callable, seed: int = 0) -> str:
     return _done(f"log bisection reaches KL {kl:.2f} for target {target} (eta {eta:.3g})")
 
 
+def _cost_cases(seed: int, n: int = 12):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        scale = 10 ** rng.uniform(-4, -2)  # 0.1 mm to 10 mm from the targets: inside and outside the smoothing scale
+        out.append((rng.normal(size=(3, 3)) * scale, rng.uniform(-1, 1, 6) * (0.0 if k == 0 else 1.0)))
+    return out
+
+
+def check_assembly_cost(fn: Callable, seed: int = 0) -> str:
+    """``fn(point_errors (P, 3), action (dU,)) -> float``, the paper's l(s, a), against :func:`gddpg.sim.cost.assembly_cost`."""
+    from gddpg.sim.cost import ACTION_WEIGHT, assembly_cost
+
+    cases = _cost_cases(seed)
+    got = [float(_call(fn, "assembly_cost", d, a)) for d, a in cases]
+    norm_a = [float(np.linalg.norm(a)) for _, a in cases]
+    points = [float(np.linalg.norm(d, axis=1).sum()) for d, _ in cases]
+    _diagnose(
+        "assembly_cost",
+        got,
+        [assembly_cost(d, a) for d, a in cases],
+        [
+            (
+                "it squares the distances: the paper's cost is the Euclidean norm of each point's error, not its square",
+                [ACTION_WEIGHT * na + float((d * d).sum()) for (d, _), na in zip(cases, norm_a)],
+            ),
+            (
+                "it takes one norm over all the points: the cost sums one norm per cost point (a row of point_errors)",
+                [ACTION_WEIGHT * na + float(np.linalg.norm(d)) for (d, _), na in zip(cases, norm_a)],
+            ),
+            ("it leaves out the action term 1e-4 ||a|| (gddpg.sim.cost.ACTION_WEIGHT times the action's norm)", points),
+            ("its action term misses the weight 1e-4 (gddpg.sim.cost.ACTION_WEIGHT)", [na + p for na, p in zip(norm_a, points)]),
+            ("its action term squares the norm: the paper's term is 1e-4 ||a||", [ACTION_WEIGHT * na**2 + p for na, p in zip(norm_a, points)]),
+        ],
+        "differs from the paper's cost on random errors and actions",
+        rtol=1e-9,
+        atol=1e-12,
+        where=lambda i: f"case {i}: point errors {np.round(cases[i][0] * 1e3, 3).tolist()} mm, |a| {norm_a[i]:.3f}",
+    )
+    return _done(f"l(s, a) = 1e-4 ||a|| + sum_p ||e_p|| on {len(cases)} random cases (errors 0.1-10 mm)")
+
+
+def _fd_grad(f: Callable[[np.ndarray], float], x: np.ndarray, h: float) -> np.ndarray:
+    g = np.zeros(x.size)
+    for i in range(x.size):
+        e = np.zeros(x.size)
+        e[i] = h
+        g[i] = (f(x + e.reshape(x.shape)) - f(x - e.reshape(x.shape))) / (2 * h)
+    return g
+
+
+def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> str:
+    """``fn(point_errors, action, alpha) -> (l_d (3P,), l_u (dU,))`` against central finite differences of :func:`gddpg.sim.cost.smooth_cost`."""
+    from gddpg.sim.cost import ACTION_WEIGHT, smooth_cost
+
+    cases = _cost_cases(seed + 1, 6)
+    got, fd = [], []
+    for d, a in cases:
+        out = _call(fn, "smooth_cost_grad", d, a, alpha)
+        if not (isinstance(out, (tuple, list)) and len(out) == 2):
+            raise ExerciseWrong("smooth_cost_grad: return the pair (l_d, l_u): the gradient in the point errors and in the action")
+        got += [np.ravel(np.asarray(out[0], float)), np.ravel(np.asarray(out[1], float))]
+        fd += [_fd_grad(lambda x, a=a: smooth_cost(x, a, alpha)[0], d, 1e-9), _fd_grad(lambda u, d=d: smooth_cost(d, u, alpha)[0], a, 1e-6)]
+
+    def wrong(l_d: Callable, l_u: Callable) -> list[np.ndarray]:
+        return [v for d, a in cases for v in (np.ravel(l_d(d)), np.ravel(l_u(a)))]
+
+    def right_u(u: np.ndarray) -> np.ndarray:
+        return ACTION_WEIGHT * u / np.sqrt(u @ u + alpha)
+
+    def right_d(d: np.ndarray) -> np.ndarray:
+        return d / np.sqrt((d * d).sum(1, keepdims=True) + alpha)
+
+    def unsmoothed(d: np.ndarray) -> np.ndarray:
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    _diagnose(
+        "smooth_cost_grad",
+        got,
+        fd,
+        [
+            (
+                "it differentiates the plain norm, d / ||d||: the smoothed norm sqrt(||d||^2 + alpha) has alpha in its derivative too (it matters within ~1 mm of the target)",
+                wrong(unsmoothed, right_u),
+            ),
+            ("its l_u misses the action weight 1e-4 (gddpg.sim.cost.ACTION_WEIGHT)", wrong(right_d, lambda u: u / np.sqrt(u @ u + alpha))),
+            ("it differentiates a squared distance: the cost is a (smoothed) norm, whose gradient has length below 1", wrong(lambda d: d, right_u)),
+            ("its l_d has the wrong sign: the cost grows as a point moves away from its target", wrong(lambda d: -right_d(d), right_u)),
+        ],
+        "differs from central finite differences of the smoothed cost",
+        rtol=1e-5,
+        atol=1e-7,
+    )
+    return _done(f"l_d and l_u agree with central finite differences of smooth_cost on {len(cases)} random cases (alpha {alpha:g} m^2)")
+
+
 # ----- 03 ---------------------------------------------------------------------------
 def check_w_to(fn: Callable, seed: int = 0) -> str:
     """``fn(c, n_roll) -> float`` against :func:`gddpg.guided.supervision_weight` on random c and N_roll."""
@@ -364,9 +583,148 @@ def check_w_to(fn: Callable, seed: int = 0) -> str:
             ("it is 1 / (c + N_roll): the numerator is c, so that w_to = 1 at the first actor rollout", [1 / (c + n) for c, n in grid]),
             ("it is off by one: the first actor rollout has N_roll = 0 and w_to = 1", [c / (c + n + 1) for c, n in grid]),
         ],
-        "differs from w_to = c / (c + N_roll)",
+        "differs from the reference weight",
+        where=lambda i: f"c {grid[i][0]:.4g}, N_roll {grid[i][1]}",
     )
     return _done(f"w_to = c / (c + N_roll) on {len(grid)} (c, N_roll) pairs")
+
+
+def tiny_guided_trainer(seed: int = 0, horizon: int = 20) -> Any:
+    """A seeded guided-DDPG trainer small enough to run an epoch of Alg. 1 in seconds (the epoch check's, and notebook 03's)."""
+    from gddpg.algorithms import make_trainer
+    from gddpg.guided import GuidedDDPGConfig
+    from gddpg.rl import TrainConfig
+
+    config = GuidedDDPGConfig(hidden_sizes=(32, 32), trajopt_samples=2, n_trajopt=2, n_ddpg=2, n_inc=1, epochs=2)
+    return make_trainer("guided-ddpg", "lego-2x2", config, TrainConfig(rollouts=50, eval_every=0, progress=False, seed=seed, checkpoint_every=0), {"horizon": horizon})
+
+
+_EPOCH_STEPS = ("actor_controller", "sample_data", "fit_dynamics", "linearize_policy", "update_trajectory", "insert_supervision", "actor_rollout", "logged")
+
+
+def _traced_epoch(trainer: Any, epoch: Callable, limit: int) -> tuple[list[tuple], list[dict]]:
+    """Run ``epoch(trainer)`` with its steps recorded as (step, what it was given); stops after ``limit`` rows."""
+    import itertools
+
+    from gddpg.gps.policy import ActorController
+
+    trace: list[tuple] = []
+
+    def recorded(name: str, method: Callable) -> Callable:
+        def call(*args: Any) -> Any:
+            s = trainer.schedule
+            if name == "sample_data":
+                arg = args[0]
+                trace.append((name, "actor" if isinstance(arg, ActorController) else "p" if arg is trainer.gps.policy else "other", s.stage, s.iteration))
+            elif name == "update_trajectory":
+                trace.append((name, "p_hat" if args[1] is not None else "None", "model" if args[2] is not None else "no model", s.iteration))
+            elif name == "actor_rollout":
+                trace.append((name, round(float(args[0]), 12), s.n_roll))
+            elif name in ("linearize_policy", "fit_dynamics", "insert_supervision"):
+                trace.append((name, s.stage, s.iteration))
+            return method(*args)
+
+        return call
+
+    for name in _EPOCH_STEPS:
+        if name != "logged":
+            setattr(trainer, name, recorded(name, getattr(trainer, name)))
+    out = epoch(trainer)
+    rows = list(itertools.islice(out, limit)) if inspect.isgenerator(out) else list(out or [])[:limit]
+    return trace, rows
+
+
+_EPOCH_REFERENCE: dict[int, tuple] = {}
+
+
+def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
+    """``fn(trainer)``, a generator of one epoch's rows from the trainer's six steps, against :meth:`GuidedTrainer.epoch` on a seeded tiny run."""
+    if seed not in _EPOCH_REFERENCE:  # the library's epoch once per seed (a few seconds)
+        t = tiny_guided_trainer(seed)
+        trace, rows = _traced_epoch(t, lambda tr: type(tr).epoch(tr), 200)
+        _EPOCH_REFERENCE[seed] = (trace, rows, [p.detach().clone() for p in t.agent.actor.parameters()], t.r1.q[: len(t.r1)].clone(), t.agent.actor.bound.clone())
+    ref_trace, ref_rows, ref_actor, ref_q, ref_bound = _EPOCH_REFERENCE[seed]
+    trainer = tiny_guided_trainer(seed)
+    c = trainer.config
+    try:
+        trace, rows = _traced_epoch(trainer, fn, 3 * len(ref_rows))
+    except NotImplementedError as e:
+        raise unfinished("guided_epoch", str(e)) from None
+    except (TypeError, AttributeError, ValueError, IndexError) as e:
+        raise ExerciseWrong(f"guided_epoch: it raised {type(e).__name__}: {e}") from None
+    for k, (mine, expected) in enumerate(zip(trace, ref_trace)):
+        if mine == expected:
+            continue
+        step, want = expected[0], expected
+        where = f"(step {k + 1} of the epoch, {want[0]})"
+        if mine[0] == "sample_data" == step and want[1] == "actor":
+            raise ExerciseWrong(f"guided_epoch: the first sub-iteration samples the actor (p_prev = trainer.actor_controller(), line 4), not {mine[1]!r} {where}")
+        if mine[0] == "sample_data" == step and want[1] == "p":
+            raise ExerciseWrong(f"guided_epoch: after the first sub-iteration, and in the final stage, sample the supervisor's last p (trainer.gps.policy), not the {mine[1]} {where}")
+        if step == "linearize_policy" or mine[0] == "linearize_policy" or (mine[0] == step == "update_trajectory" and mine[1] != want[1]):
+            raise ExerciseWrong("guided_epoch: linearize the actor only in the first sub-iteration (line 8); later p_hat is None, the trust region is around the last p")
+        if mine[0] == step == "update_trajectory":
+            raise ExerciseWrong("guided_epoch: pass update_trajectory the model that fit_dynamics returned for these samples (line 7)")
+        if step == "fit_dynamics":
+            raise ExerciseWrong(f"guided_epoch: fit the dynamics to each sub-iteration's samples (trainer.fit_dynamics(S), line 7) before updating the trajectory {where}")
+        if step == "insert_supervision":
+            raise ExerciseWrong("guided_epoch: the final stage samples p and puts its samples into R_1 with their Q^to (trainer.insert_supervision(S), line 11)")
+        if mine[0] == step == "actor_rollout":
+            raise ExerciseWrong(f"guided_epoch: actor rollout with N_roll {want[2]} took w_to {mine[1]:.4g}, expected {want[1]:.4g}: supervision_weight(c, trainer.schedule.n_roll)")
+        raise ExerciseWrong(f"guided_epoch: step {k + 1} of the epoch is {mine[0]}, expected {want[0]} (Alg. 1: {c.n_trajopt} sub-iterations, the final sampling, then the actor)")
+    if len(trace) != len(ref_trace):
+        n_mine = sum(1 for t in trace if t[0] == "actor_rollout")
+        n_ref = sum(1 for t in ref_trace if t[0] == "actor_rollout")
+        if n_mine != n_ref:
+            raise ExerciseWrong(f"guided_epoch: {n_mine} actor rollouts, expected N_ddpg = trainer.schedule.n_ddpg = {n_ref} (line 12)")
+        step = ref_trace[len(trace)][0] if len(trace) < len(ref_trace) else trace[len(ref_trace)][0]
+        raise ExerciseWrong(f"guided_epoch: {len(trace)} steps, expected {len(ref_trace)} (first missing or extra: {step}; Alg. 1 has {c.n_trajopt} sub-iterations)")
+    if len(rows) != len(ref_rows) or any("phase" not in r for r in rows):
+        raise ExerciseWrong(f"guided_epoch: it yielded {len(rows)} rows, expected {len(ref_rows)}, each stamped once: yield trainer.logged(row) after each stage, and `yield from` sample_data's rows")
+    returns, ref_returns = [r["return"] for r in rows], [r["return"] for r in ref_rows]
+    _diagnose("guided_epoch", returns, ref_returns, [], "its rollouts' returns differ from GuidedTrainer.epoch's", rtol=0, atol=0)
+    actor = [p.detach() for p in trainer.agent.actor.parameters()]
+    if not (_close(actor, ref_actor, 0, 0) and torch.equal(trainer.r1.q[: len(trainer.r1)], ref_q) and torch.equal(trainer.agent.actor.bound, ref_bound)):
+        raise ExerciseWrong("guided_epoch: same rollouts, but the actor or R_1 ends up differing from GuidedTrainer.epoch's")
+    phases = " ".join(r["phase"] for r in rows)
+    return _done(f"{len(rows)} rollouts ({phases}) bit-identical to GuidedTrainer.epoch on a seeded tiny run")
+
+
+def check_action_bound(fn: Callable, seed: int = 0) -> str:
+    """``fn(actions (N, dU), action_bound, k) -> b (dU,)``, the bounded actor's range from R_1's first samples."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(8):
+        n, dU = int(rng.integers(5, 40)), 6
+        scale = 10 ** rng.uniform(-2.5, 0, dU)  # joints pushed at very different fractions of their limits
+        a = rng.uniform(-1, 1, (n, dU)) * scale
+        a[:, 0] = -np.abs(a[:, 0])  # a joint pushed only one way: its largest |a| is its most negative a
+        cases.append((a, float(rng.choice([1.0, 0.3])), float(rng.uniform(0.5, 3.0))))
+    got = []
+    for a, b, k in cases:
+        out = np.asarray(_call(fn, "action_bound", a, b, k), float)
+        got.append(np.broadcast_to(out, (a.shape[1],)) if out.ndim == 0 else out)
+    expected = [ref.action_bound(a, b, k) for a, b, k in cases]
+
+    def each(f: Callable) -> list[np.ndarray]:
+        return [np.broadcast_to(np.asarray(f(a, b, k), float), (a.shape[1],)) for a, b, k in cases]
+
+    _diagnose(
+        "action_bound",
+        got,
+        expected,
+        [
+            ("it takes the largest signed action: a joint pushed only one way has its range in the magnitude, max_i |a_ij|", each(lambda a, b, k: np.minimum(b, k * a.max(0)).clip(1e-6, None))),
+            ("it gives every joint one range: b is per joint, the largest |a| on that joint (axis 0)", each(lambda a, b, k: np.minimum(b, k * np.abs(a).max()))),
+            ("it averages |a|: the range must hold every action the supervisor took, so take the largest", each(lambda a, b, k: np.minimum(b, k * np.abs(a).mean(0)))),
+            ("it does not cap the range: b never exceeds the configured action_bound", each(lambda a, b, k: k * np.abs(a).max(0))),
+            ("it leaves out k (supervisor_action_bound), the factor on the supervisor's largest |a|", each(lambda a, b, k: np.minimum(b, np.abs(a).max(0)))),
+        ],
+        "differs from the bounded actor's range",
+        rtol=1e-9,
+        atol=1e-12,
+    )
+    return _done(f"b = min(action_bound, k max_i |a_ij|) per joint on {len(cases)} random sets of samples")
 
 
 def _critic_batch(seed: int):
@@ -560,7 +918,7 @@ def check_offset_zero_row(fn: Callable, agent: Any, scaling: Any, info: dict, ep
     try:
         got = fn(agent, scaling, info, episodes)
     except NotImplementedError as e:
-        raise ExerciseNotDone(f"exercise 'offset_zero_row' is not written yet. {e}") from None
+        raise unfinished("offset_zero_row", str(e)) from None
     except ValueError as e:
         if "action" in str(e) and "shape" in str(e):
             raise ExerciseWrong(

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from gddpg.sim.cost import ACTION_WEIGHT
 from gddpg.sim.env import SUCCESS_TOLERANCE
 
 
@@ -41,6 +42,28 @@ def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: flo
     with torch.no_grad():
         for t, s in zip(target, source):
             t.mul_(1.0 - tau).add_(tau * s)
+
+
+def ddpg_update(agent: Any, batch: Any) -> dict[str, torch.Tensor]:
+    """One DDPG update of ``agent`` on ``batch`` (eqs. 2-5) from the three pieces above: critic, then actor, then targets."""
+    c = agent.config
+    with torch.no_grad():  # eq. (2): a fixed target from the target networks
+        next_q = agent.critic_target(batch.next_obs, agent.actor_target(batch.next_obs))
+        y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+    critic_loss = ((agent.critic(batch.obs, batch.act) - y) ** 2).mean()
+    agent.critic_opt.zero_grad()
+    critic_loss.backward()
+    agent.critic_opt.step()
+
+    loss = actor_loss(agent.critic, agent.actor, batch.obs)  # eqs. (3)-(4), through the critic just updated
+    agent.actor_opt.zero_grad()
+    loss.backward()
+    agent.actor_opt.step()
+
+    targets = [*agent.actor_target.parameters(), *agent.critic_target.parameters()]
+    online = [*agent.actor.parameters(), *agent.critic.parameters()]
+    soft_update(targets, online, c.tau)  # eq. (5)
+    return {"critic_loss": critic_loss.detach(), "actor_loss": loss.detach(), "q_target": y.mean()}
 
 
 # ----- 02: GPS trajectory optimization, eqs. (13)-(14) ------------------------------
@@ -78,10 +101,48 @@ def eta_step(eta: float, kl: float, kl_target: float, lo: float, hi: float) -> t
     return math.sqrt(lo * hi), lo, hi
 
 
+def assembly_cost(point_errors: np.ndarray, action: np.ndarray) -> float:
+    """The paper's cost (Sec. IV-A): l(s, a) = 1e-4 ||a|| + sum_p ||FK_p(s) - p_tgt||, one norm per cost point."""
+    d, a = np.asarray(point_errors, float), np.asarray(action, float)
+    return float(ACTION_WEIGHT * np.linalg.norm(a) + np.linalg.norm(d, axis=1).sum())
+
+
+def smooth_cost_grad(point_errors: np.ndarray, action: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient of the smoothed cost sum_p sqrt(||d_p||^2 + alpha) + 1e-4 sqrt(||u||^2 + alpha): (l_d stacked to 3P, l_u)."""
+    d, u = np.asarray(point_errors, float), np.asarray(action, float)
+    l_d = d / np.sqrt((d * d).sum(axis=1, keepdims=True) + alpha)
+    l_u = ACTION_WEIGHT * u / np.sqrt(u @ u + alpha)
+    return l_d.ravel(), l_u
+
+
 # ----- 03: guided-DDPG, eqs. (15)-(16) ----------------------------------------------
 def w_to(c: float, n_roll: int) -> float:
     """w_to = c / (c + N_roll), N_roll the actor's rollouts so far."""
     return c / (c + n_roll)
+
+
+def guided_epoch(trainer: Any):
+    """One epoch of Alg. 1 (lines 4-23) from its six named steps, a generator of the epoch's rows (as GuidedTrainer.epoch)."""
+    from gddpg.guided import supervision_weight
+
+    c, s = trainer.config, trainer.schedule
+    for i in range(c.n_trajopt):  # line 5
+        p_prev = trainer.actor_controller() if i == 0 else trainer.gps.policy  # line 4, then p_prev <- p
+        S, row = yield from trainer.sample_data(p_prev)  # line 6 (and line 10: into R_2)
+        model = trainer.fit_dynamics(S)  # line 7
+        p_hat = trainer.linearize_policy(S) if i == 0 else None  # line 8 (later: the last p)
+        row.update(trainer.update_trajectory(S, p_hat, model))  # line 9
+        yield trainer.logged(row)
+    S, row = yield from trainer.sample_data(trainer.gps.policy)  # line 11: the final distribution
+    row.update(trainer.insert_supervision(S))  # line 11: into R_1 with Q^to
+    yield trainer.logged(row)
+    for _ in range(s.n_ddpg):  # lines 12-22
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+
+
+def action_bound(actions: np.ndarray, action_bound: float, k: float) -> np.ndarray:
+    """The bounded actor's range per joint from R_1's first samples ``actions`` (N, dU): k max_i |a_ij|, capped at ``action_bound``."""
+    return np.minimum(action_bound, k * np.abs(np.asarray(actions, float)).max(axis=0)).clip(1e-6, None)
 
 
 def critic_loss_printed(q_dd, y, q_sup, q_to, w_to):

@@ -235,6 +235,10 @@ class GuidedTrainer(Trainer):
         sup = self.r1.sample(c.supervision_batch) if len(self.r1) and self.w_to > 0 else None
         return self.agent.update(self.buffer.sample(c.batch_size), sup, self.w_to)
 
+    def logged(self, row: dict[str, Any]) -> dict[str, Any]:
+        """Stamp a finished rollout's row with its phase and epoch and move the schedule past it (what :meth:`epoch` yields)."""
+        return self._logged(row)
+
     def _logged(self, row: dict[str, Any]) -> dict[str, Any]:
         """Stamp a finished rollout's row with its phase and epoch, and move the schedule on past it."""
         s = self.schedule
