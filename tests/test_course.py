@@ -8,6 +8,7 @@ implementations (lqr, kl_divergence, the guided losses).
 from __future__ import annotations
 
 import math
+import re
 import statistics
 
 import numpy as np
@@ -17,6 +18,7 @@ import torch
 import gddpg
 from gddpg.course import ExerciseNotDone, ExerciseWrong, attempt, checks
 from gddpg.course import solutions as sol
+from gddpg.course.hints import HINTS
 from gddpg.sim.env import SUCCESS_TOLERANCE
 
 GEOMETRY = gddpg.make_env("lego-2x2").geometry
@@ -95,6 +97,97 @@ def _w_off_by_one(rows, c):
     return [c / (c + k + 1) for k in range(sum(r["phase"] == "ddpg" for r in rows))]
 
 
+def _update_online_target(agent, batch):
+    checks._ddpg_variant(agent, batch, online_target=True)
+
+
+def _update_actor_first(agent, batch):
+    checks._ddpg_variant(agent, batch, actor_first=True)
+
+
+def _update_no_zero_grad(agent, batch):
+    checks._ddpg_variant(agent, batch, zero=False)
+
+
+def _update_no_targets(agent, batch):
+    checks._ddpg_variant(agent, batch, targets=False)
+
+
+def _epoch_actor_every_time(trainer):
+    from gddpg.guided import supervision_weight
+
+    c, s = trainer.config, trainer.schedule
+    for i in range(c.n_trajopt):
+        S, row = yield from trainer.sample_data(trainer.actor_controller())
+        model = trainer.fit_dynamics(S)
+        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
+        yield trainer.logged(row)
+    S, row = yield from trainer.sample_data(trainer.gps.policy)
+    row.update(trainer.insert_supervision(S))
+    yield trainer.logged(row)
+    for _ in range(s.n_ddpg):
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+
+
+def _epoch_linearize_always(trainer):
+    from gddpg.guided import supervision_weight
+
+    c, s = trainer.config, trainer.schedule
+    for i in range(c.n_trajopt):
+        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
+        model = trainer.fit_dynamics(S)
+        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S), model))
+        yield trainer.logged(row)
+    S, row = yield from trainer.sample_data(trainer.gps.policy)
+    row.update(trainer.insert_supervision(S))
+    yield trainer.logged(row)
+    for _ in range(s.n_ddpg):
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+
+
+def _epoch_w_to_off_by_one(trainer):
+    from gddpg.guided import supervision_weight
+
+    c, s = trainer.config, trainer.schedule
+    for i in range(c.n_trajopt):
+        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
+        model = trainer.fit_dynamics(S)
+        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
+        yield trainer.logged(row)
+    S, row = yield from trainer.sample_data(trainer.gps.policy)
+    row.update(trainer.insert_supervision(S))
+    yield trainer.logged(row)
+    for _ in range(s.n_ddpg):
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll + 1)))
+
+
+def _epoch_no_r1(trainer):
+    from gddpg.guided import supervision_weight
+
+    c, s = trainer.config, trainer.schedule
+    for i in range(c.n_trajopt):
+        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
+        model = trainer.fit_dynamics(S)
+        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
+        yield trainer.logged(row)
+    S, row = yield from trainer.sample_data(trainer.gps.policy)
+    yield trainer.logged(row)
+    for _ in range(s.n_ddpg):
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+
+
+def _smooth_grad_plain(d, u, alpha):
+    return (d / np.linalg.norm(d, axis=1, keepdims=True)).ravel(), 1e-4 * u / np.sqrt(u @ u + alpha)
+
+
+def _smooth_grad_unweighted(d, u, alpha):
+    return sol.smooth_cost_grad(d, u, alpha)[0], u / np.sqrt(u @ u + alpha)
+
+
+def _smooth_grad_squared(d, u, alpha):
+    return d.ravel(), sol.smooth_cost_grad(d, u, alpha)[1]
+
+
 relu = torch.relu
 # check name -> (the check, the reference, [(wrong answer, words its failure message must contain), ...])
 WRONG = {
@@ -126,6 +219,26 @@ WRONG = {
         ],
     ),
     "soft_update": (checks.check_soft_update, sol.soft_update, [(_soft_swapped, "swapped"), (_soft_hard, "hard update"), (_soft_not_in_place, "in place")]),
+    "ddpg_update": (
+        checks.check_ddpg_update,
+        sol.ddpg_update,
+        [(_update_online_target, "online networks"), (_update_actor_first, "before the critic"), (_update_no_zero_grad, "pile up"), (_update_no_targets, "never moved")],
+    ),
+    "assembly_cost": (
+        checks.check_assembly_cost,
+        sol.assembly_cost,
+        [
+            (lambda d, a: 1e-4 * np.linalg.norm(a) + float((d * d).sum()), "squares the distances"),
+            (lambda d, a: 1e-4 * np.linalg.norm(a) + float(np.linalg.norm(d)), "one norm over all the points"),
+            (lambda d, a: float(np.linalg.norm(d, axis=1).sum()), "leaves out the action term"),
+            (lambda d, a: np.linalg.norm(a) + float(np.linalg.norm(d, axis=1).sum()), "misses the weight"),
+        ],
+    ),
+    "smooth_cost_grad": (
+        checks.check_smooth_cost_grad,
+        sol.smooth_cost_grad,
+        [(_smooth_grad_plain, "plain norm"), (_smooth_grad_unweighted, "action weight"), (_smooth_grad_squared, "squared distance")],
+    ),
     "backward_step": (
         checks.check_backward_step,
         sol.backward_step,
@@ -137,6 +250,21 @@ WRONG = {
         checks.check_w_to,
         sol.w_to,
         [(lambda c, n: c / (1 + n), "c / (1 + N_roll)"), (lambda c, n: 1 / (c + n), "1 / (c + N_roll)"), (lambda c, n: c / (c + n + 1), "off by one")],
+    ),
+    "guided_epoch": (
+        checks.check_guided_epoch,
+        sol.guided_epoch,
+        [(_epoch_actor_every_time, "trainer.gps.policy"), (_epoch_linearize_always, "linearize the actor only"), (_epoch_w_to_off_by_one, "supervision_weight"), (_epoch_no_r1, "R_1")],
+    ),
+    "action_bound": (
+        checks.check_action_bound,
+        sol.action_bound,
+        [
+            (lambda a, b, k: np.minimum(b, k * a.max(0)).clip(1e-6, None), "largest signed action"),
+            (lambda a, b, k: np.full(a.shape[1], min(b, k * np.abs(a).max())), "one range"),
+            (lambda a, b, k: k * np.abs(a).max(0), "does not cap"),
+            (lambda a, b, k: np.minimum(b, k * np.abs(a).mean(0)), "averages"),
+        ],
     ),
     "critic_loss_printed": (
         checks.check_critic_loss_printed,
@@ -171,6 +299,15 @@ WRONG = {
         sol.median_over_seeds,
         [(_median_dropping, "drops the unreached"), (_median_never_bound, "never reports a lower bound"), (_median_any_none, "every median")],
     ),
+    "safe_success": (
+        checks.check_safe_success,
+        sol.safe_success,
+        [
+            (lambda f, lim: sum(x["success"] for x in f) / len(f), "counts every seated"),
+            (lambda f, lim: sum(x["peak_force"] < lim for x in f) / len(f), "counts every gentle"),
+            (lambda f, lim: sum(x["success"] and x["peak_force"] <= lim for x in f) / len(f), "exactly the limit"),
+        ],
+    ),
 }
 CASES = [(name, i) for name, (_, _, wrong) in WRONG.items() for i in range(len(wrong))]
 
@@ -184,7 +321,7 @@ def test_check_accepts_the_reference(name, capsys):
 @pytest.mark.parametrize("name", list(WRONG))
 def test_check_stops_at_the_stub_saying_what_to_write(name):
     check, _, _ = WRONG[name]
-    with pytest.raises(ExerciseNotDone, match=f"exercise '{name}' is not written yet. exercise: write it"):
+    with pytest.raises(ExerciseNotDone, match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); hint\('{name}'\)"):
         check(_stub)
 
 
@@ -270,9 +407,52 @@ def test_lower_bound_loss_is_gddpg_guided():
 
 def test_attempt_swaps_in_the_reference_only_with_gddpg_solutions(monkeypatch):
     monkeypatch.delenv("GDDPG_SOLUTIONS", raising=False)
-    assert attempt(_stub, "w_to") is _stub
+    mine = attempt(sol.w_to, "w_to")
+    assert mine(3.0, 7) == sol.w_to(3.0, 7) and attempt(mine, "w_to") is mine  # the learner's own function, wrapped once
+    with pytest.raises(ExerciseNotDone, match="^finish exercise 03.1 first: 'w_to' is still the stub"):
+        attempt(_stub, "w_to")(1.0, 0)  # a later cell calling an unfinished exercise
+
+    def generator_stub(trainer):
+        raise NotImplementedError("exercise: write it")
+        yield  # a generator: the stub raises on the first next()
+
+    with pytest.raises(ExerciseNotDone, match="^finish exercise 03.2 first"):
+        list(attempt(generator_stub, "guided_epoch")(None))
+    assert list(attempt(lambda n: (i for i in range(n)), "guided_epoch")(3)) == [0, 1, 2]
     monkeypatch.setenv("GDDPG_SOLUTIONS", "1")
     assert attempt(_stub, "w_to") is sol.w_to
+
+
+def test_feedback_renders_as_one_line_in_ipython():
+    for error in (ExerciseNotDone("finish exercise 01.1 first: x"), ExerciseWrong("critic_target: it misses gamma")):
+        lines = error._render_traceback_()  # what IPython shows instead of the traceback
+        assert len(lines) == 1 and "\n" not in lines[0] and lines[0].endswith(str(error)) and type(error).__name__ in lines[0]
+
+
+def test_an_unrecognised_wrong_answer_shows_got_against_expected_on_the_input():
+    with pytest.raises(ExerciseWrong) as err:
+        checks.check_critic_target(lambda r, d, q, g: r + 0.5 * g * (1 - d) * q)
+    message = str(err.value)
+    assert re.search(r"got -?\d[\d.e+-]* against expected -?\d[\d.e+-]* at element \d+ of 256 \(input: rew -?\d", message), message
+    with pytest.raises(ExerciseWrong, match=r"got -?\d[\d.e+-]* against expected -?\d[\d.e+-]* at element \d of 5"):
+        checks.check_step_kl(lambda *a: 2 * sol.step_kl(*a))  # the KL without its 1/2
+
+
+def test_hint_ladder_and_reveal_for_every_exercise(capsys):
+    from gddpg.course import hint, reveal
+    from gddpg.course.hints import HINTS
+
+    assert set(HINTS) == set(WRONG) | {"offset_zero_row"}
+    for name, entry in HINTS.items():
+        assert len(entry.levels) == 3 and re.fullmatch(r"0[0-7]\.\d", entry.number)
+        for level in (1, 2, 3):
+            hint(name, level)
+            assert capsys.readouterr().out.startswith(f"exercise {entry.number} ({name}), hint {level}/3: {entry.levels[level - 1]}")
+        assert f"def {name}(" in reveal(name) and f"def {name}(" in capsys.readouterr().out
+    with pytest.raises(ValueError, match=r"level must be an integer in \[1, 3\]"):
+        hint("w_to", 4)
+    with pytest.raises(ValueError, match="unknown exercise"):
+        reveal("nope")
 
 
 # ----- 06: needs an agent ----------------------------------------------------------------
@@ -326,7 +506,23 @@ def test_offset_zero_row_accepts_the_reference_and_stops_at_the_stub(cartesian_a
 
 # ----- the notebooks' exercise cells ------------------------------------------------------
 NOTEBOOKS = __import__("pathlib").Path(__file__).resolve().parents[1] / "notebooks"
-EXERCISES = {"00": 1, "01": 3, "02": 3, "03": 4, "04": 1, "05": 1, "06": 1}
+EXERCISES = {"00": 1, "01": 4, "02": 5, "03": 6, "04": 1, "05": 1, "06": 1, "07": 1}
+
+
+FORMULA = re.compile(r"[=*+^]|\bsqrt\b|\bmean\(|\bsum\(|\bmax\(|\bmin\(|make_env|evaluate_policy|\w\(\w")
+
+
+def _solution_lines(name):
+    import inspect
+
+    lines = inspect.getsource(getattr(sol, name)).splitlines()[1:]
+    return [ln.split("#")[0].strip() for ln in lines if ln.strip() and not ln.strip().startswith(('"""', "#")) and len(ln.split("#")[0].strip()) > 12]
+
+
+@pytest.mark.parametrize("prefix", ["01", "02", "03"])
+def test_notebooks_01_to_03_have_two_multi_line_exercises(prefix):
+    names = [re.search(r"course.attempt\(\w+, \"(\w+)\"\)", "".join(c["source"])).group(1) for c in _cells(prefix) if "check" in c.get("metadata", {}).get("tags", [])]
+    assert sum(len(_solution_lines(n)) >= 2 for n in names) >= 2, names  # more than one line
 
 
 def _cells(prefix):
@@ -350,10 +546,16 @@ def test_notebook_exercises_are_stubs_followed_by_checks(prefix, count):
         namespace = {}
         exec(source, namespace)  # a stub only defines the function
         (fn,) = [v for k, v in namespace.items() if callable(v) and not k.startswith("__")]
-        with pytest.raises(NotImplementedError, match="^exercise: "):
+        with pytest.raises(NotImplementedError, match="^exercise: ") as stub:
             fn(*[None] * len(inspect.signature(fn).parameters))
         check = "".join(cells[i + 1]["source"])
         assert "check" in tags[i + 1] and f"{fn.__name__} = course.attempt({fn.__name__}, " in check and "checks.check_" in check
+        name = re.search(rf"{fn.__name__} = course.attempt\({fn.__name__}, \"(\w+)\"\)", check).group(1)
+        says = str(stub.value).removeprefix("exercise: ")
+        # the stub says what to write, never how: no formula, no code, not the hint ladder's last rung
+        assert not FORMULA.search(says) and HINTS[name].levels[-1] not in says, says
+        assert not any(line in source for line in _solution_lines(name)), f"{name}: the stub cell holds a line of the solution"
+        assert HINTS[name].number == f"{prefix}.{stubs.index(i) + 1}", f"{name} is exercise {prefix}.{stubs.index(i) + 1} of its notebook"
     code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
     assert not re.search(r"\b(agent|trainer|env)\._[a-z]", code), "a notebook uses only public attributes"
     text = "".join(cells[0]["source"])

@@ -147,10 +147,10 @@ _STAMPING = {"on": False}
 
 
 def stamp_figure(fig: Any) -> None:
-    """Write the fast-mode warning across the bottom of a matplotlib figure (once)."""
+    """Write the fast-mode warning across the middle of a matplotlib figure (once), translucent, clear of the axis labels."""
     if getattr(fig, "_gddpg_fast_stamp", False):
         return
-    fig.text(0.5, 0.005, FAST_STAMP, ha="center", va="bottom", fontsize=9, color="crimson", alpha=0.9)
+    fig.text(0.5, 0.5, FAST_STAMP, ha="center", va="center", rotation=12, fontsize=13, color="crimson", alpha=0.35, zorder=10)
     fig._gddpg_fast_stamp = True
 
 

@@ -189,6 +189,15 @@ HINTS: dict[str, Hints] = {
             "return success, 1e3 * mean(f['insertion_depth'] for f in finals)",
         ),
     ),
+    # ----- 07 -----
+    "safe_success": Hints(
+        "07.1",
+        (
+            "an episode passes the project only if it ends seated and its largest contact force stayed below the limit; score the fraction that pass.",
+            "each item of finals is an episode's last info: read its 'success' and 'peak_force'; the protective stop trips at the limit, so equal is too much; divide by all episodes.",
+            "sum(f['success'] and f['peak_force'] < limit for f in finals) / len(finals)",
+        ),
+    ),
 }
 
 __all__ = ["HINTS", "Hints"]

@@ -142,7 +142,9 @@ def guided_epoch(trainer: Any):
 
 def action_bound(actions: np.ndarray, action_bound: float, k: float) -> np.ndarray:
     """The bounded actor's range per joint from R_1's first samples ``actions`` (N, dU): k max_i |a_ij|, capped at ``action_bound``."""
-    return np.minimum(action_bound, k * np.abs(np.asarray(actions, float)).max(axis=0)).clip(1e-6, None)
+    largest = np.abs(np.asarray(actions, float)).max(axis=0)  # per joint, the magnitude (a joint may be pushed one way only)
+    b = np.minimum(action_bound, k * largest)
+    return b.clip(1e-6, None)  # no joint without range
 
 
 def critic_loss_printed(q_dd, y, q_sup, q_to, w_to):
@@ -189,3 +191,11 @@ def offset_zero_row(agent: Any, scaling: Any, info: dict, episodes: int) -> tupl
     finals: list[dict] = []
     _, success = evaluate_policy(agent, env, scaling, episodes, 0, final_infos=finals)
     return success, 1e3 * float(np.mean([f["insertion_depth"] for f in finals]))
+
+
+# ----- 07: the sandbox --------------------------------------------------------------
+def safe_success(finals: list[dict], limit: float) -> float:
+    """The project's score: the fraction of episodes that end seated *and* never pushed at ``limit`` newtons or more (each episode's last info)."""
+    if not finals:
+        return 0.0
+    return sum(bool(f["success"]) and float(f["peak_force"]) < limit for f in finals) / len(finals)
