@@ -585,3 +585,21 @@ def test_fast_mode_stamps_every_new_figure(monkeypatch, capsys):
     plt.close("all")
     monkeypatch.setenv("FAST", "0")
     assert course.setup() is False and "full mode" in capsys.readouterr().out
+
+
+def test_a_notebook_without_solutions_stops_at_its_first_check_in_one_line(monkeypatch):
+    """07 as shipped, in a real kernel: the first check stops the run, and the kernel shows one line, not a traceback."""
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    monkeypatch.delenv("GDDPG_SOLUTIONS", raising=False)
+    monkeypatch.setenv("FAST", "1")
+    (path,) = NOTEBOOKS.glob("07_*.ipynb")
+    nb = nbformat.read(path, as_version=4)
+    with pytest.raises(CellExecutionError):
+        NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
+    (stopped,) = [c for c in nb.cells if c.cell_type == "code" and any(o.output_type == "error" for o in c.get("outputs", []))]
+    assert "check" in stopped.metadata.get("tags", [])
+    (error,) = [o for o in stopped.outputs if o.output_type == "error"]
+    assert error.ename == "ExerciseNotDone" and len(error.traceback) == 1 and "finish exercise 07.1 first" in error.traceback[0]
