@@ -113,67 +113,22 @@ def _update_no_targets(agent, batch):
     checks._ddpg_variant(agent, batch, targets=False)
 
 
-def _epoch_actor_every_time(trainer):
+def _epoch(trainer, actor_always=False, linearize_always=False, n_roll_offset=0, insert=True):
+    """Alg. 1's epoch with one of four mistakes switched on (all off: the reference)."""
     from gddpg.guided import supervision_weight
 
     c, s = trainer.config, trainer.schedule
     for i in range(c.n_trajopt):
-        S, row = yield from trainer.sample_data(trainer.actor_controller())
+        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 or actor_always else trainer.gps.policy)
         model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
+        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 or linearize_always else None, model))
         yield trainer.logged(row)
     S, row = yield from trainer.sample_data(trainer.gps.policy)
-    row.update(trainer.insert_supervision(S))
+    if insert:
+        row.update(trainer.insert_supervision(S))
     yield trainer.logged(row)
     for _ in range(s.n_ddpg):
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
-
-
-def _epoch_linearize_always(trainer):
-    from gddpg.guided import supervision_weight
-
-    c, s = trainer.config, trainer.schedule
-    for i in range(c.n_trajopt):
-        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
-        model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S), model))
-        yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.gps.policy)
-    row.update(trainer.insert_supervision(S))
-    yield trainer.logged(row)
-    for _ in range(s.n_ddpg):
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
-
-
-def _epoch_w_to_off_by_one(trainer):
-    from gddpg.guided import supervision_weight
-
-    c, s = trainer.config, trainer.schedule
-    for i in range(c.n_trajopt):
-        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
-        model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
-        yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.gps.policy)
-    row.update(trainer.insert_supervision(S))
-    yield trainer.logged(row)
-    for _ in range(s.n_ddpg):
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll + 1)))
-
-
-def _epoch_no_r1(trainer):
-    from gddpg.guided import supervision_weight
-
-    c, s = trainer.config, trainer.schedule
-    for i in range(c.n_trajopt):
-        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 else trainer.gps.policy)
-        model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 else None, model))
-        yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.gps.policy)
-    yield trainer.logged(row)
-    for _ in range(s.n_ddpg):
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll + n_roll_offset)))
 
 
 def _smooth_grad_plain(d, u, alpha):
@@ -254,7 +209,12 @@ WRONG = {
     "guided_epoch": (
         checks.check_guided_epoch,
         sol.guided_epoch,
-        [(_epoch_actor_every_time, "trainer.gps.policy"), (_epoch_linearize_always, "linearize the actor only"), (_epoch_w_to_off_by_one, "supervision_weight"), (_epoch_no_r1, "R_1")],
+        [
+            (lambda t: _epoch(t, actor_always=True), "trainer.gps.policy"),
+            (lambda t: _epoch(t, linearize_always=True), "linearize the actor only"),
+            (lambda t: _epoch(t, n_roll_offset=1), "supervision_weight"),
+            (lambda t: _epoch(t, insert=False), "R_1"),
+        ],
     ),
     "action_bound": (
         checks.check_action_bound,
@@ -333,6 +293,10 @@ def test_check_rejects_a_wrong_answer_naming_the_term(name, i):
         check(fn)
     assert words in str(err.value), str(err.value)
     assert str(err.value).startswith(f"{name}:")
+
+
+def test_the_epoch_without_mistakes_is_the_reference(capsys):
+    assert "bit-identical" in checks.check_guided_epoch(_epoch)
 
 
 def test_every_check_rejects_at_least_two_wrong_answers():
@@ -427,6 +391,14 @@ def test_feedback_renders_as_one_line_in_ipython():
     for error in (ExerciseNotDone("finish exercise 01.1 first: x"), ExerciseWrong("critic_target: it misses gamma")):
         lines = error._render_traceback_()  # what IPython shows instead of the traceback
         assert len(lines) == 1 and "\n" not in lines[0] and lines[0].endswith(str(error)) and type(error).__name__ in lines[0]
+
+
+def test_expect_is_one_line_with_numbers():
+    from gddpg import course
+
+    course.expect(True, "never shown")
+    with pytest.raises(ExerciseWrong, match=r"^soft_update: differs: got 2 against expected 1 at element 1 of 2$"):
+        course.expect(False, "soft_update: differs", np.array([1.0, 2.0]), np.array([1.0, 1.0]))
 
 
 def test_an_unrecognised_wrong_answer_shows_got_against_expected_on_the_input():
@@ -550,6 +522,7 @@ def test_notebook_exercises_are_stubs_followed_by_checks(prefix, count):
             fn(*[None] * len(inspect.signature(fn).parameters))
         check = "".join(cells[i + 1]["source"])
         assert "check" in tags[i + 1] and f"{fn.__name__} = course.attempt({fn.__name__}, " in check and "checks.check_" in check
+        assert not re.search(r"^\s*(assert |np\.testing\.)", check, re.M), "a check cell tests with course.expect (one line), not assert"
         name = re.search(rf"{fn.__name__} = course.attempt\({fn.__name__}, \"(\w+)\"\)", check).group(1)
         says = str(stub.value).removeprefix("exercise: ")
         # the stub says what to write, never how: no formula, no code, not the hint ladder's last rung

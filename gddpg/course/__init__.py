@@ -109,6 +109,24 @@ def _guarded(gen: Any, name: str) -> Any:
     return (yield from gen)
 
 
+def expect(ok: Any, message: str, got: Any = None, expected: Any = None) -> None:
+    """A check cell's own test: raise :class:`ExerciseWrong` with ``message`` (one line) unless ``ok``.
+
+    Args:
+        ok: the condition (anything truthy: a bool, a 0-d tensor).
+        message: what is wrong when it fails, e.g. "differs from DDPG.update's target".
+        got: optionally the learner's value, shown against ``expected`` in numbers.
+        expected: the value it should equal.
+    """
+    if bool(ok):
+        return
+    if got is not None and expected is not None:
+        from gddpg.course.checks import got_vs_expected
+
+        message = f"{message}: {got_vs_expected(got, expected)}"
+    raise ExerciseWrong(message)
+
+
 def hint(name: str, level: int = 1) -> None:
     """Print hint ``level`` (1: what the function must do, 2: how, 3: the formula) of exercise ``name``."""
     from gddpg.course.hints import HINTS
@@ -197,6 +215,7 @@ __all__ = [
     "ExerciseNotDone",
     "ExerciseWrong",
     "attempt",
+    "expect",
     "fast_mode",
     "hint",
     "repo_root",
