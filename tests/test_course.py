@@ -281,7 +281,7 @@ def test_check_accepts_the_reference(name, capsys):
 @pytest.mark.parametrize("name", list(WRONG))
 def test_check_stops_at_the_stub_saying_what_to_write(name):
     check, _, _ = WRONG[name]
-    with pytest.raises(ExerciseNotDone, match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); hint\('{name}'\)"):
+    with pytest.raises(ExerciseNotDone, match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); course\.hint\('{name}'\)"):
         check(_stub)
 
 

@@ -66,7 +66,7 @@ def unfinished(name: str, message: str = "") -> ExerciseNotDone:
 
     number = HINTS[name].number if name in HINTS else "?"
     what = f" ({message})" if message else ""
-    return ExerciseNotDone(f"finish exercise {number} first: '{name}' is still the stub{what}; hint('{name}') gives a hint")
+    return ExerciseNotDone(f"finish exercise {number} first: '{name}' is still the stub{what}; course.hint('{name}') gives a hint")
 
 
 def attempt(fn: Callable, name: str) -> Callable:
@@ -136,7 +136,7 @@ def hint(name: str, level: int = 1) -> None:
     entry = HINTS[name]
     if not isinstance(level, int) or not 1 <= level <= len(entry.levels):
         raise ValueError(f"hint: level must be an integer in [1, {len(entry.levels)}]; got {level!r}")
-    more = f"  (more: hint({name!r}, {level + 1}))" if level < len(entry.levels) else f"  (the solution: reveal({name!r}))"
+    more = f"  (more: course.hint({name!r}, {level + 1}))" if level < len(entry.levels) else f"  (the solution: course.reveal({name!r}))"
     print(f"exercise {entry.number} ({name}), hint {level}/{len(entry.levels)}: {entry.levels[level - 1]}{more}")
 
 
