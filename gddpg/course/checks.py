@@ -3,8 +3,9 @@
 Each ``check_<name>(fn, ...)`` runs the learner's ``fn`` and raises
 :class:`~gddpg.course.ExerciseNotDone` when it is still the stub, or
 :class:`~gddpg.course.ExerciseWrong` naming the wrong term when its result
-matches a known mistake (or, failing that, saying which output differs). On
-success it prints and returns a one-line summary. ``tests/test_course.py``
+matches a known mistake (or, failing that, showing the largest difference as
+got against expected, with the check's input there: :func:`got_vs_expected`).
+On success it prints and returns a one-line summary. ``tests/test_course.py``
 holds, per check, the wrong answers it must reject and the right one it accepts.
 """
 
