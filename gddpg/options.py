@@ -42,8 +42,16 @@ def parse_field(tp: Any, text: str) -> Any:
     Raises ValueError when ``text`` is not a value of ``tp``.
     """
     args = typing.get_args(tp)
-    if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
-        return None if text.strip().lower() in ("none", "null") else parse_field(next(a for a in args if a is not type(None)), text)
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        if type(None) in args and text.strip().lower() in ("none", "null"):
+            return None
+        kinds = [a for a in args if a is not type(None)]
+        for kind in kinds[:-1]:  # the first kind the text is a value of (float | str: a number, else the word)
+            try:
+                return parse_field(kind, text)
+            except ValueError:
+                pass
+        return parse_field(kinds[-1], text)
     if typing.get_origin(tp) is tuple:
         return tuple(int(x) for x in text.replace(" ", "").replace("x", ",").split(",") if x)
     if tp is bool:

@@ -306,3 +306,49 @@ def test_warm_up_actions_stay_in_a_bounded_actors_range():
     acts = trainer.buffer.act[: trainer.env_steps].abs()
     assert trainer.agent.updates == 0  # every step was warm-up
     assert float(acts.max()) <= 0.05 and float(acts.max()) > 0.04
+
+
+def test_td3_with_a_return_bound_regresses_both_critics_on_the_clipped_target():
+    """TD3's clipped double-Q target is clipped at ``return_upper_bound`` too (no smoothing noise, so y is known)."""
+    from gddpg.rl import TD3
+
+    torch.manual_seed(0)
+    agent = TD3(3, 2, TD3Config(hidden_sizes=(16,), gamma=0.9, target_noise=0.0, return_upper_bound=0.0))
+    with torch.no_grad():
+        for q in (agent.critic_target.q1, agent.critic_target.q2):
+            q.net[-1].bias.fill_(5.0)  # overestimating target critics
+    buf = ReplayBuffer(3, 2, 16)
+    for i in range(16):
+        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
+    batch = buf.sample(8)
+    ref = copy.deepcopy(agent)
+    with torch.no_grad():
+        next_q = torch.minimum(*ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs)))
+        y = (batch.rew + 0.9 * (1 - batch.done) * next_q).clamp(max=0.0)
+    assert torch.any(batch.done == 0) and float(y.max()) == 0.0  # the bound binds
+    q1, q2 = ref.critic(batch.obs, batch.act)
+    loss = ((y - q1) ** 2).mean() + ((y - q2) ** 2).mean()
+    out = agent.update(batch)
+    assert math.isclose(out["critic_loss"].item(), loss.item(), rel_tol=1e-6) and out["q_target"].item() <= 0.0
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "guided-ddpg"])
+def test_the_return_bound_defaults_to_the_envs(algo):
+    """``return_upper_bound="env"``: 0 on an assembly task (every reward is -cost <= 0), none on an env that declares no bound."""
+    from gddpg.algorithms import make_trainer
+
+    assembly = make_trainer(algo, "lego-2x2", train=TrainConfig(rollouts=0, progress=False))
+    assert assembly.config.return_upper_bound == 0.0 and assembly.agent.config.return_upper_bound == 0.0
+    if algo != "guided-ddpg":  # guided-DDPG needs the assembly env's fixed horizon
+        assert make_trainer(algo, "Pendulum-v1", train=TrainConfig(rollouts=0, progress=False)).config.return_upper_bound is None
+
+
+def test_the_return_bound_option_reads_numbers_none_and_env():
+    from gddpg.options import parse_field
+    from gddpg.rl.config import field_types
+
+    tp = field_types(DDPGConfig)["return_upper_bound"]
+    assert parse_field(tp, "0") == 0.0 and parse_field(tp, "-2.5") == -2.5
+    assert parse_field(tp, "none") is None and parse_field(tp, "env") == "env"
+    with pytest.raises(ValueError, match="return_upper_bound"):
+        DDPGConfig(return_upper_bound="zero").validate()

@@ -14,6 +14,7 @@ from gddpg.guided.config import GuidedDDPGConfig
 from gddpg.guided.losses import actor_supervision_loss, critic_supervision_loss
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
+from gddpg.rl.config import return_upper_bound
 from gddpg.rl.ddpg import DDPG, actor_ascent_loss, critic_regression_loss, critic_target
 from gddpg.rl.networks import soft_update_
 
@@ -55,7 +56,7 @@ class GuidedDDPG(DDPG):
         out: dict[str, torch.Tensor] = {}
         with torch.no_grad():  # eq. (2): y_j from the target networks
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma, c.return_upper_bound)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, return_upper_bound(c))
         critic_loss = critic_regression_loss(self.critic(batch.obs, batch.act), y)
         if guided and c.critic_guidance:  # + eq. (15): w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2
             obs, act, q_to = supervision

@@ -113,6 +113,34 @@ class TrainConfig:
         check_number("threads", self.threads, 0, 1024, integer=True)
 
 
+RETURN_BOUND_FROM_ENV = "env"  # a config's ``return_upper_bound``: the env's own bound, filled in by the trainer
+
+
+def check_return_upper_bound(value: Any) -> None:
+    """``return_upper_bound`` is a finite number, None (unknown) or ``"env"`` (the env's ``return_upper_bound``, where it declares one)."""
+    if value is None or value == RETURN_BOUND_FROM_ENV:
+        return
+    if isinstance(value, str):
+        raise ValueError(f"return_upper_bound must be a number, none or {RETURN_BOUND_FROM_ENV!r}; got {value!r}")
+    check_number("return_upper_bound", value, -1e9, 1e9, unit=f" (none: unknown; {RETURN_BOUND_FROM_ENV!r}: the env's)")
+
+
+def return_upper_bound(config: Any) -> float | None:
+    """The clip of eq. (2)'s target a learner applies: its config's number, or None (``"env"`` not filled in by a trainer: no clip)."""
+    bound = getattr(config, "return_upper_bound", None)
+    return None if bound == RETURN_BOUND_FROM_ENV else bound
+
+
+def with_env_bounds(config: Any, env: Any) -> Any:
+    """``config`` with ``return_upper_bound="env"`` replaced by the env's ``return_upper_bound`` (None where it has none).
+
+    The assembly env declares 0: every reward is -cost <= 0, so no return, and no Q-value, is above 0.
+    """
+    if getattr(config, "return_upper_bound", None) != RETURN_BOUND_FROM_ENV:
+        return config
+    return dataclasses.replace(config, return_upper_bound=getattr(getattr(env, "unwrapped", env), "return_upper_bound", None))
+
+
 def field_types(cls: type) -> dict[str, Any]:
     """Resolved type hints of a config dataclass's fields (for building CLI flags)."""
     hints = typing.get_type_hints(cls)

@@ -17,7 +17,7 @@ import torch.nn.functional as F
 
 from gddpg.rl.base import Agent, make_adam, register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import AgentConfig
+from gddpg.rl.config import RETURN_BOUND_FROM_ENV, AgentConfig, check_return_upper_bound, return_upper_bound
 from gddpg.rl.networks import DeterministicActor, QCritic, freeze, soft_update_
 from gddpg.rl.noise import NOISE_KINDS, make_noise
 from gddpg.validation import check_choice, check_fractions, check_number
@@ -53,11 +53,13 @@ class DDPGConfig(AgentConfig):
             mapped to [-1, 1] (default False: a as the env takes it). Without it
             a narrow b hands the critic actions of a few hundredths, which its
             first layer, initialized for inputs of order 1, barely weighs.
-        return_upper_bound: the largest return any policy can get, or None
-            (default: unknown). Eq. (2)'s y_j is clipped at it: no Q-value can
+        return_upper_bound: the largest return any policy can get: a number,
+            None (unknown: no clip) or "env" (default: the env's own
+            ``return_upper_bound``, which the trainer fills in; 0 for the
+            assembly tasks, whose rewards are -cost <= 0; None for envs that
+            declare none). Eq. (2)'s y_j is clipped at it: no Q-value can
             exceed it, so a bootstrapped target above it is the critic's
-            overestimation feeding itself (the max bias of Thrun & Schwartz,
-            1993). 0 for the assembly tasks, whose rewards are -cost <= 0.
+            overestimation feeding itself (the max bias of Thrun & Schwartz, 1993).
     """
 
     hidden_sizes: tuple[int, ...] = (400, 300)
@@ -76,13 +78,12 @@ class DDPGConfig(AgentConfig):
     actor_uses_target_critic: bool = False
     action_bound: float = 1.0
     normalize_critic_action: bool = False
-    return_upper_bound: float | None = None
+    return_upper_bound: float | str | None = RETURN_BOUND_FROM_ENV
 
     def validate(self) -> None:
         super().validate()
         check_number("action_bound", self.action_bound, 0.0, 1.0, lo_open=True)
-        if self.return_upper_bound is not None:
-            check_number("return_upper_bound", self.return_upper_bound, -1e9, 1e9, unit=" (None: unknown)")
+        check_return_upper_bound(self.return_upper_bound)
         check_choice("noise", self.noise, NOISE_KINDS)
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
         check_number("ou_theta", self.ou_theta, 0.0, 100.0)
@@ -218,7 +219,7 @@ class DDPG(DeterministicActorCritic):
         c = self.config
         with torch.no_grad():  # eq. (2): y_j from the target networks
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma, c.return_upper_bound)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, return_upper_bound(c))
         critic_loss = self.critic_loss(batch, y)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()

@@ -11,7 +11,7 @@ import torch
 
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import AgentConfig
+from gddpg.rl.config import RETURN_BOUND_FROM_ENV, AgentConfig, check_return_upper_bound, return_upper_bound
 from gddpg.rl.ddpg import DeterministicActorCritic, actor_ascent_loss, critic_regression_loss, critic_target
 from gddpg.rl.networks import TwinQCritic, soft_update_
 from gddpg.rl.noise import NOISE_KINDS
@@ -37,6 +37,8 @@ class TD3Config(AgentConfig):
         target_noise_clip: that noise is clipped to ±this (0.5).
         noise: exploration noise kind, "gaussian" (rlkit), "ou" or "none".
         noise_sigma: exploration σ in normalized action units (0.1).
+        return_upper_bound: eq. (2)'s target is clipped at it, as DDPG's
+            (:class:`gddpg.rl.ddpg.DDPGConfig`; default "env": the env's bound).
     """
 
     hidden_sizes: tuple[int, ...] = (400, 300)
@@ -53,9 +55,11 @@ class TD3Config(AgentConfig):
     target_noise_clip: float = 0.5
     noise: str = "gaussian"
     noise_sigma: float = 0.1
+    return_upper_bound: float | str | None = RETURN_BOUND_FROM_ENV
 
     def validate(self) -> None:
         super().validate()
+        check_return_upper_bound(self.return_upper_bound)
         check_number("policy_delay", self.policy_delay, 1, 1000, integer=True)
         check_number("target_noise", self.target_noise, 0.0, 10.0)
         check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
@@ -90,7 +94,7 @@ class TD3(DeterministicActorCritic):
             eps = (torch.randn_like(batch.act) * c.target_noise).clamp(-c.target_noise_clip, c.target_noise_clip)
             next_act = (self.actor_target(batch.next_obs) + eps).clamp(-1.0, 1.0)
             next_q = torch.minimum(*self.critic_target(batch.next_obs, next_act))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, return_upper_bound(c))
         q1, q2 = self.critic(batch.obs, batch.act)
         critic_loss = critic_regression_loss(q1, y) + critic_regression_loss(q2, y)
         self.critic_opt.zero_grad(set_to_none=True)

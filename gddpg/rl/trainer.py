@@ -31,7 +31,7 @@ from tqdm.auto import tqdm
 
 from gddpg.rl.base import Agent, get_algorithm
 from gddpg.rl.buffer import ReplayBuffer
-from gddpg.rl.config import AgentConfig, TrainConfig
+from gddpg.rl.config import AgentConfig, TrainConfig, with_env_bounds
 from gddpg.rl.scaling import Scaling, policy_fn
 
 CHECKPOINT_FORMAT = 1
@@ -266,6 +266,7 @@ class Trainer:
         self.env = make_task_env(task, self.env_options)
         self.eval_env = make_task_env(task, self.env_options)
         self.scaling = Scaling(self.env.observation_space, self.env.action_space)
+        self.config = with_env_bounds(self.config, self.env)  # "env" defaults take the env's values (stored resolved in checkpoints)
         seed = self.train_config.seed
         if self.train_config.threads:
             torch.set_num_threads(self.train_config.threads)

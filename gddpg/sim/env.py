@@ -111,6 +111,10 @@ class AssemblyEnv(gym.Env):
             the step's excess is ``info["force_excess"]``.
     """
 
+    # every reward is -cost <= 0 (minus force and stop charges): no return, and no Q-value, is above 0;
+    # the DDPG-family learners clip eq. (2)'s target here by default (their config's return_upper_bound="env")
+    return_upper_bound: float = 0.0
+
     metadata = {"render_modes": []}
 
     def __init__(
