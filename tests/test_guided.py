@@ -145,15 +145,18 @@ def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, va
         assert all(r["phase"] == "ddpg" for r in logged) and len(trainer.r1) == 0
 
 
-def test_resume_continues_identically(tmp_path):
-    full = tiny_trainer(tmp_path / "full", rollouts=16).train()
-    first = tiny_trainer(tmp_path / "split", rollouts=9)  # stops inside epoch 1's first sub-iteration
+@pytest.mark.parametrize(("execution", "split"), [("linear", 9), ("actor-residual", 11)])
+def test_resume_continues_identically(tmp_path, execution, split):
+    """Stopped inside a supervisor stage (9: epoch 1's first sub-iteration; 11: its second, which executes p_hat's change), the run resumes exactly."""
+    full = tiny_trainer(tmp_path / "full", rollouts=16, supervisor_execution=execution).train()
+    first = tiny_trainer(tmp_path / "split", rollouts=split, supervisor_execution=execution)
     first.train()
     assert first.pending  # a half-collected batch of supervisor samples is in the checkpoint
+    assert first.p_hat is not None  # the linearized actor that the residual execution needs is in the checkpoint
     resumed = GuidedTrainer.from_checkpoint(tmp_path / "split", train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False))
     rest = resumed.train()
-    assert len(rest) == 7
-    for a, b in zip(full[9:], rest, strict=True):
+    assert len(rest) == 16 - split
+    for a, b in zip(full[split:], rest, strict=True):
         a, b = copy.copy(a), copy.copy(b)
         a.pop("wall_time"), b.pop("wall_time")
         assert a == b
@@ -310,3 +313,24 @@ def test_a_checkpoint_that_predates_an_option_resumes_with_its_value_of_then(tmp
     assert torch.all(b < 1.0)
     for critic in (trainer.agent.critic, trainer.agent.critic_target):
         assert torch.equal(critic.action_scale, b)
+
+
+def test_residual_supervisor_is_the_actor_plus_the_updates_change():
+    """u = u_theta(o) + (K - K_hat) x + (k - k_hat) + noise: with p = p_hat exactly the actor's controller, draw for draw."""
+    from gddpg.gps import ActorController, LinearGaussianPolicy, ResidualActorController
+
+    rng = np.random.default_rng(0)
+    T, dX, dU = 3, 4, 2
+    p_hat = LinearGaussianPolicy(rng.standard_normal((T, dU, dX)), rng.standard_normal((T, dU)), np.repeat(np.eye(dU)[None], T, axis=0))
+    dK, dk = rng.standard_normal((T, dU, dX)), rng.standard_normal((T, dU))
+    p = LinearGaussianPolicy(p_hat.K + dK, p_hat.k + dk, p_hat.cov)
+    actor = lambda o: np.tanh(o[:dU])
+    noise = np.diag([0.04, 0.09])
+    x, o = rng.standard_normal(dX), rng.standard_normal(5)
+    same = ResidualActorController(actor, p_hat, p_hat, noise).act(1, x, o, np.random.default_rng(5))
+    assert np.array_equal(same, ActorController(actor, noise).act(1, x, o, np.random.default_rng(5)))
+    z = np.random.default_rng(5).standard_normal(dU)
+    moved = ResidualActorController(actor, p, p_hat, noise).act(2, x, o, np.random.default_rng(5))
+    assert np.allclose(moved, actor(o) + dK[2] @ x + dk[2] + np.linalg.cholesky(noise) @ z)
+    with pytest.raises(ValueError, match="same"):
+        ResidualActorController(actor, LinearGaussianPolicy.constant(T + 1, dX, dU, 1.0), p_hat, noise)

@@ -4,7 +4,7 @@ Paper (Fan, Luo, Tomizuka, ICRA 2019) Sec. II-B and III, eqs. (13)-(15),
 Alg. 1 lines 5-10. Pure numpy. One concept per module:
 
 * :mod:`~gddpg.gps.dynamics`: :class:`LinearGaussianDynamics`, :func:`fit_dynamics`, :class:`DynamicsPrior` (GMM prior).
-* :mod:`~gddpg.gps.policy`: :class:`LinearGaussianPolicy`, :func:`linearize_policy`, :class:`ActorController`.
+* :mod:`~gddpg.gps.policy`: :class:`LinearGaussianPolicy`, :func:`linearize_policy`, :class:`ActorController`, :class:`ResidualActorController`.
 * :mod:`~gddpg.gps.cost`: :class:`QuadraticCost`, :class:`AssemblyCost` (second-order expansion of the env cost).
 * :mod:`~gddpg.gps.lqr`: :func:`lqr` (backward pass), :func:`forward`, :func:`kl_divergence`,
   :func:`constrained_update` (dual on eta), :func:`expected_cost`, :class:`TrustRegion`, :func:`improvement`.
@@ -18,7 +18,7 @@ from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynami
 from gddpg.gps.gaussian import NIWPrior
 from gddpg.gps.gmm import GaussianMixture
 from gddpg.gps.lqr import ConstrainedUpdate, LQRInfo, Marginals, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, forward, improvement, kl_divergence, lqr
-from gddpg.gps.policy import ActorController, LinearGaussianPolicy, linearize_policy
+from gddpg.gps.policy import ActorController, LinearGaussianPolicy, ResidualActorController, linearize_policy
 from gddpg.gps.supervision import monte_carlo_q_values, quadratic_q_values, reward_q_function, supervision_q_values
 from gddpg.gps.trajopt import IterationLog, Samples, TrajectoryOptimizer, sample_data, state_without_wrench
 
@@ -36,6 +36,7 @@ __all__ = [
     "NIWPrior",
     "QuadraticCost",
     "QuuNotPositiveDefinite",
+    "ResidualActorController",
     "Samples",
     "TrajectoryOptimizer",
     "TrustRegion",

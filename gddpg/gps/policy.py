@@ -109,6 +109,35 @@ class ActorController:
         return mean + chol @ rng.standard_normal(mean.size)
 
 
+class ResidualActorController:
+    """The actor plus a trajectory update's change to the actor's linearization, as a controller for :func:`gddpg.gps.trajopt.sample_data`.
+
+    u_t = u_theta(o_t) + (K_t - K_hat_t) x_t + (k_t - k_hat_t) + noise, where (K_hat, k_hat) is
+    :func:`linearize_policy`'s p_hat of the actor (Alg. 1 line 8) and (K, k) the controller p that the
+    KL-bounded update (line 9) made from it. With p = p_hat this is the actor itself; the update's
+    change is applied where the linear fit of the actor holds (near its samples) and the actor's own
+    feedback acts elsewhere. Executing p itself instead (Alg. 1 line 6 as printed) runs the linear fit
+    of a bounded, nonlinear actor everywhere, including far from the five samples it was fitted to.
+
+    Args:
+        actor: maps an observation (dO,) to the actor's mean action (dU,).
+        policy: p, the updated controller.
+        reference: p_hat, the linearized actor p was updated from.
+        noise_cov: (dU, dU) exploration covariance (the actor's, as :class:`ActorController`).
+    """
+
+    def __init__(self, actor: Callable[[np.ndarray], np.ndarray], policy: LinearGaussianPolicy, reference: LinearGaussianPolicy, noise_cov: np.ndarray):
+        if (policy.T, policy.dU, policy.dX) != (reference.T, reference.dU, reference.dX):
+            raise ValueError(f"policy and reference must have the same (T, dU, dX); got {(policy.T, policy.dU, policy.dX)} and {(reference.T, reference.dU, reference.dX)}")
+        self.actor = actor
+        self.dK, self.dk = policy.K - reference.K, policy.k - reference.k
+        self.chol = np.linalg.cholesky(np.asarray(noise_cov, float))
+
+    def act(self, t: int, x: np.ndarray, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        change = self.dK[t] @ x + self.dk[t]
+        return np.asarray(self.actor(obs), float) + change + self.chol @ rng.standard_normal(change.size)
+
+
 def linearize_policy(
     states: np.ndarray,
     actions: np.ndarray,

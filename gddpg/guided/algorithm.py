@@ -24,7 +24,7 @@ import torch
 from gddpg.gps import AssemblyCost, Samples, TrajectoryOptimizer, TrustRegion, linearize_policy, sample_data
 from gddpg.gps.cost import QuadraticCost
 from gddpg.gps.dynamics import LinearGaussianDynamics
-from gddpg.gps.policy import ActorController, LinearGaussianPolicy
+from gddpg.gps.policy import ActorController, LinearGaussianPolicy, ResidualActorController
 from gddpg.gps.trajopt import STATE_FUNCTIONS, Controller, action_std
 from gddpg.guided.agent import GuidedDDPG
 from gddpg.guided.buffer import SupervisionBuffer
@@ -103,6 +103,7 @@ class GuidedTrainer(Trainer):
         self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
         self.supervisor_steps = 0  # env steps of the supervisor's rollouts (learning_starts does not count them)
         self.w_to = 0.0  # the supervision weight of the current actor rollout
+        self.p_hat: LinearGaussianPolicy | None = None  # this epoch's linearized actor (line 8)
         self._rows = self.algorithm()
 
     def run_rollout(self) -> dict[str, Any]:
@@ -121,14 +122,16 @@ class GuidedTrainer(Trainer):
         c, s = self.config, self.schedule
         epoch = s.epoch
         while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt
-            p_prev = self.actor_controller() if s.iteration == 0 else self.gps.policy  # line 4: p_prev <- u_theta; later p_prev <- p
+            p_prev = self.actor_controller() if s.iteration == 0 else self.supervisor_controller()  # line 4: p_prev <- u_theta; later p_prev <- p
             S, row = yield from self.sample_data(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
             model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
             p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
+            if p_hat is not None:
+                self.p_hat = p_hat
             row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
             yield self._logged(row)
         if s.stage == "final":
-            S, row = yield from self.sample_data(self.gps.policy)  # line 11: S <- sample_data(p), into R_2
+            S, row = yield from self.sample_data(self.supervisor_controller())  # line 11: S <- sample_data(p), into R_2
             row.update(self.insert_supervision(S))  # line 11: R_1 <- R_1 u (s, a, Q^to)
             yield self._logged(row)
         while s.stage == "ddpg" and s.epoch == epoch:  # line 12: for N_ddpg rollouts (the last one ends the epoch, line 23: N_ddpg += N_inc)
@@ -173,6 +176,12 @@ class GuidedTrainer(Trainer):
     def actor_controller(self) -> ActorController:
         """Line 4: p_prev <- u_theta, the actor's mean with the exploration noise the supervisor assumes for it."""
         return ActorController(policy_fn(self.agent, self.scaling), self.noise_cov)
+
+    def supervisor_controller(self) -> Controller:
+        """What a rollout of p executes (lines 6 and 11): p itself, or with ``supervisor_execution="actor-residual"`` the actor plus p - p_hat."""
+        if self.config.supervisor_execution == "actor-residual" and self.p_hat is not None:
+            return ResidualActorController(policy_fn(self.agent, self.scaling), self.gps.policy, self.p_hat, self.noise_cov)
+        return self.gps.policy
 
     def linearize_policy(self, S: Samples) -> LinearGaussianPolicy:
         """Line 8: p_hat <- linearize_policy(u_theta, S), the actor's mean actions fitted as a linear-Gaussian controller."""
@@ -252,6 +261,7 @@ class GuidedTrainer(Trainer):
             "gps_rng": self.gps_rng.bit_generator.state,
             "pending": self.pending,
             "supervisor_steps": self.supervisor_steps,
+            "p_hat": self.p_hat,
         }
         return state
 
@@ -265,6 +275,7 @@ class GuidedTrainer(Trainer):
         self.gps_rng.bit_generator.state = g["gps_rng"]
         self.pending = list(g["pending"])
         self.supervisor_steps = int(g["supervisor_steps"])
+        self.p_hat = g.get("p_hat")  # None in checkpoints that predate it (they run supervisor_execution="linear", which needs none)
         self._rows = self.algorithm()  # Alg. 1 goes on from the loaded schedule
 
 

@@ -12,6 +12,8 @@ from gddpg.guided.losses import CRITIC_TARGETS
 from gddpg.rl.ddpg import DDPGConfig
 from gddpg.validation import check_choice, check_number
 
+SUPERVISOR_EXECUTIONS = ("linear", "actor-residual")  # what the supervisor's rollouts of p execute (GuidedDDPGConfig)
+
 # What a checkpoint that predates an option ran with: an option whose default is not its earlier behaviour
 # must not change a resumed run (the bounded actor, then the normalized critic, were added later).
 OPTIONS_BEFORE_THEY_EXISTED: dict[str, Any] = {"supervisor_action_bound": 0.0, "normalize_critic_action": False}
@@ -98,6 +100,14 @@ class GuidedDDPGConfig(DDPGConfig):
             560 / 440 without it (README, "Guided-DDPG, measured"). With k = 0
             the range stays 1 and a / 1 is exact, so it changes nothing there.
 
+        supervisor_execution: what the supervisor's rollouts execute at
+            sub-iterations i > 1 and in the final sampling (Alg. 1 lines 6
+            and 11): "linear" (default; the paper's order: p itself, a
+            linear-Gaussian controller fitted to the actor's five samples) or
+            "actor-residual" (the actor plus p's change to the linearized
+            actor p_hat, :class:`gddpg.gps.ResidualActorController`; a
+            departure from Alg. 1 that keeps the actor's own feedback away
+            from the samples the linear fit saw).
     A checkpoint written before an option existed resumes with that option's
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
@@ -123,6 +133,7 @@ class GuidedDDPGConfig(DDPGConfig):
     supervisor_state: str = "point-velocities"
     supervisor_action_bound: float = 1.0
     normalize_critic_action: bool = True
+    supervisor_execution: str = "linear"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
@@ -148,6 +159,7 @@ class GuidedDDPGConfig(DDPGConfig):
         check_choice("critic_target", self.critic_target, CRITIC_TARGETS)
         check_choice("supervisor_state", self.supervisor_state, STATE_FUNCTIONS)
         check_choice("q_method", self.q_method, METHODS)
+        check_choice("supervisor_execution", self.supervisor_execution, SUPERVISOR_EXECUTIONS)
 
 
 # Fig. 5's supervision variants: config overrides of guided-DDPG.
