@@ -2,6 +2,7 @@
 
 import copy
 import csv
+import math
 
 import numpy as np
 import pytest
@@ -334,3 +335,23 @@ def test_residual_supervisor_is_the_actor_plus_the_updates_change():
     assert np.allclose(moved, actor(o) + dK[2] @ x + dk[2] + np.linalg.cholesky(noise) @ z)
     with pytest.raises(ValueError, match="same"):
         ResidualActorController(actor, LinearGaussianPolicy.constant(T + 1, dX, dU, 1.0), p_hat, noise)
+
+
+def test_actor_guidance_in_the_actors_units_divides_by_its_range():
+    """``actor_guidance_units="range"``: eq. (16)'s term is mean ||(u - a) / b||^2, the "env" term over b^2 for a uniform b."""
+    batch = _batch()
+    g = torch.Generator().manual_seed(2)
+    b = torch.tensor([0.05, 0.1, 0.05, 0.02, 0.05, 0.04])
+    obs, act, q_to = torch.randn(16, 30, generator=g), (torch.rand(16, 6, generator=g) * 2 - 1) * b, torch.full((16,), -1.0)
+    terms = {}
+    for units in ("env", "range"):
+        _, agent = _pair(actor_guidance_units=units)
+        agent.set_action_bound(b.numpy())
+        with torch.no_grad():
+            u = agent.actor(obs)
+        terms[units] = (agent.update(batch, (obs, act, q_to), w_to=0.5)["actor_supervision"].item(), u)
+    u = terms["range"][1]
+    assert math.isclose(terms["range"][0], (((u - act) / b) ** 2).sum(dim=1).mean().item(), rel_tol=1e-5)
+    assert math.isclose(terms["env"][0], ((u - act) ** 2).sum(dim=1).mean().item(), rel_tol=1e-5)
+    with pytest.raises(ValueError, match="actor_guidance_units"):
+        GuidedDDPGConfig(actor_guidance_units="joint").validate()

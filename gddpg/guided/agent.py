@@ -70,7 +70,8 @@ class GuidedDDPG(DDPG):
         actor_loss = actor_ascent_loss(q(batch.obs, self.actor(batch.obs)))  # eqs. (3)-(4): gradient through Q only into θ
         if guided and c.actor_guidance:  # + eq. (16): w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
             obs, act, _ = supervision
-            out["actor_supervision"] = term = actor_supervision_loss(self.actor(obs), act)
+            scale = 1.0 / self.actor.bound if c.actor_guidance_units == "range" else 1.0  # a / b: the actor's own units
+            out["actor_supervision"] = term = actor_supervision_loss(self.actor(obs) * scale, act * scale)
             actor_loss = actor_loss + w_to * term
         self.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward(inputs=self._actor_params)

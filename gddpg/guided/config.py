@@ -108,6 +108,11 @@ class GuidedDDPGConfig(DDPGConfig):
             actor p_hat, :class:`gddpg.gps.ResidualActorController`; a
             departure from Alg. 1 that keeps the actor's own feedback away
             from the samples the linear fit saw).
+        actor_guidance_units: the units of eq. (16)'s ||u_theta(s_i) - a_i||^2:
+            "env" (default: the env's normalized actions, as printed) or
+            "range" (divided by the actor's range b per joint, so that a
+            deviation of the whole range costs 1 whatever b is; with b of a
+            few hundredths the "env" term is some 1e-3 of that).
     A checkpoint written before an option existed resumes with that option's
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
@@ -134,6 +139,7 @@ class GuidedDDPGConfig(DDPGConfig):
     supervisor_action_bound: float = 1.0
     normalize_critic_action: bool = True
     supervisor_execution: str = "linear"
+    actor_guidance_units: str = "env"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
@@ -160,6 +166,7 @@ class GuidedDDPGConfig(DDPGConfig):
         check_choice("supervisor_state", self.supervisor_state, STATE_FUNCTIONS)
         check_choice("q_method", self.q_method, METHODS)
         check_choice("supervisor_execution", self.supervisor_execution, SUPERVISOR_EXECUTIONS)
+        check_choice("actor_guidance_units", self.actor_guidance_units, ("env", "range"))
 
 
 # Fig. 5's supervision variants: config overrides of guided-DDPG.
