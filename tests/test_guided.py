@@ -355,3 +355,12 @@ def test_actor_guidance_in_the_actors_units_divides_by_its_range():
     assert math.isclose(terms["env"][0], ((u - act) ** 2).sum(dim=1).mean().item(), rel_tol=1e-5)
     with pytest.raises(ValueError, match="actor_guidance_units"):
         GuidedDDPGConfig(actor_guidance_units="joint").validate()
+
+
+def test_final_rows_log_q_to_beside_the_samples_own_return():
+    """The final sampling's row carries Q^to at t = 0 and the samples' Monte Carlo return: equal when Q^to is that return."""
+    rows = tiny_trainer(rollouts=6, q_method="monte_carlo").train()  # epoch 0: 4 trajopt rollouts, then the 2 final ones
+    final = [r for r in rows if r["phase"] == "final" and r.get("q_to") is not None]
+    assert len(final) == 1 and final[0]["q_to"] == final[0]["q_mc"] and final[0]["q_mc"] < 0
+    quadratic = [r for r in tiny_trainer(rollouts=6).train() if r.get("q_to") is not None]
+    assert len(quadratic) == 1 and np.isfinite(quadratic[0]["q_mc"]) and quadratic[0]["q_to"] != quadratic[0]["q_mc"]

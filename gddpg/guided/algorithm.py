@@ -25,6 +25,7 @@ from gddpg.gps import AssemblyCost, Samples, TrajectoryOptimizer, TrustRegion, l
 from gddpg.gps.cost import QuadraticCost
 from gddpg.gps.dynamics import LinearGaussianDynamics
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy, ResidualActorController
+from gddpg.gps.supervision import monte_carlo_q_values
 from gddpg.gps.trajopt import STATE_FUNCTIONS, Controller, action_std
 from gddpg.guided.agent import GuidedDDPG
 from gddpg.guided.buffer import SupervisionBuffer
@@ -81,7 +82,7 @@ class GuidedTrainer(Trainer):
     (inside a supervisor stage too) resumes it exactly.
     """
 
-    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error")
+    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error", "q_to", "q_mc")
 
     def __init__(self, *args: Any, **kwargs: Any):
         super().__init__(*args, **kwargs)
@@ -212,7 +213,9 @@ class GuidedTrainer(Trainer):
         """Line 11: R_1 <- R_1 u (s_i, a_i, Q_i^to) of the final trajectory distribution p (Q^to from :meth:`TrajectoryOptimizer.q_targets`)."""
         c = self.config
         q, error = self.gps.q_targets(S, c.q_method, c.gamma)
-        row = {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean())}
+        # Q^to at t = 0 beside the samples' own discounted return (the same stationary tail): how far the model's value is from what ran
+        mc = monte_carlo_q_values(S.R, c.gamma, stationary_tail=c.gamma < 1.0)
+        row = {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean()), "q_to": float(np.mean(q[:, 0])), "q_mc": float(mc[:, 0].mean())}
         if error is not None:
             # a failure of this epoch's supervision, not of the run: R_1 keeps its earlier targets
             message = f"epoch {self.schedule.epoch}: supervision skipped, R_1 not updated: {error}"
