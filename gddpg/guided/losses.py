@@ -1,9 +1,13 @@
 """The guided losses of eqs. (15)-(16) as pure functions of tensors, and the supervision weight w_to.
 
-Eq. (15), the critic:
+Eq. (15), the critic::
+
     min_phi (1/N_dd) sum_j (y_j - Q_phi(s_j, a_j))^2 + w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2
-Eq. (16), the actor (sign corrected, see :func:`actor_supervision_loss`):
+
+Eq. (16), the actor (sign corrected, see :func:`actor_supervision_loss`)::
+
     max_theta (1/N_dd) sum_j Q(s_j, u_theta(s_j)) - w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
+
 with w_to = c / (c + N_roll) (Sec. III). The first terms are DDPG's
 (:func:`gddpg.rl.ddpg.critic_regression_loss`, :func:`gddpg.rl.ddpg.actor_ascent_loss`);
 these are the second terms.
@@ -28,12 +32,12 @@ def critic_supervision_loss(q_sup: torch.Tensor, q_to: torch.Tensor, target: str
     ``target="regression"`` is the term as printed. ``"lower_bound"`` keeps
     only the part where the critic is below Q^to, max(0, Q^to - Q)^2: Q^to is
     what the supervisor's own policy earns after (s_i, a_i), and DDPG's critic
-    estimates the optimal Q, which is at least that. Measured (lego-2x2,
-    torque mode, seed 0, first epoch): the bootstrapped critic still sits
-    near 0 (soft target updates of 0.001) while Q^to is about -2, so the
-    regression pulls Q down at the supervisor's actions only; the critic then
-    rates the actor's own actions above the supervisor's (Q(s_i, u(s_i))
-    -0.6 against Q(s_i, a_i) -1.0) and the actor is driven away from them.
+    estimates the optimal Q, which is at least that. A critic bootstrapped
+    from an output near 0 with rewards <= 0 approaches its values from above,
+    so the regression pulls Q down at the supervisor's actions only, and can
+    make the critic rate the actor's own actions above the supervisor's
+    (``python -m gddpg bench critic`` measures it; the documentation's Fig. 5
+    page has the figures).
 
     Args:
         q_sup: Q_phi(s_i, a_i) on the supervision batch, (N_to,).
