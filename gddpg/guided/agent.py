@@ -14,6 +14,7 @@ from gddpg.guided.config import GuidedDDPGConfig
 from gddpg.guided.losses import actor_supervision_loss, critic_supervision_loss
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
+from gddpg.rl.config import return_upper_bound
 from gddpg.rl.ddpg import DDPG, actor_ascent_loss, critic_regression_loss, critic_target
 from gddpg.rl.networks import soft_update_
 
@@ -55,7 +56,7 @@ class GuidedDDPG(DDPG):
         out: dict[str, torch.Tensor] = {}
         with torch.no_grad():  # eq. (2): y_j from the target networks
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs))
-            y = critic_target(batch.rew, batch.done, next_q, c.gamma, c.return_upper_bound)
+            y = critic_target(batch.rew, batch.done, next_q, c.gamma, return_upper_bound(c))
         critic_loss = critic_regression_loss(self.critic(batch.obs, batch.act), y)
         if guided and c.critic_guidance:  # + eq. (15): w_to (1/N_to) sum_i (Q_phi(s_i, a_i) - Q_i^to)^2
             obs, act, q_to = supervision
@@ -69,7 +70,8 @@ class GuidedDDPG(DDPG):
         actor_loss = actor_ascent_loss(q(batch.obs, self.actor(batch.obs)))  # eqs. (3)-(4): gradient through Q only into θ
         if guided and c.actor_guidance:  # + eq. (16): w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
             obs, act, _ = supervision
-            out["actor_supervision"] = term = actor_supervision_loss(self.actor(obs), act)
+            scale = 1.0 / self.actor.bound if c.actor_guidance_units == "range" else 1.0  # a / b: the actor's own units
+            out["actor_supervision"] = term = actor_supervision_loss(self.actor(obs) * scale, act * scale)
             actor_loss = actor_loss + w_to * term
         self.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward(inputs=self._actor_params)
