@@ -1,7 +1,9 @@
 """``make demo`` / ``gddpg demo``: train guided-DDPG on lego-2x2 for a few minutes, and show it.
 
-Default (``gddpg demo``): trains ``--algo`` (guided-DDPG) on lego-2x2 for
-``--rollouts`` rollouts with a CSV log and checkpoints in ``--out``, prints
+Default (``gddpg demo``): trains ``--algo`` (guided-DDPG) on lego-2x2 until
+consistent success (:data:`CONSISTENT` evaluations in a row at >= 0.9, one
+every 20 rollouts) or ``--rollouts`` rollouts, whichever comes first, with a
+CSV log and checkpoints in ``--out``, prints
 the deterministic evaluation success rate of the final policy and of the best
 evaluated one (``best.pt``: these learners are unstable), writes the
 learning-curve plot (``learning_curve.png``) and the meshcat replay of one
@@ -24,7 +26,9 @@ from pathlib import Path
 from gddpg.sim.env import AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 
-DEMO_ROLLOUTS = 200  # a few minutes on 2 cores
+DEMO_ROLLOUTS = 400  # the budget's cap: training stops before it at consistent success
+CONSISTENT = 2  # evaluations in a row (10 episodes each, every 20 rollouts) at >= 0.9 that end the demo's training
+EVAL_EVERY = 20
 DEMO_ACTION_MODE = "cartesian"
 DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; the Fig. 5 results page compares the variants
 # The cartesian-mode noise the demo trains with (docs/settings/demo.md). gddpg's guided-DDPG defaults are
@@ -38,7 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scripted", action="store_true", help="run the scripted insertion (physics yardstick) instead of training")
     parser.add_argument("--algo", default="guided-ddpg", help="algorithm to train (default guided-ddpg)")
     parser.add_argument("--variant", default=DEMO_VARIANT, help=f"guided-DDPG supervision variant, one of gddpg.guided.VARIANTS (default {DEMO_VARIANT})")
-    parser.add_argument("--rollouts", type=int, default=DEMO_ROLLOUTS, help=f"training budget in rollouts (default {DEMO_ROLLOUTS})")
+    parser.add_argument("--rollouts", type=int, default=DEMO_ROLLOUTS, help=f"most training rollouts (default {DEMO_ROLLOUTS})")
+    parser.add_argument(
+        "--until-consistent",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help=f"stop training once {CONSISTENT} evaluations in a row reach 0.9 success (default on; off: train all --rollouts)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
@@ -77,9 +87,10 @@ def run_training(args: argparse.Namespace) -> int:
         raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")
     mode = args.action_mode or DEMO_ACTION_MODE
     env_options = {"action_mode": mode, "clearance": args.clearance}
-    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=20, eval_episodes=10, checkpoint_every=50)
+    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=EVAL_EVERY, eval_episodes=10, checkpoint_every=50, progress=False)
     run_dir = args.out / f"{args.algo}_{mode}"
-    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm) for {args.rollouts} rollouts -> {run_dir}")
+    until = f"until {CONSISTENT} evaluations in a row reach 0.9, at most " if args.until_consistent else ""
+    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm) {until}{args.rollouts} rollouts -> {run_dir}")
     config = None
     if args.algo == "guided-ddpg":
         from gddpg.guided import VARIANTS, GuidedDDPGConfig
@@ -90,7 +101,7 @@ def run_training(args: argparse.Namespace) -> int:
         config = GuidedDDPGConfig(**(DEMO_GUIDED if mode == "cartesian" else {})).replace(**overrides)
         print(f"variant {args.variant}: {overrides or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
-    trainer.train()
+    train_until_consistent(trainer, args.rollouts, args.until_consistent)
     mean_return, success = trainer.evaluate(4 * args.episodes)
     print(f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}")
     agent, scaling, replay_index = trainer.agent, trainer.scaling, 0
@@ -110,6 +121,27 @@ def run_training(args: argparse.Namespace) -> int:
     print(f"replaying evaluation episode {replay_index}")
     _live_and_replay(env, policy_fn(agent, scaling), args, seed=episode_seed(args.seed, 1, replay_index))
     return 0
+
+
+def train_until_consistent(trainer, rollouts: int, until_consistent: bool) -> None:
+    """Train ``trainer`` one evaluation period at a time, up to ``rollouts``; with ``until_consistent``, stop after
+    :data:`CONSISTENT` evaluations in a row at >= 0.9 success. One progress bar over the whole budget."""
+    import dataclasses
+
+    from tqdm import tqdm
+
+    streak = 0
+    with tqdm(total=rollouts, initial=trainer.rollout, desc="demo training", unit="rollout") as bar:
+        while trainer.rollout < rollouts:
+            trainer.train_config = dataclasses.replace(trainer.train_config, rollouts=min(rollouts, trainer.rollout + EVAL_EVERY))
+            rows = trainer.train()  # ends on an evaluation (every EVAL_EVERY rollouts, and at the end)
+            bar.update(len(rows))
+            success = rows[-1]["eval_success"] if rows else 0.0
+            bar.set_postfix({"eval": f"{success:.1f}"})
+            streak = streak + 1 if success >= 0.9 else 0
+            if until_consistent and streak >= CONSISTENT:
+                bar.write(f"consistent success at rollout {trainer.rollout}: {CONSISTENT} evaluations in a row at >= 0.9")
+                return
 
 
 def run_scripted(args: argparse.Namespace) -> int:
