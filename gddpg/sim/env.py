@@ -1,29 +1,29 @@
 """The assembly environment: a UR5 inserting a held part into a fixture.
 
-Layouts (all documented in README's "Observations" table):
+Layouts (documented in the guide's "The tasks and the environment" page)::
 
-observation (float64, 30) — what the policy sees, each block divided by a
-typical magnitude so every entry is of order one:
-  [0:3]   part position in the *estimated* hole frame        / 0.01 m
-  [3:6]   part orientation error (rotation vector)           / 0.1 rad
-  [6:9]   part linear velocity (world)                       / 0.05 m/s
-  [9:12]  part angular velocity (world)                      / 0.5 rad/s
-  [12:15] wrist force (sensor frame)                         / 10 N
-  [15:18] wrist torque (sensor frame)                        / 1 N m
-  [18:24] joint positions                                    / pi rad
-  [24:30] joint velocities                                   / 1 rad/s
+    observation (float64, 30) — what the policy sees, each block divided by a
+    typical magnitude so every entry is of order one:
+      [0:3]   part position in the *estimated* hole frame        / 0.01 m
+      [3:6]   part orientation error (rotation vector)           / 0.1 rad
+      [6:9]   part linear velocity (world)                       / 0.05 m/s
+      [9:12]  part angular velocity (world)                      / 0.5 rad/s
+      [12:15] wrist force (sensor frame)                         / 10 N
+      [15:18] wrist torque (sensor frame)                        / 1 N m
+      [18:24] joint positions                                    / pi rad
+      [24:30] joint velocities                                   / 1 rad/s
 
-state (float64, 27) — a Markov state for trajectory optimization, SI units:
-  [0:6] joint positions, [6:12] joint velocities, [12:21] the three cost
-  points of the part minus their seated targets (true hole), [21:27] the
-  wrist force/torque (the paper keeps F/T in the state).
+    state (float64, 27) — a Markov state for trajectory optimization, SI units:
+      [0:6] joint positions, [6:12] joint velocities, [12:21] the three cost
+      points of the part minus their seated targets (true hole), [21:27] the
+      wrist force/torque (the paper keeps F/T in the state).
 
-action (float32 in [-1, 1]):
-  torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
-    28) N m, on top of gravity compensation;
-  cartesian mode (3): part translational velocity command, times
-    ``max_velocity``, tracked by :class:`gddpg.sim.control.CartesianController`
-    running every ``lowlevel_dt``.
+    action (float32 in [-1, 1]):
+      torque mode (6): normalized joint torques, times (150, 150, 150, 28, 28,
+        28) N m, on top of gravity compensation;
+      cartesian mode (3): part translational velocity command, times
+        ``max_velocity``, tracked by :class:`gddpg.sim.control.CartesianController`
+        running every ``lowlevel_dt``.
 
 Cost (paper, Section IV-A): l(s, a) = 1e-4 ||a||_2 + sum_p ||FK_p(s) - p_tgt||_2
 over the three cost points; reward = -l.
@@ -47,8 +47,8 @@ from gddpg.validation import check_choice, check_count, check_number
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
 ACTION_MODES = ("torque", "cartesian")
 SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
-# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; README,
-# "The physics"). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
+# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; the
+# documentation's physics page). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
 # power and force limiting. The speed limit is not UR's factory 1.5 m/s: an impact overshoots by about
 # speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
 # (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
@@ -110,6 +110,10 @@ class AssemblyEnv(gym.Env):
             alone). A soft protective stop that keeps episodes fixed-length;
             the step's excess is ``info["force_excess"]``.
     """
+
+    # every reward is -cost <= 0 (minus force and stop charges): no return, and no Q-value, is above 0;
+    # the DDPG-family learners clip eq. (2)'s target here by default (their config's return_upper_bound="env")
+    return_upper_bound: float = 0.0
 
     metadata = {"render_modes": []}
 
