@@ -185,9 +185,7 @@ def test_debug_shows_the_traceback(broken):
     assert rc == 1 and "Traceback" in err and "ValueError: checkpoint" in err
 
 
-def test_an_optional_config_flag_names_its_type_and_takes_none(capsys, tmp_path):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["train", "--algo", "ddpg", "--return-upper-bound", "x", "--rollouts", "1", "--out", str(tmp_path / "X")])
-    assert exit_info.value.code == 2
-    assert "argument --return-upper-bound: invalid float (or none) value: 'x'" in capsys.readouterr().err
+def test_an_optional_config_flag_names_its_values_and_takes_none(capsys, tmp_path):
+    assert main(["train", "--algo", "ddpg", "--return-upper-bound", "x", "--rollouts", "1", "--out", str(tmp_path / "X")]) == 2
+    assert "return_upper_bound must be a number, none or 'env'; got 'x'" in capsys.readouterr().err
     assert main(["train", "--algo", "ddpg", "--return-upper-bound", "none", "--env", "horizon=2", "--rollouts", "1", "--out", str(tmp_path / "Y")]) == 0
