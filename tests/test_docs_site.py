@@ -22,21 +22,10 @@ import pytest
 import sphinx  # noqa: E402,F401  (the site's generator: environment.txt pins it; missing, the test fails, never skips)
 
 pytest.importorskip("meshcat")
-from test_viz_browser import brick_pixels, chromium  # noqa: E402  (the same Chromium lookup and brick-red test)
+from test_viz_browser import FLAGS, brick_pixels, chromium  # noqa: E402  (the same Chromium lookup and brick-red test)
 
 pytestmark = [pytest.mark.docs, pytest.mark.browser, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 BUILD_TIMEOUT_S = 1800
 # a resource the browser would fetch from the network (a plain link to another site is not one)
 REMOTE = re.compile(

@@ -19,22 +19,11 @@ import pytest
 from gddpg.course.export import execute, export_html, local_mathjax
 
 pytest.importorskip("meshcat")
-from test_viz_browser import assert_scene_shown, chromium, screenshot  # noqa: E402  (the same Chromium flags and pixel test)
+from test_viz_browser import FLAGS, assert_scene_shown, chromium, screenshot  # noqa: E402  (the same Chromium flags and pixel test)
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 RAW_MATH = re.compile(r"\$[^$\n]{1,200}\$")
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 
 
 class _Text(HTMLParser):

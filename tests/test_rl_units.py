@@ -29,6 +29,14 @@ def test_a_known_return_bound_clips_only_the_targets_above_it():
     assert torch.equal(critic_target(rew, done, next_q, 0.9), critic_target(rew, done, next_q, 0.9, upper=None))
 
 
+def _nonpositive_reward_batch():
+    """8 transitions with rewards <= 0 and some non-terminal (so a bootstrapped target can exceed 0)."""
+    buf = ReplayBuffer(3, 2, 16)
+    for i in range(16):
+        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
+    return buf.sample(8)
+
+
 def test_ddpg_with_a_return_bound_regresses_on_the_clipped_target():
     """An update with ``return_upper_bound=0`` is the unbounded update with eq. (2)'s y clipped at 0, step for step."""
 
@@ -36,10 +44,7 @@ def test_ddpg_with_a_return_bound_regresses_on_the_clipped_target():
     agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), gamma=0.9, return_upper_bound=0.0))
     with torch.no_grad():
         agent.critic_target.net[-1].bias.fill_(5.0)  # a target critic that overestimates: Q' near 5 where every return is <= 0
-    buf = ReplayBuffer(3, 2, 16)
-    for i in range(16):
-        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
-    batch = buf.sample(8)
+    batch = _nonpositive_reward_batch()
     ref = copy.deepcopy(agent)
     with torch.no_grad():
         y = (batch.rew + 0.9 * (1 - batch.done) * ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs))).clamp(max=0.0)
@@ -317,10 +322,7 @@ def test_td3_with_a_return_bound_regresses_both_critics_on_the_clipped_target():
     with torch.no_grad():
         for q in (agent.critic_target.q1, agent.critic_target.q2):
             q.net[-1].bias.fill_(5.0)  # overestimating target critics
-    buf = ReplayBuffer(3, 2, 16)
-    for i in range(16):
-        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
-    batch = buf.sample(8)
+    batch = _nonpositive_reward_batch()
     ref = copy.deepcopy(agent)
     with torch.no_grad():
         next_q = torch.minimum(*ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs)))
