@@ -127,13 +127,13 @@ def guided_epoch(trainer: Any):
 
     c, s = trainer.config, trainer.schedule
     for i in range(c.n_trajopt):  # line 5
-        p_prev = trainer.actor_controller() if i == 0 else trainer.gps.policy  # line 4, then p_prev <- p
+        p_prev = trainer.actor_controller() if i == 0 else trainer.supervisor_controller()  # line 4, then p_prev <- p
         S, row = yield from trainer.sample_data(p_prev)  # line 6 (and line 10: into R_2)
         model = trainer.fit_dynamics(S)  # line 7
         p_hat = trainer.linearize_policy(S) if i == 0 else None  # line 8 (later: the last p)
         row.update(trainer.update_trajectory(S, p_hat, model))  # line 9
         yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.gps.policy)  # line 11: the final distribution
+    S, row = yield from trainer.sample_data(trainer.supervisor_controller())  # line 11: the final distribution
     row.update(trainer.insert_supervision(S))  # line 11: into R_1 with Q^to
     yield trainer.logged(row)
     for _ in range(s.n_ddpg):  # lines 12-22

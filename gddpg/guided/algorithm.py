@@ -116,7 +116,7 @@ class GuidedTrainer(Trainer):
         while self.gps is not None and self.schedule.epoch < self.config.epochs:  # line 3: for epoch = 1..EP
             yield from self.epoch()
         while True:  # after the last epoch (or with trajopt=False): DDPG, w_to = 0
-            yield self._logged(self.actor_rollout(0.0))
+            yield self.logged(self.actor_rollout(0.0))
 
     def epoch(self) -> Iterator[dict[str, Any]]:
         """One epoch of Alg. 1 (lines 4-23), from where :attr:`schedule` stands; yields one row per rollout."""
@@ -127,16 +127,14 @@ class GuidedTrainer(Trainer):
             S, row = yield from self.sample_data(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
             model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
             p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
-            if p_hat is not None:
-                self.p_hat = p_hat
             row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
-            yield self._logged(row)
+            yield self.logged(row)
         if s.stage == "final":
             S, row = yield from self.sample_data(self.supervisor_controller())  # line 11: S <- sample_data(p), into R_2
             row.update(self.insert_supervision(S))  # line 11: R_1 <- R_1 u (s, a, Q^to)
-            yield self._logged(row)
+            yield self.logged(row)
         while s.stage == "ddpg" and s.epoch == epoch:  # line 12: for N_ddpg rollouts (the last one ends the epoch, line 23: N_ddpg += N_inc)
-            yield self._logged(self.actor_rollout(supervision_weight(c.c, s.n_roll)))  # lines 13-22, w_to of line 15
+            yield self.logged(self.actor_rollout(supervision_weight(c.c, s.n_roll)))  # lines 13-22, w_to of line 15
 
     # ----- the steps of Alg. 1 -----------------------------------------------------
     def sample_data(self, controller: Controller) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
@@ -152,7 +150,7 @@ class GuidedTrainer(Trainer):
             if len(self.pending) == self.config.trajopt_samples:
                 S, self.pending = _concat(self.pending), []
                 return S, row
-            yield self._logged(row)
+            yield self.logged(row)
 
     def supervisor_rollout(self, controller: Controller) -> tuple[Samples, dict[str, Any]]:
         """One rollout of a supervisor controller into R_2 (lines 6 and 11), and its row."""
@@ -185,11 +183,12 @@ class GuidedTrainer(Trainer):
         return self.gps.policy
 
     def linearize_policy(self, S: Samples) -> LinearGaussianPolicy:
-        """Line 8: p_hat <- linearize_policy(u_theta, S), the actor's mean actions fitted as a linear-Gaussian controller."""
+        """Line 8: p_hat <- linearize_policy(u_theta, S), the actor's mean actions fitted as a linear-Gaussian controller (kept as :attr:`p_hat`)."""
         with torch.no_grad():
             mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
         actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
-        return linearize_policy(S.X[:, :-1], actions, self.noise_cov)
+        self.p_hat = linearize_policy(S.X[:, :-1], actions, self.noise_cov)
+        return self.p_hat
 
     def fit_dynamics(self, S: Samples) -> tuple[LinearGaussianDynamics, QuadraticCost] | None:
         """Line 7: the dynamics fitted to S (the GMM prior updated with it) and the cost expanded around it.
@@ -248,11 +247,7 @@ class GuidedTrainer(Trainer):
         return self.agent.update(self.buffer.sample(c.batch_size), sup, self.w_to)
 
     def logged(self, row: dict[str, Any]) -> dict[str, Any]:
-        """Stamp a finished rollout's row with its phase and epoch and move the schedule past it (what :meth:`epoch` yields)."""
-        return self._logged(row)
-
-    def _logged(self, row: dict[str, Any]) -> dict[str, Any]:
-        """Stamp a finished rollout's row with its phase and epoch, and move the schedule on past it."""
+        """Stamp a finished rollout's row with its phase and epoch, and move the schedule on past it (what :meth:`epoch` yields)."""
         s = self.schedule
         row.update(phase=s.phase, epoch=s.epoch)
         s.advance(self.config, self.gps is not None)
