@@ -11,7 +11,7 @@ ValueError (bad input: exit 2) naming the holder.
 The lock is re-entrant within a process (a command that holds it may build and
 train a :class:`~gddpg.rl.trainer.Trainer`, which asks for it again). On first
 taking it, the temporary files ``.NAME.PID.tmp`` of atomic writes
-(:func:`gddpg.rl.trainer.atomic_save`) whose process is gone are deleted: they
+(:func:`gddpg.rl.checkpoint.atomic_save`) whose process is gone are deleted: they
 are what a writer killed mid-write leaves, and nobody else writes there.
 """
 

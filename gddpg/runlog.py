@@ -39,6 +39,17 @@ def format_row(values: list[str]) -> str:
     return buf.getvalue()
 
 
+def format_value(v: Any) -> str:
+    """A row's value as the log writes it: blank for None, 0/1 for booleans, ``repr`` for floats (exact), ``str`` otherwise."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
 def parse_text(text: str, path: str | os.PathLike) -> list[list[str]]:
     """The CSV rows of ``text`` (the contents of ``path``, which the errors name); header first.
 
@@ -263,6 +274,24 @@ def check_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoin
         if n <= rollout:
             rows.append(row)
     return header, rows
+
+
+def resume_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool, repair: bool) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
+    """The log a run resumes with: :func:`check_log`'s (header, rows), or with ``repair`` a damaged log rewritten (:func:`repair_log`).
+
+    Args:
+        path, record, rollout, checkpoint, same_dir: as :func:`check_log`.
+        repair: keep a damaged log aside and rewrite it from the checkpoint's copy, instead of raising :class:`LogDamaged`.
+
+    Returns:
+        ((header, rows) or None, where a damaged log was kept aside or None).
+    """
+    try:
+        return check_log(path, record, rollout, checkpoint, same_dir), None
+    except LogDamaged:
+        if not repair:
+            raise
+        return repair_log(path, record, checkpoint)
 
 
 def aside_name(path: Path) -> Path:

@@ -45,6 +45,6 @@ print(f"{choice[3]}/best.pt")
 PY
 )
 echo "adaptability policy: $POLICY"
-$PY -c "from gddpg.rl.trainer import export_policy; export_policy('$POLICY', 'results/lego-2x2-gentle/adapt_policy.pt')"
+$PY -c "from gddpg.rl.checkpoint import export_policy; export_policy('$POLICY', 'results/lego-2x2-gentle/adapt_policy.pt')"
 echo "$POLICY" > results/lego-2x2-gentle/adapt_policy.source
 $PY -m gddpg adapt results/lego-2x2-gentle/adapt_policy.pt --episodes 20 --no-progress --out results/lego-2x2-gentle/adapt.md

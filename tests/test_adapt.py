@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from gddpg.algorithms import load_agent, make_trainer
 from gddpg.cli import main
 from gddpg.experiments.adapt import AdaptRow, adaptability_table, format_markdown, plot_grid
 from gddpg.rl import TrainConfig
-from gddpg.rl.trainer import load_agent, make_trainer
 
 
 @pytest.fixture(scope="module")

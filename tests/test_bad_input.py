@@ -12,7 +12,7 @@ import pytest
 
 from gddpg import make_env
 from gddpg.cli import main
-from gddpg.rl.trainer import load_checkpoint
+from gddpg.rl.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--hidden-sizes", "8,8", "--batch-size", "8", "--learning-starts", "50", "--eval-episodes", "1", "--no-progress"]

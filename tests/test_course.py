@@ -442,7 +442,7 @@ def cartesian_agent():
 
 
 def _row_wrong_seed(agent, scaling, info, episodes):
-    from gddpg.rl.trainer import evaluate_policy
+    from gddpg.rl.episodes import evaluate_policy
 
     env = gddpg.make_env(info["task"], **{**info["env_options"], "hole_offset": 0.0})
     finals = []
@@ -451,7 +451,7 @@ def _row_wrong_seed(agent, scaling, info, episodes):
 
 
 def _row_without_options(agent, scaling, info, episodes):
-    from gddpg.rl.trainer import evaluate_policy
+    from gddpg.rl.episodes import evaluate_policy
 
     env = gddpg.make_env(info["task"], hole_offset=0.0)
     finals = []

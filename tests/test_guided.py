@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from gddpg.algorithms import make_trainer
+from gddpg.algorithms import make_trainer, resume
 from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, critic_supervision_loss, supervision_weight
 from gddpg.rl import DDPG, DDPGConfig, TrainConfig
 from gddpg.rl.buffer import Batch
@@ -154,7 +154,7 @@ def test_resume_continues_identically(tmp_path, execution, split):
     first.train()
     assert first.pending  # a half-collected batch of supervisor samples is in the checkpoint
     assert first.p_hat is not None  # the linearized actor that the residual execution needs is in the checkpoint
-    resumed = GuidedTrainer.from_checkpoint(tmp_path / "split", train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False))
+    resumed = resume(tmp_path / "split", train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False))
     rest = resumed.train()
     assert len(rest) == 16 - split
     for a, b in zip(full[split:], rest, strict=True):
@@ -270,7 +270,7 @@ def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_pat
     # the supervisor's rollouts after R_1's first fill (epoch 1's stages) ran inside the same range
     late = trainer.buffer.act[: trainer.env_steps].abs()[(4 + 2 + 2) * ENV["horizon"] :]
     assert bool((late <= expected + 1e-6).all())
-    resumed = GuidedTrainer.from_checkpoint(tmp_path / "run", train=TrainConfig(rollouts=12, eval_every=0, eval_episodes=1, progress=False))
+    resumed = resume(tmp_path / "run", train=TrainConfig(rollouts=12, eval_every=0, eval_episodes=1, progress=False))
     assert torch.equal(resumed.agent.actor.bound, trainer.agent.actor.bound)
 
 

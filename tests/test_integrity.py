@@ -18,7 +18,7 @@ import pytest
 from test_bad_input import assert_error
 
 from gddpg.cli import main
-from gddpg.rl.trainer import load_checkpoint
+from gddpg.rl.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}

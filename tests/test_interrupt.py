@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from gddpg.rl import TrainConfig, get_algorithm, load_checkpoint
-from gddpg.rl.trainer import Interrupted, Trainer, atomic_save, make_trainer
+from gddpg.algorithms import get_algorithm, make_trainer, resume
+from gddpg.rl import TrainConfig, load_checkpoint
+from gddpg.rl.checkpoint import atomic_save
+from gddpg.rl.interrupts import Interrupted
 
 TINY = dict(hidden_sizes=(16, 16), batch_size=16, learning_starts=50)
 GUIDED = dict(hidden_sizes=(16, 16), batch_size=16, supervision_batch=16, trajopt_samples=2, n_trajopt=1, n_ddpg=2, n_inc=1, epochs=2)
@@ -90,14 +92,14 @@ def _interrupted_then_resumed(build, out, n, signum):
     assert info.value.signum == signum and info.value.checkpoint == out / "checkpoint.pt"
     state = load_checkpoint(out)
     assert state["interrupted"] and state["counters"]["rollout"] == len(_rows(out / "progress.csv")) == info.value.rollout
-    resumed = Trainer.from_checkpoint(out)
+    resumed = resume(out)
     resumed.train()
     return state, resumed
 
 
 def _ddpg(out, rollouts=3):
     tc = TrainConfig(rollouts=rollouts, seed=4, eval_every=1, eval_episodes=1, checkpoint_every=0, progress=False)
-    return Trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=out)
+    return make_trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=out)
 
 
 # The n-th env step across training (200 per rollout) and evaluation (200 after each): drawn at random
@@ -148,7 +150,7 @@ def test_signal_while_a_checkpoint_is_written_waits_for_it(tmp_path, monkeypatch
 
     monkeypatch.setattr(trainer_mod, "atomic_save", signalling_save)
     tc = TrainConfig(rollouts=3, seed=4, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False)
-    tr = Trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=tmp_path)
+    tr = make_trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=tmp_path)
     with pytest.raises(Interrupted):
         tr.train()
     assert calls == ["checkpoint.pt", "checkpoint.pt", "checkpoint.pt"]  # rollout 1, rollout 2 (finished), the interrupt's

@@ -1,4 +1,4 @@
-"""Issue 16's layout: the shared ring buffer, the guided update's public signature, one option grammar, the registry above rl/, the old module paths."""
+"""Issue 16's layout: the shared ring buffer, the guided update's public signature, one option grammar, the one table of algorithms above rl/, the old module paths."""
 
 import numpy as np
 import pytest
@@ -46,13 +46,26 @@ def test_one_grammar_for_config_values():
         parse_field(int, "many")
 
 
-def test_rl_names_only_its_own_algorithms():
-    from gddpg.algorithms import load_algorithms, resolve
-    from gddpg.rl.base import ALGORITHM_MODULES
+def test_one_table_of_algorithms_above_the_learners():
+    import importlib
+    import pkgutil
 
-    assert all(m.startswith("gddpg.rl.") for m in ALGORITHM_MODULES)
-    assert sorted(load_algorithms()) == ["ddpg", "guided-ddpg", "sac", "td3"]
+    import gddpg.rl
+    from gddpg.algorithms import ALGORITHMS, resolve
+    from gddpg.guided import GuidedDDPG, GuidedTrainer
+    from gddpg.rl import DDPG, SAC, TD3, Agent, Trainer
+
+    expected = {"ddpg": (DDPG, Trainer), "td3": (TD3, Trainer), "sac": (SAC, Trainer), "guided-ddpg": (GuidedDDPG, GuidedTrainer)}
+    assert {n: (a.agent_cls, a.trainer_cls) for n, a in ALGORITHMS.items()} == expected
+    assert all(a.name == n and a.config_cls is a.agent_cls.config_cls for n, a in ALGORITHMS.items())
     assert resolve("no-critic-guidance") == ("guided-ddpg", {"critic_guidance": False})
+
+    # rl/ keeps no table of its own: no module holds a dict of agent or trainer classes
+    def holds_classes(v):
+        return isinstance(v, dict) and any(isinstance(c, type) and issubclass(c, (Agent, Trainer)) for c in v.values())
+
+    modules = [importlib.import_module(f"gddpg.rl.{m.name}") for m in pkgutil.iter_modules(gddpg.rl.__path__)]
+    assert [f"{mod.__name__}.{k}" for mod in modules for k, v in vars(mod).items() if holds_classes(v)] == []
 
 
 def test_old_module_paths_are_the_moved_modules():

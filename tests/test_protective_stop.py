@@ -10,7 +10,7 @@ import pytest
 
 from gddpg import make_env
 from gddpg.benchmarks import contact
-from gddpg.rl.trainer import episode_stats
+from gddpg.rl.episodes import episode_stats
 
 
 def _press_until_done(env, force: float, steps: int = 15):

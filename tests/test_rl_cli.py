@@ -92,8 +92,9 @@ def test_bad_options_exit_2_naming_the_option(argv, message, tmp_path, capsys):
 
 
 def test_best_checkpoint_follows_the_best_evaluation(tmp_path):
+    from gddpg.algorithms import make_trainer
     from gddpg.rl import DDPGConfig, TrainConfig
-    from gddpg.rl.trainer import load_checkpoint, make_trainer
+    from gddpg.rl.checkpoint import load_checkpoint
 
     train = TrainConfig(rollouts=4, eval_every=1, eval_episodes=1, checkpoint_every=0, progress=False)
     trainer = make_trainer("ddpg", "Pendulum-v1", DDPGConfig(hidden_sizes=(16, 16), learning_starts=50), train, None, tmp_path)
@@ -106,7 +107,7 @@ def test_best_checkpoint_follows_the_best_evaluation(tmp_path):
 
 def test_init_from_starts_a_new_run_with_the_sources_config_and_the_given_env(tmp_path, capsys):
     """A curriculum's next stage: the source's config (network sizes included) with the flags applied, the env as --env says, a fresh log."""
-    from gddpg.rl.trainer import load_checkpoint
+    from gddpg.rl.checkpoint import load_checkpoint
 
     src, nxt = tmp_path / "src", tmp_path / "next"
     assert main(["train", "--algo", "ddpg", "--task", "lego-2x2", "--env", "horizon=10", "--rollouts", "2", "--eval-every", "0", "--out", str(src), *COMMON]) == 0
@@ -118,7 +119,7 @@ def test_init_from_starts_a_new_run_with_the_sources_config_and_the_given_env(tm
     assert [r["env_steps"] for r in _rows(nxt / "progress.csv")] == ["12"]
     capsys.readouterr()
     assert main(["train", "--algo", "td3", "--out", str(tmp_path / "x"), "--rollouts", "1", "--init-from", str(src)]) == 2
-    assert "is a ddpg run; --algo is 'td3'" in capsys.readouterr().err
+    assert "is a ddpg run; this run's algo is 'td3'" in capsys.readouterr().err
     assert main(["train", "--algo", "ddpg", "--out", str(nxt), "--resume", "--rollouts", "3", "--init-from", str(src)]) == 2
     assert "give one of them" in capsys.readouterr().err
     assert main(["train", "--algo", "ddpg", "--out", str(tmp_path / "y"), "--rollouts", "1", "--keep-replay"]) == 2

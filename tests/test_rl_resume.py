@@ -5,7 +5,8 @@ import csv
 import pytest
 import torch
 
-from gddpg.rl import NonFiniteError, TrainConfig, Trainer, get_algorithm, load_checkpoint
+from gddpg.algorithms import get_algorithm, load_agent, make_trainer, resume
+from gddpg.rl import NonFiniteError, TrainConfig, load_checkpoint
 
 TINY = dict(hidden_sizes=(32, 32), batch_size=32, learning_starts=100)
 LOSSY = ("return", "critic_loss", "actor_loss", "q_target", "eval_return")
@@ -36,11 +37,11 @@ def _same_state(a, b):
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_resume_reproduces_uninterrupted_run_exactly(algo, tmp_path):
     tc = TrainConfig(rollouts=4, seed=3, eval_every=2, eval_episodes=1, checkpoint_every=2, keep_checkpoints=True, progress=False)
-    full = Trainer(algo, "Pendulum-v1", _cfg(algo), tc, out_dir=tmp_path / "full")
+    full = make_trainer(algo, "Pendulum-v1", _cfg(algo), tc, out_dir=tmp_path / "full")
     full.train()
     ckpt = tmp_path / "full" / "checkpoint_000002.pt"
     assert load_checkpoint(ckpt)["counters"]["rollout"] == 2
-    resumed = Trainer.from_checkpoint(ckpt, out_dir=tmp_path / "resumed")
+    resumed = resume(ckpt, out_dir=tmp_path / "resumed")
     assert resumed.rollout == 2 and resumed.agent.updates == full.rows[1]["updates"]
     resumed.train()
     _same_state(full, resumed)
@@ -53,9 +54,9 @@ def test_resume_reproduces_uninterrupted_run_exactly(algo, tmp_path):
 
 def test_same_seed_same_curve_other_seed_differs(tmp_path):
     tc = TrainConfig(rollouts=2, seed=5, eval_every=1, eval_episodes=1, progress=False)
-    r1 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
-    r2 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
-    r3 = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, seed=6, eval_every=1, eval_episodes=1, progress=False)).train()
+    r1 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
+    r2 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
+    r3 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, seed=6, eval_every=1, eval_episodes=1, progress=False)).train()
     key = lambda rows: [(r["return"], r["critic_loss"], r["actor_loss"], r["eval_return"]) for r in rows]
     assert key(r1) == key(r2)
     assert key(r1) != key(r3)
@@ -63,22 +64,22 @@ def test_same_seed_same_curve_other_seed_differs(tmp_path):
 
 def test_resume_cuts_csv_back_to_checkpoint(tmp_path):
     out = tmp_path / "run"
-    Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out).train()
+    make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out).train()
     # Pretend the run went one rollout past its checkpoint before dying: a stale row 3 (as wide as the header).
     width = len(_rows(out / "progress.csv")[0])
     with open(out / "progress.csv", "a", newline="") as f:
         f.write("3" + "," * (width - 1) + "\r\n")
-    tr = Trainer.from_checkpoint(out, train=TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, progress=False))
+    tr = resume(out, train=TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, progress=False))
     tr.train()
     assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1", "2", "3"]
     # A fresh (not resumed) run in the same directory starts a new log.
-    Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), out_dir=out).train()
+    make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), out_dir=out).train()
     assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1"]
 
 
 def test_nan_guard_stops_and_keeps_last_good_checkpoint(tmp_path):
     out = tmp_path / "run"
-    tr = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=5, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out)
+    tr = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=5, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out)
     original = tr.agent.update
 
     def poisoned(batch):
@@ -99,7 +100,7 @@ def test_nan_guard_stops_and_keeps_last_good_checkpoint(tmp_path):
 
 def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     out = tmp_path / "run"
-    tr = Trainer("sac", "Pendulum-v1", _cfg("sac"), TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+    tr = make_trainer("sac", "Pendulum-v1", _cfg("sac"), TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
     step, calls = tr.env.step, [0]
 
     def interrupting(action):
@@ -115,14 +116,14 @@ def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     # rolled back to the end of rollout 1: the cut rollout's 99 steps, transitions and updates are dropped
     assert state["interrupted"] and state["counters"]["rollout"] == 1 and state["counters"]["env_steps"] == 200
     assert state["buffer"]["size"] == 200 and state["agent"]["updates"] == 200 - TINY["learning_starts"] + 1
-    resumed = Trainer.from_checkpoint(out)
+    resumed = resume(out)
     rows = resumed.train()
     assert [r["rollout"] for r in rows] == [2, 3] and rows[-1]["env_steps"] == 600
 
 
 def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
     out = tmp_path / "run"
-    tr = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+    tr = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
 
     def interrupted_evaluation(episodes=None):
         raise KeyboardInterrupt
@@ -131,7 +132,7 @@ def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         tr.train()
     assert load_checkpoint(out)["counters"]["rollout"] == 1  # rollout 2, whose evaluation was cut, is rolled back
-    resumed = Trainer.from_checkpoint(out)
+    resumed = resume(out)
     resumed.train()
     logged = _rows(out / "progress.csv")
     assert [r["rollout"] for r in logged] == ["1", "2", "3"]  # no rollout missing from the log
@@ -139,9 +140,9 @@ def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
 
 
 def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
-    from gddpg.rl.trainer import export_policy, load_agent
+    from gddpg.rl.checkpoint import export_policy
 
-    trainer = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run")
+    trainer = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run")
     trainer.train()
     policy = export_policy(tmp_path / "run", tmp_path / "policy.pt")
     assert "buffer" not in load_checkpoint(policy) and policy.stat().st_size < (tmp_path / "run" / "checkpoint.pt").stat().st_size
@@ -150,18 +151,18 @@ def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
     assert all((full.act(o, deterministic=True) == slim.act(o, deterministic=True)).all() for o in obs)
     assert info["counters"]["rollout"] == 1
     with pytest.raises(ValueError, match="policy-only export"):
-        Trainer.from_checkpoint(policy)
+        resume(policy)
 
 
 def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
     """A curriculum's next stage: the agent of another run (its deterministic policy acts the same), with an empty buffer and counters."""
-    from gddpg.rl.trainer import export_policy
+    from gddpg.rl.checkpoint import export_policy
 
     tc = TrainConfig(rollouts=2, seed=1, eval_every=0, eval_episodes=2, progress=False)
-    first = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc, None, tmp_path / "first")
+    first = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc, None, tmp_path / "first")
     first.train()
     for source in (tmp_path / "first", export_policy(tmp_path / "first", tmp_path / "policy.pt")):
-        nxt = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.05), TrainConfig(rollouts=1, seed=1, eval_every=0, eval_episodes=2, progress=False), None, tmp_path / "next")
+        nxt = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.05), TrainConfig(rollouts=1, seed=1, eval_every=0, eval_episodes=2, progress=False), None, tmp_path / "next")
         nxt.warm_start(source)
         _same_state(first, nxt)
         assert (nxt.rollout, nxt.env_steps, len(nxt.buffer), nxt.agent.updates) == (0, 0, 0, first.agent.updates)
@@ -169,22 +170,24 @@ def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
         assert nxt.config.noise_sigma == 0.05 and nxt.init_from == str(source)
     nxt.train()
     assert load_checkpoint(tmp_path / "next")["init_from"] == str(source)
-    kept = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc)
+    kept = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc)
     kept.warm_start(tmp_path / "first", keep_replay=True)  # the old run's transitions too
     assert len(kept.buffer) == first.env_steps and torch.equal(kept.buffer.obs[: len(kept.buffer)], first.buffer.obs[: first.env_steps])
     with pytest.raises(ValueError, match="holds no replay buffer"):
-        Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).warm_start(tmp_path / "policy.pt", keep_replay=True)
+        make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).warm_start(tmp_path / "policy.pt", keep_replay=True)
 
 
 def test_warm_start_bad_input_names_what_differs(tmp_path):
-    Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run").train()
+    make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run").train()
     with pytest.raises(ValueError, match="is a ddpg run; this run's algo is 'td3'"):
-        Trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+        make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+    with pytest.raises(ValueError, match="is a ddpg run; this run's algo is 'td3'"):
+        resume(tmp_path / "run", algo="td3")
     with pytest.raises(ValueError, match="hidden_sizes"):
-        Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(hidden_sizes=(16, 16)), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+        make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(hidden_sizes=(16, 16)), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
     with pytest.raises(ValueError, match="observation / action sizes 3 / 1"):
-        Trainer("ddpg", "MountainCarContinuous-v0", _cfg("ddpg"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
-    trained = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False))
+        make_trainer("ddpg", "MountainCarContinuous-v0", _cfg("ddpg"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+    trained = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False))
     trained.train()
     with pytest.raises(ValueError, match="fresh run"):
         trained.warm_start(tmp_path / "run")
@@ -192,8 +195,8 @@ def test_warm_start_bad_input_names_what_differs(tmp_path):
 
 def test_a_warm_started_run_fills_its_buffer_with_the_loaded_policy_before_learning(tmp_path):
     """During learning_starts a loaded agent acts itself (here without noise: its deterministic action) and is not updated."""
-    Trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, eval_every=0, progress=False), None, tmp_path / "run").train()
-    nxt = Trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.0, learning_starts=300), TrainConfig(rollouts=1, eval_every=0, progress=False))
+    make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, eval_every=0, progress=False), None, tmp_path / "run").train()
+    nxt = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.0, learning_starts=300), TrainConfig(rollouts=1, eval_every=0, progress=False))
     nxt.warm_start(tmp_path / "run")
     updates = nxt.agent.updates
     nxt.train()  # one Pendulum episode: 200 steps, all before learning starts

@@ -92,7 +92,7 @@ def test_trainer_stores_done_only_on_termination(terminate_at, expected_done):
     if "gddpg-test/Tiny-v0" not in gym.registry:
         gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
     cfg = DDPGConfig(hidden_sizes=(8,), batch_size=2, learning_starts=100, buffer_size=100)
-    tr = Trainer("ddpg", "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=1, progress=False), env_options={"terminate_at": terminate_at})
+    tr = Trainer(DDPG, "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=1, progress=False), env_options={"terminate_at": terminate_at})
     row = tr.train()[-1]
     n = len(expected_done)
     assert len(tr.buffer) == n == row["length"]
@@ -227,10 +227,12 @@ def test_bad_config_raises_value_error_naming_option(cls, changes, name):
 
 
 def test_bad_train_config_and_algo():
+    from gddpg.algorithms import make_trainer
+
     with pytest.raises(ValueError, match="eval_episodes"):
-        Trainer("ddpg", "Pendulum-v1", train=TrainConfig(eval_episodes=0))
+        Trainer(DDPG, "Pendulum-v1", train=TrainConfig(eval_episodes=0))
     with pytest.raises(ValueError, match=r"algo must be one of .*ddpg.*sac.*td3.*; got .ppo."):
-        Trainer("ppo", "Pendulum-v1")
+        make_trainer("ppo", "Pendulum-v1")
 
 
 @pytest.mark.parametrize(
@@ -244,7 +246,7 @@ def test_learned_critic_matches_known_values_with_truncation_vs_termination(term
     if "gddpg-test/Tiny-v0" not in gym.registry:
         gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
     cfg = DDPGConfig(hidden_sizes=(32,), gamma=0.5, tau=0.05, batch_size=32, critic_lr=1e-2, learning_starts=0, buffer_size=1000, noise="gaussian", noise_sigma=0.3)
-    tr = Trainer("ddpg", "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=150, eval_every=0, eval_episodes=1, progress=False), env_options={"terminate_at": terminate_at})
+    tr = Trainer(DDPG, "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=150, eval_every=0, eval_episodes=1, progress=False), env_options={"terminate_at": terminate_at})
     tr.train()
     s = torch.tensor([[0.0], [1.0], [2.0], [3.0]])  # the observation is the step count
     with torch.no_grad():

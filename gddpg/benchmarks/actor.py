@@ -39,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _rollout(trainer, agent, noise: bool) -> dict[str, float]:
     """One episode of ``agent`` from the first actor rollout's start; no updates."""
-    from gddpg.rl.trainer import episode_seed
+    from gddpg.rl.episodes import episode_seed
 
     env, sc = trainer.env, trainer.scaling
     obs, info = env.reset(seed=episode_seed(trainer.train_config.seed, 0, trainer.rollout))
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from gddpg.algorithms import make_trainer
     from gddpg.guided import GuidedDDPGConfig, actor_supervision_loss
     from gddpg.rl.config import TrainConfig
-    from gddpg.rl.trainer import episode_seed
+    from gddpg.rl.episodes import episode_seed
 
     if args.bc_steps < 1:
         raise ValueError(f"--bc-steps must be an integer >= 1; got {args.bc_steps}")

@@ -37,9 +37,9 @@ def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
 
     from gddpg.gps import sample_data
     from gddpg.gps.supervision import monte_carlo_q_values
-    from gddpg.guided import GuidedTrainer
+    from gddpg.guided import GuidedDDPG, GuidedTrainer
 
-    trainer = GuidedTrainer.from_checkpoint(checkpoint, out_dir=tempfile.mkdtemp(prefix="gddpg-bench-epoch-"))  # the run's own directory stays untouched
+    trainer = GuidedTrainer.from_checkpoint(checkpoint, GuidedDDPG, out_dir=tempfile.mkdtemp(prefix="gddpg-bench-epoch-"))  # the run's own directory stays untouched
     s = trainer.schedule
     if s.stage != "trajopt" or s.iteration != 0 or s.done_in_stage != 0:
         raise ValueError(

@@ -16,8 +16,9 @@ import argparse
 import statistics
 import time
 
+from gddpg.algorithms import get_algorithm, make_trainer
 from gddpg.options import int_arg
-from gddpg.rl import TrainConfig, Trainer, get_algorithm
+from gddpg.rl import TrainConfig
 
 # RL Baselines3 Zoo's hyperparams for Pendulum-v1 (gamma 0.98, lr 1e-3, Gaussian noise 0.1),
 # with 256x256 networks for every algorithm and 1000 random warm-up steps.
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
             t0 = time.perf_counter()
             tc = TrainConfig(rollouts=args.steps // 200, seed=seed, eval_every=0, eval_episodes=args.eval_episodes, checkpoint_every=0, progress=False, threads=args.threads)
             out = None if args.out is None else f"{args.out}/{algo}_s{seed}"
-            rows = Trainer(algo, "Pendulum-v1", cfg, tc, out_dir=out).train()
+            rows = make_trainer(algo, "Pendulum-v1", cfg, tc, out_dir=out).train()
             results[algo].append(rows[-1]["eval_return"])
             print(f"  {algo} seed {seed}: final eval return {rows[-1]['eval_return']:.1f} ({time.perf_counter() - t0:.0f} s)", flush=True)
     print()

@@ -38,9 +38,9 @@ def _batch(n: int, obs_dim: int, act_dim: int, g: torch.Generator) -> Batch:
 
 def _learner(name: str, obs_dim: int, act_dim: int):
     """(config description, a function doing one update) for algorithm ``name`` at its default config."""
-    from gddpg.algorithms import load_algorithms
+    from gddpg.algorithms import get_algorithm
 
-    cls = load_algorithms()[name]
+    cls = get_algorithm(name).agent_cls
     agent = cls(obs_dim, act_dim)
     c = agent.config
     g = torch.Generator().manual_seed(0)

@@ -81,8 +81,8 @@ def run_training(args: argparse.Namespace) -> int:
     from gddpg.algorithms import load_agent, make_trainer, resolve
     from gddpg.experiments.plots import plot_learning_curves
     from gddpg.rl.config import TrainConfig
+    from gddpg.rl.episodes import episode_seed, evaluate_policy
     from gddpg.rl.scaling import policy_fn
-    from gddpg.rl.trainer import episode_seed, evaluate_policy
 
     if args.rollouts < 1:
         raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")

@@ -31,8 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gddpg.algorithms import load_agent
     from gddpg.options import parse_env_options
+    from gddpg.rl.checkpoint import checkpoint_file
     from gddpg.rl.scaling import policy_fn
-    from gddpg.rl.trainer import _checkpoint_file, make_task_env
+    from gddpg.rl.trainer import make_task_env
     from gddpg.viz import record_replay
 
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     env = make_task_env(info["task"], {**info["env_options"], **parse_env_options(args.env)})
     if not hasattr(env.unwrapped, "is_seated"):
         raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
-    out = args.out or _checkpoint_file(args.checkpoint).parent / "replay.html"
+    out = args.out or checkpoint_file(args.checkpoint).parent / "replay.html"
     recording = record_replay(env, policy_fn(agent, scaling), seed=args.seed, title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}")
     path = recording.save_html(out)
     final = env.unwrapped

@@ -1,6 +1,6 @@
 """``python -m gddpg train --algo ALGO --task TASK --seed S --rollouts N --out DIR``.
 
-Every field of every registered algorithm's config is a flag (``--batch-size
+Every field of the config of every algorithm (:data:`gddpg.algorithms.ALGORITHMS`) is a flag (``--batch-size
 64``, ``--hidden-sizes 400x300``, ``--reward-scale 10``, ...; values in the
 grammar of :func:`gddpg.options.parse_field`, which also reads ``400,300``);
 a flag the chosen algorithm does not have is an error. Env options go through
@@ -9,6 +9,8 @@ Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 ``--resume`` continues a run in DIR from its checkpoint, exactly;
 ``--init-from CKPT`` starts a new run from another run's agent (a
 curriculum's next stage: :meth:`gddpg.rl.trainer.Trainer.warm_start`).
+Which of the two a run is, :func:`gddpg.algorithms.start_or_resume` decides
+once the flags are checked against what DIR holds.
 
 One process writes a run directory at a time: the command holds an OS lock
 on DIR (:mod:`gddpg.rundir`) and a second one there exits 2 naming the
@@ -30,7 +32,7 @@ import sys
 from pathlib import Path
 from typing import Any, get_args
 
-from gddpg.algorithms import load_algorithms, make_trainer
+from gddpg.algorithms import ALGORITHMS, get_algorithm, start_or_resume
 from gddpg.options import int_arg, out_arg, parse_env_options, parse_field, parse_value
 from gddpg.rl.config import TrainConfig, field_types
 
@@ -49,16 +51,16 @@ def _converter(tp: Any):
 
 
 def config_fields() -> dict[str, tuple[Any, list[str]]]:
-    """Union of the config fields of every registered algorithm: name → (type, algorithms having it)."""
+    """Union of the config fields of every algorithm: name → (type, algorithms having it)."""
     fields: dict[str, tuple[Any, list[str]]] = {}
-    for name, cls in sorted(load_algorithms().items()):
+    for name, cls in sorted(ALGORITHMS.items()):
         for f, tp in field_types(cls.config_cls).items():
             fields.setdefault(f, (tp, []))[1].append(name)
     return fields
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    algos = sorted(load_algorithms())
+    algos = sorted(ALGORITHMS)
     parser.add_argument("--algo", required=True, choices=algos, help="algorithm")
     parser.add_argument("--task", default="lego-2x2", help="gddpg task name or any Gymnasium id, e.g. Pendulum-v1 (default lego-2x2)")
     parser.add_argument("--out", required=True, type=out_arg, help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)")
@@ -87,10 +89,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         else:
             g.add_argument(flag, type=int_arg, default=None, help=f"default {f.default}")
     g = parser.add_argument_group("algorithm hyperparameters (default: the chosen algorithm's config; see gddpg.rl.*Config docstrings)")
-    registry = load_algorithms()
     for name, (tp, owners) in config_fields().items():
         flag = "--" + name.replace("_", "-")
-        defaults = ", ".join(f"{a} {_show(getattr(registry[a].config_cls(), name))}" for a in owners)
+        defaults = ", ".join(f"{a} {_show(getattr(ALGORITHMS[a].config_cls(), name))}" for a in owners)
         if tp is bool:
             g.add_argument(flag, dest=f"cfg_{name}", action=argparse.BooleanOptionalAction, default=None, help=f"default: {defaults}")
         else:
@@ -102,9 +103,7 @@ def _show(v: Any) -> str:
 
 
 def build(args: argparse.Namespace):
-    """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options)."""
-    from gddpg.rl.trainer import Trainer
-
+    """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options): :func:`gddpg.algorithms.start_or_resume`'s."""
     tc_changes = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
     cfg_changes = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
     if tc_changes.get("rollouts", 1) < 1:
@@ -117,55 +116,46 @@ def build(args: argparse.Namespace):
     if getattr(args, "keep_replay", False) and not init_from:
         raise ValueError("--keep-replay loads the replay buffer of --init-from's checkpoint: give --init-from too")
     if args.resume:
-        from gddpg.rl.trainer import load_checkpoint
-
         if init_from:
             raise ValueError("--resume continues the run in --out from its own checkpoint; --init-from starts a new run from another's: give one of them")
         if overwrite:
             raise ValueError("--resume continues the run in --out and --overwrite deletes it: give one of them")
         if not (Path(args.out) / "checkpoint.pt").is_file():
             raise ValueError(f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there without --resume")
-        state = load_checkpoint(args.out)
         if cfg_changes:
             raise ValueError(f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}")
-        if state["algo"] != args.algo:
-            raise ValueError(f"--algo must match the checkpoint's ({state['algo']}) with --resume; got {args.algo!r}")
-        if state.get("policy_only"):
-            raise ValueError(f"--resume: {args.out}/checkpoint.pt is a policy-only export: it holds no replay buffer and cannot resume training")
-        tc = dataclasses.replace(TrainConfig(**state["train_config"]), **tc_changes)
-        tc.validate()
-        done = int(state["counters"]["rollout"])
-        if done >= tc.rollouts or (tc.max_env_steps and state["counters"]["env_steps"] >= tc.max_env_steps):
-            limit = f"--rollouts {tc.rollouts}" + ("" if "rollouts" in tc_changes else " (the run's own)")
-            if tc.max_env_steps and state["counters"]["env_steps"] >= tc.max_env_steps:
-                limit = f"--max-env-steps {tc.max_env_steps} (it has taken {state['counters']['env_steps']})"
-            raise ValueError(
-                f"--resume: the run in {args.out} already has {done} rollouts, which reaches {limit}: nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
-            )
-        trainer = Trainer.from_checkpoint(args.out, train=tc, repair_log=getattr(args, "repair_log", False))
-        if trainer.log_repaired is not None:
-            print(f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy", file=sys.stderr)
-        return trainer
-    _check_fresh_out(Path(args.out), overwrite)
-    agent_cls = load_algorithms()[args.algo]
-    owned = {f.name for f in dataclasses.fields(agent_cls.config_cls)}
-    foreign = sorted(set(cfg_changes) - owned)
-    if foreign:
-        raise ValueError(f"algo {args.algo} has no option {', '.join('--' + k.replace('_', '-') for k in foreign)}")
-    base = agent_cls.config_cls()
-    if init_from:
-        from gddpg.rl.trainer import load_checkpoint
-
-        source = load_checkpoint(init_from)
-        if source["algo"] != args.algo:
-            raise ValueError(f"--init-from {init_from!r} is a {source['algo']} run; --algo is {args.algo!r} (they must match)")
-        base = agent_cls.config_cls.from_dict(source["config"])
-    cfg = base.replace(**cfg_changes)
-    tc = dataclasses.replace(TrainConfig(), **tc_changes)
-    trainer = make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
-    if init_from:
-        trainer.warm_start(init_from, keep_replay=getattr(args, "keep_replay", False), state=source)
+    else:
+        _check_fresh_out(Path(args.out), overwrite)
+        foreign = sorted(set(cfg_changes) - {f.name for f in dataclasses.fields(get_algorithm(args.algo).config_cls)})
+        if foreign:
+            raise ValueError(f"algo {args.algo} has no option {', '.join('--' + k.replace('_', '-') for k in foreign)}")
+    trainer = start_or_resume(
+        args.algo,
+        args.task,
+        cfg_changes,
+        tc_changes,
+        parse_env_options(args.env),
+        args.out,
+        init_from=init_from,
+        keep_replay=getattr(args, "keep_replay", False),
+        repair_log=getattr(args, "repair_log", False),
+    )
+    if trainer.log_repaired is not None:
+        print(f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy", file=sys.stderr)
+    if args.resume and trainer.finished():
+        _nothing_to_train(trainer, "rollouts" in tc_changes)
     return trainer
+
+
+def _nothing_to_train(trainer, rollouts_given: bool) -> None:
+    """The ValueError of a ``--resume`` whose run has reached its ``--rollouts`` or ``--max-env-steps`` already."""
+    tc, done = trainer.train_config, trainer.rollout
+    limit = f"--rollouts {tc.rollouts}" + ("" if rollouts_given else " (the run's own)")
+    if tc.max_env_steps and trainer.env_steps >= tc.max_env_steps:
+        limit = f"--max-env-steps {tc.max_env_steps} (it has taken {trainer.env_steps})"
+    raise ValueError(
+        f"--resume: the run in {trainer.out_dir} already has {done} rollouts, which reaches {limit}: nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
+    )
 
 
 RUN_FILES = ("checkpoint.pt", "best.pt", "progress.csv")
@@ -190,7 +180,7 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
         for name in found:
             (out / name).unlink()
         return
-    from gddpg.rl.trainer import load_checkpoint
+    from gddpg.rl.checkpoint import load_checkpoint
 
     try:
         state = load_checkpoint(out / "checkpoint.pt")
@@ -219,7 +209,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _train(trainer) -> int:
     """Train a built trainer; the exit status (0 done, 1 failed, 128 + signal interrupted)."""
-    from gddpg.rl.trainer import Interrupted, NonFiniteError
+    from gddpg.rl.interrupts import Interrupted
+    from gddpg.rl.trainer import NonFiniteError
 
     try:
         rows = trainer.train()

@@ -185,7 +185,7 @@ def median_over_seeds(values: list, ran: list) -> tuple[float, bool]:
 def offset_zero_row(agent: Any, scaling: Any, info: dict, episodes: int) -> tuple[float, float]:
     """The adaptability table's offset-0 row: (success rate, mean final depth in mm), seed 0, the checkpoint's options."""
     import gddpg
-    from gddpg.rl.trainer import evaluate_policy
+    from gddpg.rl.episodes import evaluate_policy
 
     env = gddpg.make_env(info["task"], **{**info["env_options"], "hole_offset": 0.0})
     finals: list[dict] = []

@@ -127,7 +127,7 @@ def adaptability_table(
     episode runs, so a bad value fails at once with ValueError naming it.
 
     Args:
-        checkpoint: a checkpoint file, a run directory, what :func:`gddpg.rl.trainer.load_agent`
+        checkpoint: a checkpoint file, a run directory, what :func:`gddpg.algorithms.load_agent`
             returned, or the name of a baseline controller (:data:`gddpg.experiments.evaluation.BASELINES`,
             e.g. ``"spiral"``), which then runs on ``task`` with ``env_options``.
         episodes: episodes per condition, >= 1 (the same reset seeds for every condition).

@@ -53,7 +53,7 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     Args:
         task: task name or Gymnasium id.
         options: env options (the env validates them: ValueError naming the option).
-        scaling: the checkpoint's :class:`gddpg.rl.scaling.Scaling` (from :func:`gddpg.rl.trainer.load_agent`).
+        scaling: the checkpoint's :class:`gddpg.rl.scaling.Scaling` (from :func:`gddpg.algorithms.load_agent`).
     """
     from gddpg.rl.scaling import Scaling
     from gddpg.rl.trainer import make_task_env
@@ -66,7 +66,7 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
 
 
 def evaluate_checkpoint(agent: Any, scaling: Any, env: Any, episodes: int, seed: int) -> Evaluation:
-    """Run :func:`gddpg.rl.trainer.evaluate_policy` and summarize it as ``gddpg evaluate`` prints it.
+    """Run :func:`gddpg.rl.episodes.evaluate_policy` and summarize it as ``gddpg evaluate`` prints it.
 
     Args:
         agent: the checkpoint's agent.
@@ -75,7 +75,7 @@ def evaluate_checkpoint(agent: Any, scaling: Any, env: Any, episodes: int, seed:
         episodes: number of episodes, >= 1.
         seed: seed of the episodes' resets.
     """
-    from gddpg.rl.trainer import evaluate_policy
+    from gddpg.rl.episodes import evaluate_policy
 
     finals: list[dict] = []
     mean_return, success = evaluate_policy(agent, env, scaling, check_episodes(episodes), seed, final_infos=finals)
@@ -93,7 +93,7 @@ def make_baseline(name: str, env: Any) -> Any:
 
 def evaluate_baseline(name: str, env: Any, episodes: int, seed: int) -> Evaluation:
     """Like :func:`evaluate_checkpoint` for a baseline controller: the same episode seeds, reset with every episode."""
-    from gddpg.rl.trainer import episode_seed
+    from gddpg.rl.episodes import episode_seed
 
     policy = make_baseline(name, env)
     returns, finals = [], []

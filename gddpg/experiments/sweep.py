@@ -47,7 +47,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
-from gddpg.algorithms import get_algorithm, load_algorithms, resolve
+from gddpg.algorithms import get_algorithm, resolve
 from gddpg.experiments.analysis import label_dirname
 from gddpg.options import parse_field, parse_int
 from gddpg.rl.config import TrainConfig, field_types
@@ -129,7 +129,7 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
         algo, overrides = resolve(name)
     except ValueError as e:
         raise ValueError(f"--algos entry {entry!r}: {e}") from None
-    types = field_types(load_algorithms()[algo].config_cls)
+    types = field_types(get_algorithm(algo).config_cls)
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:

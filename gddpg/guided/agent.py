@@ -12,7 +12,6 @@ import torch
 
 from gddpg.guided.config import GuidedDDPGConfig
 from gddpg.guided.losses import actor_supervision_loss, critic_supervision_loss
-from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import return_upper_bound
 from gddpg.rl.ddpg import DDPG, actor_ascent_loss, critic_regression_loss, critic_target
@@ -21,7 +20,6 @@ from gddpg.rl.networks import soft_update_
 Supervision = tuple[torch.Tensor, torch.Tensor, torch.Tensor]  # N_to samples (s_i, a_i, Q_i^to) from R_1
 
 
-@register("guided-ddpg")
 class GuidedDDPG(DDPG):
     """DDPG whose critic and actor are also pulled toward the semi-supervisor (eqs. 15-16).
 
@@ -35,6 +33,7 @@ class GuidedDDPG(DDPG):
     Args: as :class:`gddpg.rl.ddpg.DDPG`, with a :class:`GuidedDDPGConfig`.
     """
 
+    name = "guided-ddpg"
     config_cls = GuidedDDPGConfig
     loss_names = (*DDPG.loss_names, "critic_supervision", "actor_supervision")
 

@@ -31,8 +31,9 @@ from gddpg.guided.agent import GuidedDDPG
 from gddpg.guided.buffer import SupervisionBuffer
 from gddpg.guided.config import GuidedDDPGConfig
 from gddpg.guided.losses import supervision_weight
+from gddpg.rl.episodes import episode_seed, episode_stats
 from gddpg.rl.scaling import policy_fn
-from gddpg.rl.trainer import Trainer, episode_seed, episode_stats, register_trainer
+from gddpg.rl.trainer import Trainer
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +69,6 @@ class Schedule:
                 self.stage = "trajopt"
 
 
-@register_trainer("guided-ddpg")
 class GuidedTrainer(Trainer):
     """The training loop of :class:`GuidedDDPG`: Alg. 1, one CSV row per rollout (the supervisor's included).
 

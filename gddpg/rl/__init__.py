@@ -1,21 +1,28 @@
 """Model-free RL core: DDPG (paper eqs. 2-5), TD3 and SAC, one training loop, checkpoints.
 
->>> from gddpg.rl import Trainer, TrainConfig, DDPGConfig
->>> Trainer("ddpg", "Pendulum-v1", DDPGConfig(), TrainConfig(rollouts=50), out_dir="runs/ddpg").train()  # doctest: +SKIP
+The loop (:mod:`~gddpg.rl.trainer`) takes an agent class; this package looks
+no algorithm up by name (that table is :mod:`gddpg.algorithms`). Beside the
+loop: checkpoint files (:mod:`~gddpg.rl.checkpoint`), stopping on a signal
+(:mod:`~gddpg.rl.interrupts`), and episode seeds and evaluation
+(:mod:`~gddpg.rl.episodes`).
+
+>>> from gddpg.rl import DDPG, Trainer, TrainConfig, DDPGConfig
+>>> Trainer(DDPG, "Pendulum-v1", DDPGConfig(), TrainConfig(rollouts=50), out_dir="runs/ddpg").train()  # doctest: +SKIP
 """
 
-from gddpg.rl.base import ALGORITHMS, Agent, get_algorithm, register
+from gddpg.rl.base import Agent
 from gddpg.rl.buffer import Batch, ReplayBuffer
+from gddpg.rl.checkpoint import export_policy, load_checkpoint
 from gddpg.rl.config import AgentConfig, TrainConfig
 from gddpg.rl.ddpg import DDPG, DDPGConfig, actor_ascent_loss, critic_regression_loss, critic_target
+from gddpg.rl.episodes import evaluate_policy
 from gddpg.rl.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from gddpg.rl.sac import SAC, SACConfig
 from gddpg.rl.scaling import Scaling
 from gddpg.rl.td3 import TD3, TD3Config
-from gddpg.rl.trainer import NonFiniteError, Trainer, evaluate_policy, load_agent, load_checkpoint, make_trainer
+from gddpg.rl.trainer import NonFiniteError, Trainer
 
 __all__ = [
-    "ALGORITHMS",
     "DDPG",
     "SAC",
     "TD3",
@@ -36,9 +43,6 @@ __all__ = [
     "critic_regression_loss",
     "critic_target",
     "evaluate_policy",
-    "get_algorithm",
-    "load_agent",
+    "export_policy",
     "load_checkpoint",
-    "make_trainer",
-    "register",
 ]

@@ -1,12 +1,11 @@
-"""What every agent provides, and the registry of agents by name.
+"""What every agent provides, and the Adam step they share.
 
 An agent works in normalized units (see :mod:`gddpg.rl.scaling`); the
 trainer owns the env, the replay buffer and the bookkeeping. A new algorithm
-subclasses :class:`Agent` (or an existing agent) and registers itself with
-:func:`register` (and its own trainer, if it needs one, with
-:func:`gddpg.rl.trainer.register_trainer`). This package names only its own
-agents; the table of every algorithm the commands offer is
-:mod:`gddpg.algorithms`, above it.
+subclasses :class:`Agent` (or an existing agent) and sets its ``name``, which
+its checkpoints record; this package looks nothing up by name: the table of
+every algorithm the commands offer (name -> agent, trainer and config
+classes) is :mod:`gddpg.algorithms`, above it.
 """
 
 from __future__ import annotations
@@ -19,38 +18,6 @@ from torch import nn
 
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import AgentConfig
-
-ALGORITHMS: dict[str, type[Agent]] = {}
-# Modules imported by :func:`load_algorithms`: this package's agents (each registers itself with :func:`register`).
-ALGORITHM_MODULES: list[str] = ["gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac"]
-
-
-def register(name: str):
-    """Class decorator: make an :class:`Agent` subclass available as ``--algo name``."""
-
-    def deco(cls: type[Agent]) -> type[Agent]:
-        cls.name = name
-        ALGORITHMS[name] = cls
-        return cls
-
-    return deco
-
-
-def load_algorithms() -> dict[str, type[Agent]]:
-    """Import every module of ``ALGORITHM_MODULES`` and return the registry (name -> agent class, with any registered from elsewhere)."""
-    import importlib
-
-    for m in ALGORITHM_MODULES:
-        importlib.import_module(m)
-    return ALGORITHMS
-
-
-def get_algorithm(name: str) -> type[Agent]:
-    """The agent class registered under ``name`` (ValueError naming the choices otherwise)."""
-    load_algorithms()
-    if name not in ALGORITHMS:
-        raise ValueError(f"algo must be one of {', '.join(sorted(ALGORITHMS))}; got {name!r} (algorithms outside gddpg.rl register when their module is imported: gddpg.algorithms imports them all)")
-    return ALGORITHMS[name]
 
 
 class Agent:
@@ -68,7 +35,7 @@ class Agent:
     other tensors (for example SAC's log α) go in ``self.extra_tensors``.
     """
 
-    name: ClassVar[str] = "agent"
+    name: ClassVar[str] = "agent"  # the algorithm's name: checkpoints record it, gddpg.algorithms lists the agent under it
     config_cls: ClassVar[type[AgentConfig]] = AgentConfig
     loss_names: ClassVar[tuple[str, ...]] = ()
 

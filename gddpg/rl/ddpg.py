@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from gddpg.rl.base import Agent, make_adam, register
+from gddpg.rl.base import Agent, make_adam
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import RETURN_BOUND_FROM_ENV, AgentConfig, check_return_upper_bound, return_upper_bound
 from gddpg.rl.networks import DeterministicActor, QCritic, freeze, soft_update_
@@ -182,7 +182,6 @@ class DeterministicActorCritic(Agent):
             self.noise.load_state_dict(state)
 
 
-@register("ddpg")
 class DDPG(DeterministicActorCritic):
     """Deep deterministic policy gradient, eqs. (2)-(5).
 
@@ -193,6 +192,7 @@ class DDPG(DeterministicActorCritic):
         seed: seed of the exploration noise (networks draw from torch's global generator).
     """
 
+    name = "ddpg"
     config_cls = DDPGConfig
     loss_names = ("critic_loss", "actor_loss", "q_target")
 

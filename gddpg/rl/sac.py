@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from gddpg.rl.base import Agent, make_adam, register
+from gddpg.rl.base import Agent, make_adam
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import AgentConfig
 from gddpg.rl.ddpg import critic_regression_loss, critic_target
@@ -66,7 +66,6 @@ class SACConfig(AgentConfig):
             check_number("target_entropy", self.target_entropy, -1e6, 1e6)
 
 
-@register("sac")
 class SAC(Agent):
     """Soft actor-critic with automatic entropy tuning.
 
@@ -77,6 +76,7 @@ class SAC(Agent):
         seed: unused (SAC samples with torch's global generator, which the trainer seeds).
     """
 
+    name = "sac"
     config_cls = SACConfig
     loss_names = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_target")
 

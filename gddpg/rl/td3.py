@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import torch
 
-from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import RETURN_BOUND_FROM_ENV, AgentConfig, check_return_upper_bound, return_upper_bound
 from gddpg.rl.ddpg import DeterministicActorCritic, actor_ascent_loss, critic_regression_loss, critic_target
@@ -67,7 +66,6 @@ class TD3Config(AgentConfig):
         check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
 
 
-@register("td3")
 class TD3(DeterministicActorCritic):
     """Twin delayed DDPG.
 
@@ -78,6 +76,7 @@ class TD3(DeterministicActorCritic):
         seed: seed of the exploration noise.
     """
 
+    name = "td3"
     config_cls = TD3Config
     loss_names = ("critic_loss", "actor_loss", "q_target")
 
