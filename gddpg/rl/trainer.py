@@ -8,6 +8,11 @@ checkpoint (``OUT/checkpoint.pt``) holds everything that determines the rest
 of the run: networks, targets, optimizers, noise, the replay buffer, the
 random generators and the counters, so resuming from it continues exactly
 as the uninterrupted run would (bitwise, on CPU with the same thread count).
+
+The trainer takes an agent class, not a name (names are
+:mod:`gddpg.algorithms`'); the files are :mod:`gddpg.rl.checkpoint`'s, the
+reaction to SIGINT and SIGTERM :mod:`gddpg.rl.interrupts`', and the episode
+seeds and the evaluation :mod:`gddpg.rl.episodes`'.
 """
 
 from __future__ import annotations
@@ -195,7 +200,7 @@ class Trainer:
         return f"the last good checkpoint is {path}" if path.exists() else "no checkpoint was saved yet"
 
     def evaluate(self, episodes: int | None = None) -> tuple[float, float | None]:
-        """Deterministic evaluation (see :func:`evaluate_policy`) on this run's eval env and seeds."""
+        """Deterministic evaluation (see :func:`~gddpg.rl.episodes.evaluate_policy`) on this run's eval env and seeds."""
         return evaluate_policy(self.agent, self.eval_env, self.scaling, episodes or self.train_config.eval_episodes, self.train_config.seed)
 
     # ----- the loop -------------------------------------------------------------
@@ -207,7 +212,7 @@ class Trainer:
         the run is rolled back to the end of the last logged rollout
         (counters, replay buffer, random generators, networks and optimizers:
         the rollout or evaluation in progress is dropped), a checkpoint of that
-        state is saved, and :class:`Interrupted` (a KeyboardInterrupt) is
+        state is saved, and :class:`~gddpg.rl.interrupts.Interrupted` (a KeyboardInterrupt) is
         raised; resuming from it continues exactly as the uninterrupted run.
         A signal that arrives while a row is logged or a checkpoint written
         takes effect once that is done. While it runs it holds the lock on
