@@ -85,7 +85,7 @@ def checkpoint_file(path: str | os.PathLike) -> Path:
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """Read a checkpoint written by :meth:`Trainer.save` (a file or a run directory). Only load files you trust."""
+    """Read a checkpoint written by :meth:`gddpg.rl.trainer.Trainer.save` (a file or a run directory). Only load files you trust."""
     file = checkpoint_file(path)
     if file.stat().st_size == 0:
         raise ValueError(f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote")
