@@ -113,22 +113,26 @@ def _update_no_targets(agent, batch):
     checks._ddpg_variant(agent, batch, targets=False)
 
 
-def _epoch(trainer, actor_always=False, linearize_always=False, n_roll_offset=0, insert=True):
-    """Alg. 1's epoch with one of four mistakes switched on (all off: the reference)."""
+def _epoch(trainer, actor_always=False, linearize_always=False, n_roll_offset=0, insert=True, advance=True):
+    """Alg. 1's epoch with one of five mistakes switched on (all off: the reference)."""
     from gddpg.guided import supervision_weight
 
     c, s = trainer.config, trainer.schedule
     for i in range(c.n_trajopt):
-        S, row = yield from trainer.sample_data(trainer.actor_controller() if i == 0 or actor_always else trainer.gps.policy)
+        S, row = yield from trainer.collect_samples(trainer.actor_controller() if i == 0 or actor_always else trainer.gps.policy)
         model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_policy(S) if i == 0 or linearize_always else None, model))
-        yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.gps.policy)
+        row.update(trainer.update_trajectory(S, trainer.linearize_actor(S) if i == 0 or linearize_always else None, model))
+        if advance:
+            s.next_iteration(c.n_trajopt)
+        yield row
+    S, row = yield from trainer.collect_samples(trainer.gps.policy)
     if insert:
         row.update(trainer.insert_supervision(S))
-    yield trainer.logged(row)
+    s.start_actor()
+    yield row
     for _ in range(s.n_ddpg):
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll + n_roll_offset)))
+        yield trainer.actor_rollout(supervision_weight(c.c, s.n_roll + n_roll_offset))
+    s.next_epoch(c.n_inc, c.epochs)
 
 
 def _smooth_grad_plain(d, u, alpha):
@@ -214,6 +218,7 @@ WRONG = {
             (lambda t: _epoch(t, linearize_always=True), "linearize the actor only"),
             (lambda t: _epoch(t, n_roll_offset=1), "supervision_weight"),
             (lambda t: _epoch(t, insert=False), "R_1"),
+            (lambda t: _epoch(t, advance=False), "next_iteration"),
         ],
     ),
     "action_bound": (

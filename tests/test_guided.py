@@ -72,7 +72,7 @@ def test_zero_weight_is_exactly_ddpg():
     batch = _batch()
     sup = (torch.randn(16, 30), torch.rand(16, 6) * 2 - 1, -torch.rand(16))
     a = ddpg.update(batch)
-    b = guided.guided_update(batch, sup, w_to=0.0)
+    b = guided.update(batch, sup, w_to=0.0)
     for k in ("critic_loss", "actor_loss", "q_target"):
         assert torch.equal(a[k], b[k])
     for name in ("actor", "critic", "actor_target", "critic_target"):
@@ -104,7 +104,7 @@ def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, 
             before_u = actor_supervision_loss(agent.actor(obs), act).item()
             before_q = ((agent.critic(obs, act) - q_to) ** 2).mean().item()
         for _ in range(20):
-            out = agent.guided_update(batch, (obs, act, q_to), w_to=w)
+            out = agent.update(batch, (obs, act, q_to), w_to=w)
         with torch.no_grad():
             results[w] = (actor_supervision_loss(agent.actor(obs), act).item(), ((agent.critic(obs, act) - q_to) ** 2).mean().item())
         if w > 0:
@@ -123,14 +123,14 @@ def test_a_return_bound_clips_the_guided_target_as_ddpgs():
         with torch.no_grad():
             agent.critic_target.net[-1].bias.fill_(5.0)  # overestimating: every target above 0 before the clip
     batch = _batch()
-    a, b = ddpg.update(batch), guided.guided_update(batch, None, w_to=0.0)
+    a, b = ddpg.update(batch), guided.update(batch, None, w_to=0.0)
     assert torch.equal(a["critic_loss"], b["critic_loss"]) and torch.equal(a["q_target"], b["q_target"])
     assert b["q_target"].item() == 0.0  # r in (-1, 0) plus 0.99 x 5: every target clipped to the bound
 
 
 def test_guidance_flags_switch_the_terms_off():
     _, agent = _pair(critic_guidance=False, actor_guidance=False)
-    out = agent.guided_update(_batch(), (torch.randn(16, 30), torch.zeros(16, 6), torch.zeros(16)), w_to=1.0)
+    out = agent.update(_batch(), (torch.randn(16, 30), torch.zeros(16, 6), torch.zeros(16)), w_to=1.0)
     assert "critic_supervision" not in out and "actor_supervision" not in out
 
 

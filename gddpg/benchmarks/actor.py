@@ -96,7 +96,6 @@ def run(args: argparse.Namespace) -> int:
 
     # the real first actor rollout: an update of eqs. (15)-(16) after every env step
     env, sc = trainer.env, trainer.scaling
-    trainer.w_to = 1.0  # w_to = c / (c + 0) at N_roll = 0 (Alg. 1 line 15)
     o, info = env.reset(seed=episode_seed(args.seed, 0, trainer.rollout))
     agent.reset()
     o, done, t, largest = sc.obs(o), False, 0, 0.0
@@ -107,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         nxt, r, term, trunc, info = env.step(sc.action(a))
         o2 = sc.obs(nxt)
         trainer.buffer.add(o, a, r, o2, term, trunc)
-        out = trainer.update_agent()
+        out = trainer.update_agent(1.0)  # w_to = c / (c + 0) at N_roll = 0 (Alg. 1 line 15)
         done, o = term or trunc, o2
         if t % 15 == 0 or done:
             print(f"{t:5d} {largest:8.4f} {info['peak_speed']:9.3f} m/s {out['actor_supervision'].item():15.5f}")

@@ -77,6 +77,6 @@ def run(args: argparse.Namespace) -> int:
             q_r2 = agent.critic(b.obs, agent.actor(b.obs)).mean().item()
             bc = ((u - act) ** 2).sum(1).mean().item()
         advantage = q_u - q_a
-        print(f"{trainer.rollout:7d} {trainer.w_to:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}")
+        print(f"{trainer.rollout:7d} {row['w_to']:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}")
     print(f"actor_advantage_over_supervisor {advantage:.3f}")
     return 0

@@ -600,7 +600,7 @@ def tiny_guided_trainer(seed: int = 0, horizon: int = 20) -> Any:
     return make_trainer("guided-ddpg", "lego-2x2", config, TrainConfig(rollouts=50, eval_every=0, progress=False, seed=seed, checkpoint_every=0), {"horizon": horizon})
 
 
-_EPOCH_STEPS = ("actor_controller", "sample_data", "fit_dynamics", "linearize_policy", "update_trajectory", "insert_supervision", "actor_rollout", "logged")
+_EPOCH_STEPS = ("actor_controller", "collect_samples", "fit_dynamics", "linearize_actor", "update_trajectory", "insert_supervision", "actor_rollout")
 
 
 def _traced_epoch(trainer: Any, epoch: Callable, limit: int) -> tuple[list[tuple], list[dict]]:
@@ -614,22 +614,21 @@ def _traced_epoch(trainer: Any, epoch: Callable, limit: int) -> tuple[list[tuple
     def recorded(name: str, method: Callable) -> Callable:
         def call(*args: Any) -> Any:
             s = trainer.schedule
-            if name == "sample_data":
+            if name == "collect_samples":
                 arg = args[0]
                 trace.append((name, "actor" if isinstance(arg, ActorController) else "p" if arg is trainer.gps.policy else "other", s.stage, s.iteration))
             elif name == "update_trajectory":
                 trace.append((name, "p_hat" if args[1] is not None else "None", "model" if args[2] is not None else "no model", s.iteration))
             elif name == "actor_rollout":
                 trace.append((name, round(float(args[0]), 12), s.n_roll))
-            elif name in ("linearize_policy", "fit_dynamics", "insert_supervision"):
+            elif name in ("linearize_actor", "fit_dynamics", "insert_supervision"):
                 trace.append((name, s.stage, s.iteration))
             return method(*args)
 
         return call
 
     for name in _EPOCH_STEPS:
-        if name != "logged":
-            setattr(trainer, name, recorded(name, getattr(trainer, name)))
+        setattr(trainer, name, recorded(name, getattr(trainer, name)))
     out = epoch(trainer)
     rows = list(itertools.islice(out, limit)) if inspect.isgenerator(out) else list(out or [])[:limit]
     return trace, rows
@@ -658,11 +657,16 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
             continue
         step, want = expected[0], expected
         where = f"(step {k + 1} of the epoch, {want[0]})"
-        if mine[0] == "sample_data" == step and want[1] == "actor":
+        if step == mine[0] == "collect_samples" and mine[1] == want[1]:
+            raise ExerciseWrong(
+                f"guided_epoch: the right call, but trainer.schedule stands at {mine[2:]}, expected {want[2:]} (stage, sub-iteration) {where}: "
+                "move it on at each loop's end (schedule.next_iteration(c.n_trajopt), schedule.start_actor())"
+            )
+        if mine[0] == "collect_samples" == step and want[1] == "actor":
             raise ExerciseWrong(f"guided_epoch: the first sub-iteration samples the actor (p_prev = trainer.actor_controller(), line 4), not {mine[1]!r} {where}")
-        if mine[0] == "sample_data" == step and want[1] == "p":
+        if mine[0] == "collect_samples" == step and want[1] == "p":
             raise ExerciseWrong(f"guided_epoch: after the first sub-iteration, and in the final stage, sample the supervisor's last p (trainer.gps.policy), not the {mine[1]} {where}")
-        if step == "linearize_policy" or mine[0] == "linearize_policy" or (mine[0] == step == "update_trajectory" and mine[1] != want[1]):
+        if step == "linearize_actor" or mine[0] == "linearize_actor" or (mine[0] == step == "update_trajectory" and mine[1] != want[1]):
             raise ExerciseWrong("guided_epoch: linearize the actor only in the first sub-iteration (line 8); later p_hat is None, the trust region is around the last p")
         if mine[0] == step == "update_trajectory":
             raise ExerciseWrong("guided_epoch: pass update_trajectory the model that fit_dynamics returned for these samples (line 7)")
@@ -681,7 +685,7 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
         step = ref_trace[len(trace)][0] if len(trace) < len(ref_trace) else trace[len(ref_trace)][0]
         raise ExerciseWrong(f"guided_epoch: {len(trace)} steps, expected {len(ref_trace)} (first missing or extra: {step}; Alg. 1 has {c.n_trajopt} sub-iterations)")
     if len(rows) != len(ref_rows) or any("phase" not in r for r in rows):
-        raise ExerciseWrong(f"guided_epoch: it yielded {len(rows)} rows, expected {len(ref_rows)}, each stamped once: yield trainer.logged(row) after each stage, and `yield from` sample_data's rows")
+        raise ExerciseWrong(f"guided_epoch: it yielded {len(rows)} rows, expected {len(ref_rows)}, each once: yield the row after each stage, and `yield from` collect_samples's rows")
     returns, ref_returns = [r["return"] for r in rows], [r["return"] for r in ref_rows]
     _diagnose("guided_epoch", returns, ref_returns, [], "its rollouts' returns differ from GuidedTrainer.epoch's", rtol=0, atol=0)
     actor = [p.detach() for p in trainer.agent.actor.parameters()]

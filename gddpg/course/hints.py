@@ -122,13 +122,15 @@ HINTS: dict[str, Hints] = {
     "guided_epoch": Hints(
         "03.2",
         (
-            "an epoch is N_trajopt supervisor sub-iterations, one final sampling into R_1, then N_ddpg actor rollouts; every rollout's row is yielded once, stamped by trainer.logged.",
-            "sub-iteration i samples p_prev (the actor at i = 0, the supervisor's p, as trainer.supervisor_controller() executes it, later) with `yield from trainer.sample_data(...)`, fits the model, linearizes the actor only at i = 0 (later None), updates the trajectory into the last row; "
-            "the final stage samples p and inserts it into R_1; each actor rollout takes w_to = supervision_weight(c, trainer.schedule.n_roll).",
-            "for i in range(c.n_trajopt): p_prev = trainer.actor_controller() if i == 0 else trainer.supervisor_controller(); S, row = yield from trainer.sample_data(p_prev); "
-            "model = trainer.fit_dynamics(S); p_hat = trainer.linearize_policy(S) if i == 0 else None; row.update(trainer.update_trajectory(S, p_hat, model)); yield trainer.logged(row) | "
-            "S, row = yield from trainer.sample_data(trainer.supervisor_controller()); row.update(trainer.insert_supervision(S)); yield trainer.logged(row) | "
-            "for _ in range(trainer.schedule.n_ddpg): yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, trainer.schedule.n_roll)))",
+            "an epoch is N_trajopt supervisor sub-iterations, one final sampling into R_1, then N_ddpg actor rollouts; every rollout's row is yielded once, and each loop's end moves trainer.schedule on (next_iteration, start_actor, next_epoch).",
+            "sub-iteration i samples p_prev (the actor at i = 0, the supervisor's p, as trainer.supervisor_controller() executes it, later) with `yield from trainer.collect_samples(...)`, fits the model, linearizes the actor only at i = 0 (later None), updates the trajectory into the last row and calls schedule.next_iteration(c.n_trajopt); "
+            "the final stage samples p, inserts it into R_1 and calls schedule.start_actor(); each actor rollout takes w_to = supervision_weight(c, trainer.schedule.n_roll); "
+            "schedule.next_epoch(c.n_inc, c.epochs) ends the epoch.",
+            "for i in range(c.n_trajopt): p_prev = trainer.actor_controller() if i == 0 else trainer.supervisor_controller(); S, row = yield from trainer.collect_samples(p_prev); "
+            "model = trainer.fit_dynamics(S); p_hat = trainer.linearize_actor(S) if i == 0 else None; row.update(trainer.update_trajectory(S, p_hat, model)); "
+            "s.next_iteration(c.n_trajopt); yield row | "
+            "S, row = yield from trainer.collect_samples(trainer.supervisor_controller()); row.update(trainer.insert_supervision(S)); s.start_actor(); yield row | "
+            "for _ in range(s.n_ddpg): yield trainer.actor_rollout(supervision_weight(c.c, s.n_roll)) | s.next_epoch(c.n_inc, c.epochs)",
         ),
     ),
     "action_bound": Hints(

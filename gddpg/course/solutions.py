@@ -128,16 +128,19 @@ def guided_epoch(trainer: Any):
     c, s = trainer.config, trainer.schedule
     for i in range(c.n_trajopt):  # line 5
         p_prev = trainer.actor_controller() if i == 0 else trainer.supervisor_controller()  # line 4, then p_prev <- p
-        S, row = yield from trainer.sample_data(p_prev)  # line 6 (and line 10: into R_2)
+        S, row = yield from trainer.collect_samples(p_prev)  # line 6 (and line 10: into R_2)
         model = trainer.fit_dynamics(S)  # line 7
-        p_hat = trainer.linearize_policy(S) if i == 0 else None  # line 8 (later: the last p)
+        p_hat = trainer.linearize_actor(S) if i == 0 else None  # line 8 (later: the last p)
         row.update(trainer.update_trajectory(S, p_hat, model))  # line 9
-        yield trainer.logged(row)
-    S, row = yield from trainer.sample_data(trainer.supervisor_controller())  # line 11: the final distribution
+        s.next_iteration(c.n_trajopt)  # line 5: i + 1
+        yield row
+    S, row = yield from trainer.collect_samples(trainer.supervisor_controller())  # line 11: the final distribution
     row.update(trainer.insert_supervision(S))  # line 11: into R_1 with Q^to
-    yield trainer.logged(row)
+    s.start_actor()  # line 12
+    yield row
     for _ in range(s.n_ddpg):  # lines 12-22
-        yield trainer.logged(trainer.actor_rollout(supervision_weight(c.c, s.n_roll)))
+        yield trainer.actor_rollout(supervision_weight(c.c, s.n_roll))
+    s.next_epoch(c.n_inc, c.epochs)  # line 23
 
 
 def action_bound(actions: np.ndarray, action_bound: float, k: float) -> np.ndarray:

@@ -81,9 +81,5 @@ class GuidedDDPG(DDPG):
         self.updates += 1
         return {"critic_loss": critic_loss.detach(), "actor_loss": actor_loss.detach(), "q_target": y.mean(), **{k: v.detach() for k, v in out.items()}}
 
-    def guided_update(self, batch: Batch, supervision: Supervision | None, w_to: float) -> dict[str, torch.Tensor]:
-        """The same as :meth:`update` (its name before the two were one)."""
-        return self.update(batch, supervision, w_to)
-
 
 __all__ = ["GuidedDDPG", "Supervision"]

@@ -2,12 +2,14 @@
 
 Each epoch (line 3) the semi-supervisor of :mod:`gddpg.gps` starts from the
 actor (line 4) and improves its trajectory distribution for N_trajopt
-KL-bounded sub-iterations (lines 5-10: ``sample_data``, ``fit_dynamics``,
-``linearize_policy``, the trajectory update; every sample into R_2), then
+KL-bounded sub-iterations (lines 5-10: ``collect_samples``, ``fit_dynamics``,
+``linearize_actor``, the trajectory update; every sample into R_2), then
 samples the final distribution into R_1 with Q^to targets (line 11). The
 actor then explores for N_ddpg rollouts (lines 12-22), updated by eqs.
 (15)-(16) (:meth:`GuidedDDPG.update`) at every step, and N_ddpg grows by
 N_inc (line 23). Every rollout, the supervisor's included, is one CSV row.
+:meth:`~GuidedTrainer.epoch` holds the loops' bounds and moves the
+:class:`Schedule` on past each one; the rollouts count themselves in it.
 """
 
 from __future__ import annotations
@@ -39,11 +41,18 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class Schedule:
-    """Where Alg. 1 is: epoch, stage ("trajopt" sub-iteration, "final" sampling, or "ddpg"), and counters."""
+    """Where Alg. 1 is, between two rollouts: the next rollout's epoch, stage and counters.
+
+    The stage is a "trajopt" sub-iteration (lines 5-10), the "final" sampling
+    (line 11), or the actor's "ddpg" rollouts (lines 12-22, and every rollout
+    after the last epoch). Each rollout counts itself (``done_in_stage``, and
+    the actor's ``n_roll``); :meth:`GuidedTrainer.epoch` moves the stage on
+    with :meth:`next_iteration`, :meth:`start_actor` and :meth:`next_epoch`.
+    """
 
     epoch: int = 0
     stage: str = "trajopt"
-    iteration: int = 0  # trajopt sub-iteration (line 5)
+    iteration: int = 0  # trajopt sub-iteration (line 5), from 0
     done_in_stage: int = 0  # rollouts already taken in this stage
     n_ddpg: int = 21  # N_ddpg of this epoch
     n_roll: int = 0  # the actor's rollouts so far (w_to's N_roll)
@@ -53,19 +62,21 @@ class Schedule:
         """The stage as the CSV's ``phase`` column names it ("trajopt0", "trajopt1", ..., "final", "ddpg")."""
         return f"trajopt{self.iteration}" if self.stage == "trajopt" else self.stage
 
-    def advance(self, c: GuidedDDPGConfig, supervised: bool) -> None:
-        """Move on by one rollout (Alg. 1's loops); ``supervised``: the trajectory optimizer runs at all."""
-        self.done_in_stage += 1
-        if self.stage == "trajopt" and self.done_in_stage == c.trajopt_samples:
-            self.iteration, self.done_in_stage = self.iteration + 1, 0
-            if self.iteration == c.n_trajopt:
-                self.stage, self.iteration = "final", 0
-        elif self.stage == "final" and self.done_in_stage == c.trajopt_samples:
-            self.stage, self.done_in_stage = "ddpg", 0
-        elif self.stage == "ddpg" and self.done_in_stage == self.n_ddpg and supervised and self.epoch < c.epochs:
-            self.epoch, self.n_ddpg, self.done_in_stage = self.epoch + 1, self.n_ddpg + c.n_inc, 0  # line 23
-            if self.epoch < c.epochs:
-                self.stage = "trajopt"
+    def next_iteration(self, n_trajopt: int) -> None:
+        """Line 5: on to the next sub-iteration, or after the last of ``n_trajopt`` to the final sampling (line 11)."""
+        self.iteration, self.done_in_stage = self.iteration + 1, 0
+        if self.iteration == n_trajopt:
+            self.stage, self.iteration = "final", 0
+
+    def start_actor(self) -> None:
+        """Line 12: after the final sampling, the actor's N_ddpg rollouts."""
+        self.stage, self.done_in_stage = "ddpg", 0
+
+    def next_epoch(self, n_inc: int, epochs: int) -> None:
+        """Line 23, N_ddpg += ``n_inc``, then line 3: the next epoch's first sub-iteration, or after ``epochs`` the actor alone."""
+        self.epoch, self.n_ddpg, self.done_in_stage = self.epoch + 1, self.n_ddpg + n_inc, 0
+        if self.epoch < epochs:
+            self.stage = "trajopt"
 
 
 @register_trainer("guided-ddpg")
@@ -77,9 +88,10 @@ class GuidedTrainer(Trainer):
     ``terminate_on_success=False``): trajectory optimization needs them.
 
     :meth:`epoch` is Alg. 1's outline; it is a generator that yields each
-    rollout's row, and reads where it is from :attr:`schedule` and
-    :attr:`pending` only, so a checkpoint taken between any two rollouts
-    (inside a supervisor stage too) resumes it exactly.
+    rollout's row once :attr:`schedule` stands at the next rollout, and reads
+    where it is from :attr:`schedule` and :attr:`pending` only, so a
+    checkpoint taken between any two rollouts (inside a supervisor stage too)
+    resumes it exactly.
     """
 
     EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error", "q_to", "q_mc")
@@ -103,11 +115,11 @@ class GuidedTrainer(Trainer):
         self.gps_rng = np.random.default_rng([seed, 11])
         self.pending: list[Samples] = []  # this stage's supervisor rollouts so far
         self.supervisor_steps = 0  # env steps of the supervisor's rollouts (learning_starts does not count them)
-        self.w_to = 0.0  # the supervision weight of the current actor rollout
         self.p_hat: LinearGaussianPolicy | None = None  # this epoch's linearized actor (line 8)
         self._rows = self.algorithm()
 
     def run_rollout(self) -> dict[str, Any]:
+        """The next rollout of Alg. 1 (:meth:`algorithm`), the supervisor's or the actor's, and its CSV row."""
         return next(self._rows)
 
     # ----- Alg. 1 ------------------------------------------------------------------
@@ -116,29 +128,37 @@ class GuidedTrainer(Trainer):
         while self.gps is not None and self.schedule.epoch < self.config.epochs:  # line 3: for epoch = 1..EP
             yield from self.epoch()
         while True:  # after the last epoch (or with trajopt=False): DDPG, w_to = 0
-            yield self.logged(self.actor_rollout(0.0))
+            yield self.actor_rollout(0.0)
 
     def epoch(self) -> Iterator[dict[str, Any]]:
-        """One epoch of Alg. 1 (lines 4-23), from where :attr:`schedule` stands; yields one row per rollout."""
+        """One epoch of Alg. 1 (lines 4-23), from where :attr:`schedule` stands; yields one row per rollout.
+
+        Each row is yielded once the schedule stands at the next rollout
+        (the loops' ends included), where a checkpoint may be taken.
+        """
         c, s = self.config, self.schedule
-        epoch = s.epoch
-        while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt
+        while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt (s.iteration = i - 1)
             p_prev = self.actor_controller() if s.iteration == 0 else self.supervisor_controller()  # line 4: p_prev <- u_theta; later p_prev <- p
-            S, row = yield from self.sample_data(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
+            S, row = yield from self.collect_samples(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
             model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
-            p_hat = self.linearize_policy(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
+            p_hat = self.linearize_actor(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
             row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
-            yield self.logged(row)
+            s.next_iteration(c.n_trajopt)
+            yield row
         if s.stage == "final":
-            S, row = yield from self.sample_data(self.supervisor_controller())  # line 11: S <- sample_data(p), into R_2
+            S, row = yield from self.collect_samples(self.supervisor_controller())  # line 11: S <- sample_data(p), into R_2
             row.update(self.insert_supervision(S))  # line 11: R_1 <- R_1 u (s, a, Q^to)
-            yield self.logged(row)
-        while s.stage == "ddpg" and s.epoch == epoch:  # line 12: for N_ddpg rollouts (the last one ends the epoch, line 23: N_ddpg += N_inc)
-            yield self.logged(self.actor_rollout(supervision_weight(c.c, s.n_roll)))  # lines 13-22, w_to of line 15
+            s.start_actor()
+            yield row
+        for k in range(s.done_in_stage, s.n_ddpg):  # line 12: N_ddpg rollouts (from the first not yet taken)
+            row = self.actor_rollout(supervision_weight(c.c, s.n_roll))  # lines 13-22, w_to of line 15
+            if k == s.n_ddpg - 1:
+                s.next_epoch(c.n_inc, c.epochs)  # line 23: N_ddpg += N_inc
+            yield row
 
     # ----- the steps of Alg. 1 -----------------------------------------------------
-    def sample_data(self, controller: Controller) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
-        """Line 6: N rollouts of ``controller``, each into R_2 and a CSV row.
+    def collect_samples(self, controller: Controller) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
+        """Line 6, S <- sample_data(p_prev): N rollouts of ``controller``, each into R_2 and a CSV row.
 
         Yields the rows of all but the last rollout; returns the N samples
         and the last rollout's row, which the caller yields once the stage's
@@ -150,11 +170,15 @@ class GuidedTrainer(Trainer):
             if len(self.pending) == self.config.trajopt_samples:
                 S, self.pending = _concat(self.pending), []
                 return S, row
-            yield self.logged(row)
+            yield row
 
     def supervisor_rollout(self, controller: Controller) -> tuple[Samples, dict[str, Any]]:
-        """One rollout of a supervisor controller into R_2 (lines 6 and 11), and its row."""
-        sc = self.scaling
+        """One rollout of a supervisor controller into R_2 (lines 6 and 11), counted in :attr:`schedule`, and its row.
+
+        Args:
+            controller: what the rollout executes (:meth:`actor_controller` or :meth:`supervisor_controller`).
+        """
+        sc, s = self.scaling, self.schedule
         # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
         # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
         bound = self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
@@ -166,6 +190,8 @@ class GuidedTrainer(Trainer):
         self.supervisor_steps += T
         row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
         row.update(episode_stats(S.finals[0]))  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
+        row.update(phase=s.phase, epoch=s.epoch)
+        s.done_in_stage += 1
         return S, row
 
     def actor_range_set(self) -> bool:
@@ -182,8 +208,14 @@ class GuidedTrainer(Trainer):
             return ResidualActorController(policy_fn(self.agent, self.scaling), self.gps.policy, self.p_hat, self.noise_cov)
         return self.gps.policy
 
-    def linearize_policy(self, S: Samples) -> LinearGaussianPolicy:
-        """Line 8: p_hat <- linearize_policy(u_theta, S), the actor's mean actions fitted as a linear-Gaussian controller (kept as :attr:`p_hat`)."""
+    def linearize_actor(self, S: Samples) -> LinearGaussianPolicy:
+        """Line 8, p_hat <- linearize_policy(u_theta, S): the actor's mean actions on S fitted as a linear-Gaussian controller.
+
+        Kept as :attr:`p_hat` (what the actor-residual execution subtracts).
+
+        Args:
+            S: the actor's samples of line 6.
+        """
         with torch.no_grad():
             mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
         actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
@@ -229,29 +261,32 @@ class GuidedTrainer(Trainer):
         return row
 
     def actor_rollout(self, w_to: float) -> dict[str, Any]:
-        """Lines 13-21: one exploration rollout of the actor (the base loop), an update of eqs. (15)-(16) at every step."""
-        self.w_to = w_to
-        self.schedule.n_roll += 1
-        row = Trainer.run_rollout(self)
-        row["w_to"] = self.w_to
+        """Lines 13-22: one exploration rollout of the actor, counted in :attr:`schedule`, and its row.
+
+        An update of eqs. (15)-(16) (:meth:`update_agent`) follows every env step.
+
+        Args:
+            w_to: the supervision weight of this rollout (line 15; 0 once the supervisor is gone).
+        """
+        s = self.schedule
+        row = self.explore(lambda: self.update_agent(w_to))
+        row.update(w_to=w_to, phase=s.phase, epoch=s.epoch)
+        s.n_roll, s.done_in_stage = s.n_roll + 1, s.done_in_stage + 1
         return row
 
     def warming_up(self) -> bool:
         # learning_starts counts the actor's own steps, not the supervisor's
         return self.env_steps - self.supervisor_steps < self.config.learning_starts
 
-    def update_agent(self) -> dict[str, torch.Tensor]:
-        """Lines 18-20: N_to samples from R_1, N_dd transitions from R_2, eqs. (15), (16) and (5)."""
-        c = self.config
-        sup = self.r1.sample(c.supervision_batch) if len(self.r1) and self.w_to > 0 else None
-        return self.agent.update(self.buffer.sample(c.batch_size), sup, self.w_to)
+    def update_agent(self, w_to: float = 0.0) -> dict[str, torch.Tensor]:
+        """Lines 18-21: N_to samples from R_1 (while ``w_to`` > 0), N_dd transitions from R_2, eqs. (15), (16) and (5).
 
-    def logged(self, row: dict[str, Any]) -> dict[str, Any]:
-        """Stamp a finished rollout's row with its phase and epoch, and move the schedule on past it (what :meth:`epoch` yields)."""
-        s = self.schedule
-        row.update(phase=s.phase, epoch=s.epoch)
-        s.advance(self.config, self.gps is not None)
-        return row
+        Args:
+            w_to: the supervision weight of the rollout in progress (line 15).
+        """
+        c = self.config
+        sup = self.r1.sample(c.supervision_batch) if len(self.r1) and w_to > 0 else None
+        return self.agent.update(self.buffer.sample(c.batch_size), sup, w_to)
 
     # ----- checkpoints: this trainer's section, "guided" ---------------------------------
     def state_dict(self, interrupted: bool = False) -> dict[str, Any]:

@@ -22,6 +22,7 @@ import signal
 import threading
 import time
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -291,7 +292,15 @@ class Trainer:
 
     # ----- one rollout ----------------------------------------------------------
     def run_rollout(self) -> dict[str, Any]:
-        """Collect one training episode, updating the agent after every env step once learning has started."""
+        """The next training rollout and its CSV row: one episode of the agent (:meth:`explore`)."""
+        return self.explore(self.update_agent)
+
+    def explore(self, update: Callable[[], dict[str, torch.Tensor]]) -> dict[str, Any]:
+        """Collect one training episode, calling ``update`` (one gradient update) after every env step once learning has started.
+
+        Args:
+            update: one update of the agent, returning its losses (:meth:`update_agent`, or a subclass's with its own arguments).
+        """
         c, env, agent, sc = self.config, self.env, self.agent, self.scaling
         obs, info = env.reset(seed=episode_seed(self.train_config.seed, 0, self.rollout))
         agent.reset()
@@ -316,7 +325,7 @@ class Trainer:
             o = o2
             if not self.warming_up():
                 for _ in range(c.updates_per_step):
-                    for k, v in self.update_agent().items():
+                    for k, v in update().items():
                         sums[k] = sums[k] + v if k in sums else v
                         counts[k] = counts.get(k, 0) + 1
         row: dict[str, Any] = {k: (sums[k] / counts[k]).item() for k in sums}
