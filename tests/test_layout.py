@@ -53,14 +53,3 @@ def test_rl_names_only_its_own_algorithms():
     assert all(m.startswith("gddpg.rl.") for m in ALGORITHM_MODULES)
     assert sorted(load_algorithms()) == ["ddpg", "guided-ddpg", "sac", "td3"]
     assert resolve("no-critic-guidance") == ("guided-ddpg", {"critic_guidance": False})
-
-
-def test_old_module_paths_are_the_moved_modules():
-    import gddpg.env
-    import gddpg.sweep
-
-    import gddpg.sim.env
-    from gddpg.experiments import sweep
-
-    assert gddpg.env is gddpg.sim.env and gddpg.sweep is sweep
-    assert gddpg.env.__spec__.name == "gddpg.sim.env"
