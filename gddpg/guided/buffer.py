@@ -11,6 +11,9 @@ from gddpg.rl.buffer import RingBuffer
 class SupervisionBuffer(RingBuffer):
     """R_1: the semi-supervisor's (s_i, a_i, Q_i^to), a FIFO of fixed capacity sampled uniformly.
 
+    Alg. 1 line 11 fills it with the final trajectory distribution's samples;
+    line 18 draws the N_to samples of eqs. (15)-(16) from it.
+
     Args:
         obs_dim: observation size (normalized observations are stored).
         act_dim: action size (normalized actions).
