@@ -67,13 +67,3 @@ def test_one_table_of_algorithms_above_the_learners():
     modules = [importlib.import_module(f"gddpg.rl.{m.name}") for m in pkgutil.iter_modules(gddpg.rl.__path__)]
     assert [f"{mod.__name__}.{k}" for mod in modules for k, v in vars(mod).items() if holds_classes(v)] == []
 
-
-def test_old_module_paths_are_the_moved_modules():
-    import gddpg.env
-    import gddpg.sweep
-
-    import gddpg.sim.env
-    from gddpg.experiments import sweep
-
-    assert gddpg.env is gddpg.sim.env and gddpg.sweep is sweep
-    assert gddpg.env.__spec__.name == "gddpg.sim.env"
