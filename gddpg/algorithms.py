@@ -6,6 +6,8 @@ module imports them all, so a name from the command line, a sweep entry or a
 checkpoint finds its agent and its training loop. ``gddpg train``,
 ``gddpg sweep``, ``evaluate``, ``replay``, ``adapt`` and the notebooks go
 through here; :mod:`gddpg.rl` itself names only its own algorithms.
+:func:`configure` builds a run's config and env options under a named
+setting of :mod:`gddpg.presets`.
 
 >>> from gddpg.algorithms import make_trainer
 >>> make_trainer("guided-ddpg", "lego-2x2", out_dir="runs/g").train()  # doctest: +SKIP
@@ -16,6 +18,8 @@ from __future__ import annotations
 import importlib
 import os
 from typing import Any
+
+from gddpg.presets import DEFAULT_PRESET, get_preset
 
 # the modules whose import registers an algorithm (name -> agent, and the trainer where it has its own)
 MODULES = ("gddpg.rl.ddpg", "gddpg.rl.td3", "gddpg.rl.sac", "gddpg.guided")
@@ -57,6 +61,24 @@ def resolve(name: str) -> tuple[str, dict[str, Any]]:
     raise ValueError(f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(registry))}, variants {', '.join(v for v in named if v not in registry)}")
 
 
+def configure(
+    algo: str,
+    preset: str = DEFAULT_PRESET,
+    overrides: dict[str, Any] | None = None,
+    env_options: dict[str, Any] | None = None,
+) -> tuple[Any, dict[str, Any]]:
+    """(config, env options) of a new run of ``algo`` under the named ``preset``, with the user's options over it.
+
+    Args:
+        algo: a registered algorithm.
+        preset: a name of :data:`gddpg.presets.PRESETS` (ValueError naming the choices otherwise).
+        overrides: config field -> value, applied over the preset's overrides (validated).
+        env_options: keyword arguments of ``gddpg.make_env``, applied over the preset's.
+    """
+    chosen = get_preset(preset)
+    return get_algorithm(algo).config_cls().replace(**{**chosen.config_overrides(algo), **(overrides or {})}), chosen.env(env_options)
+
+
 def make_trainer(algo: str, task: str, config: Any = None, train: Any = None, env_options: dict[str, Any] | None = None, out_dir: str | os.PathLike | None = None) -> Any:
     """The trainer of ``algo`` (its own loop where it registered one); arguments as :class:`gddpg.rl.trainer.Trainer`."""
     load_algorithms()
@@ -96,4 +118,4 @@ def load_agent(path: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
     return load(path)
 
 
-__all__ = ["MODULES", "get_algorithm", "load_agent", "load_algorithms", "make_trainer", "resolve", "start_or_resume", "variants"]
+__all__ = ["MODULES", "configure", "get_algorithm", "load_agent", "load_algorithms", "make_trainer", "resolve", "start_or_resume", "variants"]

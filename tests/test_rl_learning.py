@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
+from gddpg.presets import get_preset
 from gddpg.rl import TrainConfig, Trainer, evaluate_policy, get_algorithm
 
-# Small, fast Pendulum setting (RL Zoo's gamma and learning rate, 64x64 networks).
-FAST = dict(hidden_sizes=(64, 64), gamma=0.98, tau=0.005, batch_size=256, actor_lr=1e-3, critic_lr=1e-3, learning_starts=1000)
-EXTRA = {"ddpg": dict(noise="gaussian", noise_sigma=0.1), "td3": {}, "sac": dict(alpha_lr=1e-3)}
+# Small, fast Pendulum setting: the pendulum preset (RL Zoo's tuning) with 64x64 networks.
+SMALL = dict(hidden_sizes=(64, 64))
 
 
 class _RandomAgent:
@@ -21,7 +21,7 @@ class _RandomAgent:
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_improves_clearly_over_random_policy_on_pendulum(algo):
-    cfg = get_algorithm(algo).config_cls().replace(**FAST, **EXTRA[algo])
+    cfg = get_algorithm(algo).config_cls().replace(**{**get_preset("pendulum").config_overrides(algo), **SMALL})
     tr = Trainer(algo, "Pendulum-v1", cfg, TrainConfig(rollouts=30, seed=0, eval_every=0, eval_episodes=5, progress=False))
     rows = tr.train()
     random_return, _ = evaluate_policy(_RandomAgent(1, 0), tr.eval_env, tr.scaling, 5, seed=0)

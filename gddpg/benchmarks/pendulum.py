@@ -5,9 +5,9 @@ worst margin over the targets). The RL Baselines3 Zoo reports about -150 to -160
 for tuned DDPG/TD3/SAC on Pendulum-v1 after 20k steps; targets here are
 TD3, SAC >= -200 and DDPG >= -250 (median over seeds).
 
-Each algorithm keeps its own defaults except the Zoo's Pendulum tuning shared
-by all three (``PENDULUM``, below): it is the usual small-task setting, while
-the algorithms' defaults target the assembly tasks.
+Each algorithm keeps its own defaults except the Zoo's Pendulum tuning, the
+``pendulum`` preset (:mod:`gddpg.presets`): it is the usual small-task
+setting, while the algorithms' defaults target the assembly tasks.
 """
 
 from __future__ import annotations
@@ -17,12 +17,10 @@ import statistics
 import time
 
 from gddpg.options import int_arg
+from gddpg.presets import get_preset
 from gddpg.rl import TrainConfig, Trainer, get_algorithm
 
-# RL Baselines3 Zoo's hyperparams for Pendulum-v1 (gamma 0.98, lr 1e-3, Gaussian noise 0.1),
-# with 256x256 networks for every algorithm and 1000 random warm-up steps.
-PENDULUM = dict(hidden_sizes=(256, 256), gamma=0.98, tau=0.005, batch_size=256, actor_lr=1e-3, critic_lr=1e-3, learning_starts=1000)
-PER_ALGO = {"ddpg": dict(noise="gaussian", noise_sigma=0.1), "td3": dict(noise_sigma=0.1), "sac": dict(alpha_lr=1e-3)}
+PRESET = "pendulum"
 TARGETS = {"ddpg": -250.0, "td3": -200.0, "sac": -200.0}
 
 
@@ -41,15 +39,14 @@ def run(args: argparse.Namespace) -> int:
         get_algorithm(a)  # ValueError naming the choices
     if args.seeds < 1 or args.steps < 200:
         raise ValueError("seeds must be >= 1 and steps >= 200")
-    print(f"Pendulum-v1, {args.steps} env steps, seeds 0..{args.seeds - 1}, {args.eval_episodes} deterministic eval episodes; shared overrides {PENDULUM}")
+    print(f"Pendulum-v1, {args.steps} env steps, seeds 0..{args.seeds - 1}, {args.eval_episodes} deterministic eval episodes; preset {PRESET}")
     results: dict[str, list[float]] = {}
     for algo in algos:
-        cls = get_algorithm(algo).config_cls
-        cfg = cls().replace(**PENDULUM, **PER_ALGO.get(algo, {}))
+        cfg = get_algorithm(algo).config_cls().replace(**get_preset(PRESET).config_overrides(algo))
         results[algo] = []
         for seed in range(args.seeds):
             t0 = time.perf_counter()
-            tc = TrainConfig(rollouts=args.steps // 200, seed=seed, eval_every=0, eval_episodes=args.eval_episodes, checkpoint_every=0, progress=False, threads=args.threads)
+            tc = TrainConfig(rollouts=args.steps // 200, seed=seed, eval_every=0, eval_episodes=args.eval_episodes, checkpoint_every=0, progress=False, threads=args.threads, preset=PRESET)
             out = None if args.out is None else f"{args.out}/{algo}_s{seed}"
             rows = Trainer(algo, "Pendulum-v1", cfg, tc, out_dir=out).train()
             results[algo].append(rows[-1]["eval_return"])

@@ -24,18 +24,16 @@ import csv
 from pathlib import Path
 
 from gddpg.options import int_arg, out_path
+from gddpg.presets import DEFAULT_PRESET, get_preset
 from gddpg.sim.env import AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 
 DEMO_ROLLOUTS = 400  # the budget's cap: training stops before it at consistent success
 CONSISTENT = 2  # evaluations in a row (10 episodes each, every 20 rollouts) at >= 0.9 that end the demo's training
 EVAL_EVERY = 20
-DEMO_ACTION_MODE = "cartesian"
+DEMO_PRESET = "demo-cartesian"  # its env options and guided-DDPG's options for cartesian velocities (docs/settings/demo.md)
+DEMO_ACTION_MODE = get_preset(DEMO_PRESET).env_options["action_mode"]
 DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; the Fig. 5 results page compares the variants
-# The cartesian-mode noise the demo trains with (docs/settings/demo.md). gddpg's guided-DDPG defaults are
-# set for full joint torques (1 % of the limits); in cartesian mode 1 % of max_velocity is 0.2 mm/s, with
-# which trajectory optimization alone seated nothing (3 seeds x 150 rollouts, ``bench supervisor --env action_mode=cartesian``).
-DEMO_GUIDED = {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0}  # the demo's measured setting
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_training(args: argparse.Namespace) -> int:
     """Train, evaluate, plot, replay (see the module docstring)."""
-    from gddpg.algorithms import load_agent, make_trainer, resolve
+    from gddpg.algorithms import configure, load_agent, make_trainer, resolve
     from gddpg.experiments.plots import plot_learning_curves
     from gddpg.rl.config import TrainConfig
     from gddpg.rl.scaling import policy_fn
@@ -88,19 +86,20 @@ def run_training(args: argparse.Namespace) -> int:
         raise ValueError(f"--rollouts must be >= 1; got {args.rollouts}")
     mode = args.action_mode or DEMO_ACTION_MODE
     env_options = {"action_mode": mode, "clearance": args.clearance}
-    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=EVAL_EVERY, eval_episodes=10, checkpoint_every=50, progress=False)
+    preset = DEMO_PRESET if mode == DEMO_ACTION_MODE else DEFAULT_PRESET  # torque mode: the defaults, set for torques
+    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=EVAL_EVERY, eval_episodes=10, checkpoint_every=50, progress=False, preset=preset)
     run_dir = args.out / f"{args.algo}_{mode}"
     until = f"until {CONSISTENT} evaluations in a row reach 0.9, at most " if args.until_consistent else ""
-    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm) {until}{args.rollouts} rollouts -> {run_dir}")
-    config = None
+    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm, preset {preset}) {until}{args.rollouts} rollouts -> {run_dir}")
+    overrides: dict = {}
     if args.algo == "guided-ddpg":
-        from gddpg.guided import VARIANTS, GuidedDDPGConfig
+        from gddpg.guided import VARIANTS
 
         if args.variant not in VARIANTS:
             raise ValueError(f"--variant must be one of {', '.join(VARIANTS)}; got {args.variant!r}")
         overrides = resolve(args.variant)[1]
-        config = GuidedDDPGConfig(**(DEMO_GUIDED if mode == "cartesian" else {})).replace(**overrides)
         print(f"variant {args.variant}: {overrides or 'both guidances (eq. 15 as a lower bound, eq. 16)'}")
+    config, env_options = configure(args.algo, train.preset, overrides, env_options)
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     train_until_consistent(trainer, args.rollouts, args.until_consistent)
     mean_return, success = trainer.evaluate(4 * args.episodes)

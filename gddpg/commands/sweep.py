@@ -14,6 +14,7 @@ import sys
 
 from gddpg.experiments.sweep import MAX_RUNS, check_grid, check_sweep_out, format_summary, interrupt_handler, parse_seeds, plan, run_sweep, seed_ranges
 from gddpg.options import int_arg, out_arg, parse_env_options
+from gddpg.presets import DEFAULT_PRESET, PRESETS, describe
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +24,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rollouts", type=int_arg, required=True, help="rollout budget per run; a larger one than before extends the runs")
     parser.add_argument("--out", type=out_arg, required=True, help="sweep directory: OUT/<entry>/seed<k>/ and OUT/sweep.json")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option for every run (repeatable)")
+    parser.add_argument(
+        "--preset",
+        choices=list(PRESETS),
+        default=DEFAULT_PRESET,
+        help=f"named setting beneath --env and every entry's overrides (default {DEFAULT_PRESET}): {describe()}".replace("%", "%%"),
+    )
     parser.add_argument("--eval-every", type=int_arg, default=20, help="evaluate every this many rollouts (default 20)")
     parser.add_argument("--eval-episodes", type=int_arg, default=10, help="episodes per evaluation (default 10)")
     parser.add_argument("--checkpoint-every", type=int_arg, default=25, help="checkpoint every this many rollouts (default 25)")
@@ -45,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         check_grid(len(algos), sum(map(len, seed_ranges(args.seeds))), args.max_runs)
         out = check_sweep_out(args.out)
         seeds = parse_seeds(args.seeds, args.max_runs)
-        specs = plan(algos, seeds, args.task, args.rollouts, out, parse_env_options(args.env), args.eval_every, args.eval_episodes, args.checkpoint_every)
+        specs = plan(algos, seeds, args.task, args.rollouts, out, parse_env_options(args.env), args.eval_every, args.eval_episodes, args.checkpoint_every, args.preset)
         results = run_sweep(specs, workers=args.workers, ray_address=args.ray)
     except (ValueError, ImportError) as e:
         print(f"gddpg sweep: error: {e}", file=sys.stderr)

@@ -5,6 +5,9 @@ Every field of every registered algorithm's config is a flag (``--batch-size
 grammar of :func:`gddpg.options.parse_field`, which also reads ``400,300``);
 a flag the chosen algorithm does not have is an error. Env options go through
 ``--env KEY=VALUE`` (e.g. ``--env action_mode=cartesian --env horizon=100``).
+``--preset NAME`` starts from a named setting of :mod:`gddpg.presets` (its env
+options and config overrides, beneath ``--env`` and the flags); the run
+records the name, and ``--resume`` keeps it.
 Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 ``--resume`` continues a run in DIR from its checkpoint, exactly;
 ``--init-from CKPT`` starts a new run from another run's agent (a
@@ -30,8 +33,9 @@ import sys
 from pathlib import Path
 from typing import Any, get_args
 
-from gddpg.algorithms import load_algorithms, make_trainer
+from gddpg.algorithms import configure, load_algorithms, make_trainer
 from gddpg.options import int_arg, out_arg, parse_env_options, parse_field, parse_value
+from gddpg.presets import DEFAULT_PRESET, PRESETS, describe, get_preset
 from gddpg.rl.config import TrainConfig, field_types
 
 
@@ -64,6 +68,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=out_arg, help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
     parser.add_argument(
+        "--preset",
+        choices=list(PRESETS),
+        default=None,
+        help=f"named setting, its env options and config overrides beneath --env and the flags (default {DEFAULT_PRESET}): {describe()}".replace("%", "%%"),
+    )
+    parser.add_argument(
         "--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records"
     )
     parser.add_argument(
@@ -75,12 +85,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--init-from",
         metavar="CKPT",
         help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or exported policy of the same --algo: "
-        "its config is the checkpoint's with the flags given here applied, its env only what --task and --env say; replay buffer and counters start empty",
+        "its config is the checkpoint's with the flags given here applied, its env what --task and --env say over its preset's env options; "
+        "replay buffer and counters start empty",
     )
     parser.add_argument("--keep-replay", action="store_true", help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own")
     parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
+        if f.name == "preset":  # its own flag above, with the choices
+            continue
         flag = "--" + f.name.replace("_", "-")
         if f.type in ("bool", bool):
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=f"default {f.default}")
@@ -130,6 +143,9 @@ def build(args: argparse.Namespace):
             raise ValueError(f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}")
         if state["algo"] != args.algo:
             raise ValueError(f"--algo must match the checkpoint's ({state['algo']}) with --resume; got {args.algo!r}")
+        recorded = TrainConfig(**state["train_config"]).preset
+        if tc_changes.get("preset", recorded) != recorded:
+            raise ValueError(f"--resume keeps the run's preset ({recorded}); drop --preset {tc_changes['preset']} or give --preset {recorded}")
         if state.get("policy_only"):
             raise ValueError(f"--resume: {args.out}/checkpoint.pt is a policy-only export: it holds no replay buffer and cannot resume training")
         tc = dataclasses.replace(TrainConfig(**state["train_config"]), **tc_changes)
@@ -152,17 +168,23 @@ def build(args: argparse.Namespace):
     foreign = sorted(set(cfg_changes) - owned)
     if foreign:
         raise ValueError(f"algo {args.algo} has no option {', '.join('--' + k.replace('_', '-') for k in foreign)}")
-    base = agent_cls.config_cls()
     if init_from:
         from gddpg.rl.trainer import load_checkpoint
 
         source = load_checkpoint(init_from)
         if source["algo"] != args.algo:
             raise ValueError(f"--init-from {init_from!r} is a {source['algo']} run; --algo is {args.algo!r} (they must match)")
-        base = agent_cls.config_cls.from_dict(source["config"])
-    cfg = base.replace(**cfg_changes)
-    tc = dataclasses.replace(TrainConfig(), **tc_changes)
-    trainer = make_trainer(args.algo, args.task, cfg, tc, parse_env_options(args.env), args.out)
+        # its config already holds its preset's overrides: the new run keeps that preset and its env options
+        recorded = TrainConfig(**source["train_config"]).preset
+        if tc_changes.get("preset", recorded) != recorded:
+            raise ValueError(f"--init-from {init_from!r} is a run of preset {recorded}, whose config the new run starts from: drop --preset {tc_changes['preset']}")
+        tc = dataclasses.replace(TrainConfig(), **{**tc_changes, "preset": recorded})
+        cfg = agent_cls.config_cls.from_dict(source["config"]).replace(**cfg_changes)
+        env_options = get_preset(recorded).env(parse_env_options(args.env))
+    else:
+        tc = dataclasses.replace(TrainConfig(), **tc_changes)
+        cfg, env_options = configure(args.algo, tc.preset, cfg_changes, parse_env_options(args.env))
+    trainer = make_trainer(args.algo, args.task, cfg, tc, env_options, args.out)
     if init_from:
         trainer.warm_start(init_from, keep_replay=getattr(args, "keep_replay", False), state=source)
     return trainer

@@ -10,6 +10,8 @@ the run's label; its directory is the label with ``:`` written ``@``
     OUT/sweep.json               the command lines, task, env, settings, machine, start time
     OUT/<label dir>/seed<k>/     progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
 
+``--preset NAME`` (:mod:`gddpg.presets`) puts a named setting beneath the
+``--env`` options and every entry's overrides; sweep.json records it.
 Rerunning the same command skips finished runs and resumes interrupted ones
 from their checkpoints (exactly); a larger ``--rollouts`` extends every run.
 Each run is one process with one torch thread; a failed run is reported in
@@ -50,6 +52,7 @@ from typing import Any
 from gddpg.algorithms import get_algorithm, load_algorithms, resolve
 from gddpg.experiments.analysis import label_dirname
 from gddpg.options import parse_field, parse_int
+from gddpg.presets import DEFAULT_PRESET, get_preset
 from gddpg.rl.config import TrainConfig, field_types
 
 RUN_FILES = ("progress.csv", "checkpoint.pt", "best.pt")
@@ -212,6 +215,7 @@ def plan(
     eval_every: int = 20,
     eval_episodes: int = 10,
     checkpoint_every: int = 25,
+    preset: str = DEFAULT_PRESET,
 ) -> list[RunSpec]:
     """The runs of the grid ``algos`` x ``seeds``, seed-major.
 
@@ -225,6 +229,8 @@ def plan(
         eval_every: deterministic evaluation every this many rollouts.
         eval_episodes: episodes per evaluation.
         checkpoint_every: checkpoint every this many rollouts (interrupted runs resume from the last one).
+        preset: a named setting of :mod:`gddpg.presets`: its env options beneath ``env_options``, its config
+            overrides beneath each entry's (recorded in sweep.json and in every run's checkpoint).
 
     Every value is checked here, before any run starts (ValueError naming it): the overrides as ``gddpg train`` checks
     them, the env options by making the env once, and ``out``, which must not be a file or a run directory of ``gddpg train``.
@@ -238,16 +244,25 @@ def plan(
         raise ValueError(f"--algos lists an entry twice: {','.join(algos)}")
     if not isinstance(rollouts, int) or rollouts < 1:
         raise ValueError(f"--rollouts must be an integer >= 1; got {rollouts!r}")
-    env_options = dict(env_options or {})
+    chosen = get_preset(preset)
+    env_options = chosen.env(env_options)
     try:
         make_env(task, **env_options).close()  # a bad task or env option fails now, not in every run
     except TypeError as e:  # an option the env does not take
         raise ValueError(f"--env {env_options}: {e}") from None
-    parsed = [(entry, *parse_entry(entry)) for entry in algos]
+    parsed = []
+    for entry in algos:
+        algo, own = parse_entry(entry)
+        overrides = {**chosen.config_overrides(algo), **own}  # the entry's over the preset's
+        try:
+            get_algorithm(algo).config_cls().replace(**overrides)
+        except ValueError as e:
+            raise ValueError(f"--algos entry {entry!r} with --preset {preset}: {e}") from None
+        parsed.append((entry, algo, overrides))
     specs = []
     for seed in seeds:  # seed-major: a sweep cut short has every algorithm on its first seeds
         for entry, algo, overrides in parsed:
-            train = TrainConfig(rollouts=rollouts, seed=seed, eval_every=eval_every, eval_episodes=eval_episodes, checkpoint_every=checkpoint_every, progress=False, threads=1)
+            train = TrainConfig(rollouts=rollouts, seed=seed, eval_every=eval_every, eval_episodes=eval_episodes, checkpoint_every=checkpoint_every, progress=False, threads=1, preset=preset)
             train.validate()
             specs.append(RunSpec(entry, algo, overrides, task, env_options, train, Path(out)))
     return specs
@@ -293,7 +308,7 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
         specs: the runs (all with the same ``out``, task, env options and loop settings).
         command: the command line to record (default: ``sys.argv`` joined).
 
-    Raises ValueError if sweep.json records another task, env options, evaluation settings or a larger
+    Raises ValueError if sweep.json records another task, preset, env options, evaluation settings or a larger
     rollout budget (a larger one here extends the runs). Labels and seeds accumulate over invocations.
     """
     import torch
@@ -303,6 +318,7 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
     new = {
         "command": _command_line() if command is None else command,
         "task": s.task,
+        "preset": s.train.preset,
         "env_options": json.loads(json.dumps(s.env_options)),
         "algos": list(dict.fromkeys(r.label for r in specs)),
         "seeds": sorted({r.seed for r in specs}),
@@ -319,7 +335,8 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
     }
     if path.exists():
         old = json.loads(path.read_text())
-        differ = [k for k in ("task", "env_options", "eval_every", "eval_episodes") if old.get(k) != new[k]]
+        old.setdefault("preset", DEFAULT_PRESET)  # a sweep.json without one ran on the defaults
+        differ = [k for k in ("task", "preset", "env_options", "eval_every", "eval_episodes") if old.get(k) != new[k]]
         if differ or new["rollouts"] < old["rollouts"]:
             what = ", ".join(f"{k} {old.get(k)!r}" for k in differ + (["rollouts"] if new["rollouts"] < old["rollouts"] else []))
             raise ValueError(f"{path} records another sweep ({what}); use another --out, or the same settings (a larger --rollouts extends the runs)")

@@ -1,10 +1,12 @@
 """Typed hyperparameter configs shared by every algorithm, with validation.
 
 Each algorithm declares one dataclass (``DDPGConfig``, ``TD3Config``,
-``SACConfig``) that inherits the fields below; every field has its default
-and its source documented where it is declared. ``TrainConfig`` holds the
-training loop's settings (budget, evaluation, checkpoints), which are not
-hyperparameters of the learner.
+``SACConfig``) that inherits the fields below and declares only its own
+fields and the defaults it changes; every default and its source are
+documented where they are declared. ``TrainConfig`` holds the training
+loop's settings (budget, evaluation, checkpoints), which are not
+hyperparameters of the learner, and the name of the preset the run's config
+came from.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from gddpg.validation import check_number
 
 @dataclass
 class AgentConfig:
-    """Fields every off-policy actor-critic here shares.
+    """Fields every off-policy actor-critic here shares; the defaults are rlkit's SAC (Haarnoja et al. 2018).
 
     Args:
         hidden_sizes: widths of the hidden layers of actor and critic MLPs.
@@ -91,6 +93,8 @@ class TrainConfig:
         keep_checkpoints: also keep ``checkpoint_NNNNNN.pt`` for each save.
         progress: show a tqdm progress bar.
         threads: torch CPU threads (``torch.set_num_threads``); 0 leaves torch's choice.
+        preset: the named setting (:mod:`gddpg.presets`) the run's config and env options were built from
+            ("paper": the defaults). Recorded in checkpoints, so that a resume keeps it.
     """
 
     rollouts: int = 100
@@ -102,6 +106,7 @@ class TrainConfig:
     keep_checkpoints: bool = False
     progress: bool = True
     threads: int = 1
+    preset: str = "paper"
 
     def validate(self) -> None:
         check_number("rollouts", self.rollouts, 0, 1 << 40, integer=True)
@@ -111,6 +116,8 @@ class TrainConfig:
         check_number("eval_episodes", self.eval_episodes, 1, 1 << 20, integer=True)
         check_number("checkpoint_every", self.checkpoint_every, 0, 1 << 40, integer=True)
         check_number("threads", self.threads, 0, 1024, integer=True)
+        if not isinstance(self.preset, str) or not self.preset:
+            raise ValueError(f"preset must be the name of a preset; got {self.preset!r}")
 
 
 RETURN_BOUND_FROM_ENV = "env"  # a config's ``return_upper_bound``: the env's own bound, filled in by the trainer

@@ -24,24 +24,59 @@ from gddpg.validation import check_choice, check_fractions, check_number
 
 
 @dataclass
-class DDPGConfig(AgentConfig):
-    """DDPG hyperparameters. Paper's list (Sec. IV-A) where it gives one, else Lillicrap et al. (2016).
+class DeterministicActorCriticConfig(AgentConfig):
+    """What DDPG and TD3 share beyond :class:`AgentConfig`: networks and exploration of a deterministic actor.
+
+    Defaults are Lillicrap et al. (2016)'s DDPG, except the target clip.
 
     Args:
         hidden_sizes: actor and critic hidden widths (Lillicrap et al.: 400, 300).
-        gamma: discount γ of eq. (2) (not in the paper's list; Lillicrap et al.: 0.99).
-        tau: soft target update rate δ of eq. (5). The paper's Sec. IV-A sets it
-            to 0.001 and calls it γ there; Sec. II-A suggests δ ≈ 0.01. We take 0.001.
-        batch_size: N_dd = 64 (paper, Sec. IV-A).
-        buffer_size: size of R_2 = 1e6 (paper, Sec. IV-A).
         actor_lr: α of eq. (4) (Lillicrap et al.: 1e-4).
         critic_lr: critic Adam learning rate (Lillicrap et al.: 1e-3).
-        learning_starts: uniform random env steps before learning (rlkit: 1000).
-        updates_per_step: gradient updates per env step (Alg. 1: one per step).
         noise: exploration noise, "ou" (Lillicrap et al.), "gaussian" or "none".
         noise_sigma: its σ in normalized action units (OU: 0.2, Lillicrap et al.).
         ou_theta: OU mean reversion θ (Lillicrap et al.: 0.15).
-        final_init: uniform init range of the output layers (Lillicrap et al.: 3e-3).
+        final_init: uniform init range of the actor's output layer (Lillicrap et al.: 3e-3;
+            0: PyTorch's default init).
+        return_upper_bound: the largest return any policy can get: a number,
+            None (unknown: no clip) or "env" (default: the env's own
+            ``return_upper_bound``, which the trainer fills in; 0 for the
+            assembly tasks, whose rewards are -cost <= 0; None for envs that
+            declare none). Eq. (2)'s y_j is clipped at it: no Q-value can
+            exceed it, so a bootstrapped target above it is the critic's
+            overestimation feeding itself (the max bias of Thrun & Schwartz, 1993).
+    """
+
+    hidden_sizes: tuple[int, ...] = (400, 300)
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    noise: str = "ou"
+    noise_sigma: float = 0.2
+    ou_theta: float = 0.15
+    final_init: float = 3e-3
+    return_upper_bound: float | str | None = RETURN_BOUND_FROM_ENV
+
+    def validate(self) -> None:
+        super().validate()
+        check_return_upper_bound(self.return_upper_bound)
+        check_choice("noise", self.noise, NOISE_KINDS)
+        check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
+        check_number("ou_theta", self.ou_theta, 0.0, 100.0)
+        check_number("final_init", self.final_init, 0.0, 10.0)
+
+
+@dataclass
+class DDPGConfig(DeterministicActorCriticConfig):
+    """DDPG hyperparameters. Paper's list (Sec. IV-A) where it gives one, else Lillicrap et al. (2016).
+
+    The fields it declares or whose default it changes; the others are
+    :class:`DeterministicActorCriticConfig`'s (Lillicrap et al.) and :class:`AgentConfig`'s
+    (γ 0.99, |R_2| = 1e6 as the paper's Sec. IV-A, 1000 uniform random steps first, one update per step as Alg. 1).
+
+    Args:
+        tau: soft target update rate δ of eq. (5). The paper's Sec. IV-A sets it
+            to 0.001 and calls it γ there; Sec. II-A suggests δ ≈ 0.01. We take 0.001.
+        batch_size: N_dd = 64 (paper, Sec. IV-A).
         actor_uses_target_critic: eq. (3) as printed ascends the *target*
             critic Q_φ̂; eq. (4) and Lillicrap et al. use the online critic
             Q_φ (default False).
@@ -53,41 +88,17 @@ class DDPGConfig(AgentConfig):
             mapped to [-1, 1] (default False: a as the env takes it). Without it
             a narrow b hands the critic actions of a few hundredths, which its
             first layer, initialized for inputs of order 1, barely weighs.
-        return_upper_bound: the largest return any policy can get: a number,
-            None (unknown: no clip) or "env" (default: the env's own
-            ``return_upper_bound``, which the trainer fills in; 0 for the
-            assembly tasks, whose rewards are -cost <= 0; None for envs that
-            declare none). Eq. (2)'s y_j is clipped at it: no Q-value can
-            exceed it, so a bootstrapped target above it is the critic's
-            overestimation feeding itself (the max bias of Thrun & Schwartz, 1993).
     """
 
-    hidden_sizes: tuple[int, ...] = (400, 300)
-    gamma: float = 0.99
     tau: float = 0.001
     batch_size: int = 64
-    buffer_size: int = 1_000_000
-    actor_lr: float = 1e-4
-    critic_lr: float = 1e-3
-    learning_starts: int = 1000
-    updates_per_step: int = 1
-    noise: str = "ou"
-    noise_sigma: float = 0.2
-    ou_theta: float = 0.15
-    final_init: float = 3e-3
     actor_uses_target_critic: bool = False
     action_bound: float = 1.0
     normalize_critic_action: bool = False
-    return_upper_bound: float | str | None = RETURN_BOUND_FROM_ENV
 
     def validate(self) -> None:
         super().validate()
         check_number("action_bound", self.action_bound, 0.0, 1.0, lo_open=True)
-        check_return_upper_bound(self.return_upper_bound)
-        check_choice("noise", self.noise, NOISE_KINDS)
-        check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
-        check_number("ou_theta", self.ou_theta, 0.0, 100.0)
-        check_number("final_init", self.final_init, 0.0, 10.0)
 
 
 # ----- the loss pieces, eqs. (2)-(3) ------------------------------------------------
@@ -119,21 +130,19 @@ class DeterministicActorCritic(Agent):
     """What DDPG and TD3 share: a tanh actor u_θ, a critic, their target copies, Adam, exploration noise.
 
     Subclasses call :meth:`_build` from ``__init__`` with a factory of their critic
-    (called after the actor is built, so both draw their initial weights in that order).
+    (called after the actor is built, so both draw their initial weights in that order);
+    the rest comes from their :class:`DeterministicActorCriticConfig`.
     """
 
-    def _build(
-        self,
-        make_critic: Callable[[], torch.nn.Module],
-        final_init: float | None,
-        noise: str,
-        noise_sigma: float,
-        ou_theta: float = 0.15,
-        action_bound: float = 1.0,
-        normalize_critic_action: bool = False,
-    ) -> None:
+    def _build(self, make_critic: Callable[[], torch.nn.Module]) -> None:
+        """Actor (over the whole range), critic, target copies, optimizers and noise from ``self.config``.
+
+        Args:
+            make_critic: builds the critic (a :class:`~gddpg.rl.networks.QCritic` or a
+                :class:`~gddpg.rl.networks.TwinQCritic`).
+        """
         c, obs_dim, act_dim = self.config, self.obs_dim, self.act_dim
-        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, final_init, action_bound)
+        self.actor = DeterministicActor(obs_dim, act_dim, c.hidden_sizes, c.final_init or None)
         self.critic = make_critic()
         self.actor_target = freeze(copy.deepcopy(self.actor))  # Alg. 1 line 2: θ̂ ← θ, φ̂ ← φ
         self.critic_target = freeze(copy.deepcopy(self.critic))
@@ -141,8 +150,8 @@ class DeterministicActorCritic(Agent):
         self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
         self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
         self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
-        self.noise = make_noise(noise, act_dim, noise_sigma, self.seed, theta=ou_theta)
-        self._critics_scaled = normalize_critic_action
+        self.noise = make_noise(c.noise, act_dim, c.noise_sigma, self.seed, theta=c.ou_theta)
+        self._critics_scaled = False  # DDPG's normalize_critic_action turns it on
         self._actor_params = list(self.actor.parameters())
         self._online = self._actor_params + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
@@ -200,8 +209,8 @@ class DDPG(DeterministicActorCritic):
         config = DDPGConfig() if config is None else config
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
-        final = c.final_init or None
-        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, final), final, c.noise, c.noise_sigma, c.ou_theta, c.action_bound, c.normalize_critic_action)
+        self._build(lambda: QCritic(obs_dim, act_dim, c.hidden_sizes, c.final_init or None))
+        self._critics_scaled = c.normalize_critic_action
         if c.action_bound < 1:
             self.set_action_bound(c.action_bound)  # the critics' action scale too, with normalize_critic_action
 

@@ -22,18 +22,9 @@ from gddpg.validation import check_number
 
 @dataclass
 class SACConfig(AgentConfig):
-    """SAC hyperparameters (rlkit defaults).
+    """SAC hyperparameters: :class:`AgentConfig`'s, whose defaults are rlkit's SAC, plus SAC's own.
 
     Args:
-        hidden_sizes: policy and critic hidden widths (rlkit: 256, 256).
-        gamma: discount (0.99).
-        tau: soft target update rate (0.005).
-        batch_size: minibatch size (256).
-        buffer_size: replay capacity (1e6).
-        actor_lr: policy Adam learning rate (3e-4).
-        critic_lr: critics' Adam learning rate (3e-4).
-        learning_starts: uniform random env steps before learning (1000).
-        updates_per_step: gradient updates per env step (1).
         reward_scale: rewards are multiplied by this in the critic target
             (rlkit default 1; the paper tuned it to 10 for the assembly tasks).
         alpha_lr: Adam learning rate of log α (3e-4).
@@ -42,15 +33,6 @@ class SACConfig(AgentConfig):
         target_entropy: entropy target; None means -act_dim (Haarnoja et al. 2018).
     """
 
-    hidden_sizes: tuple[int, ...] = (256, 256)
-    gamma: float = 0.99
-    tau: float = 0.005
-    batch_size: int = 256
-    buffer_size: int = 1_000_000
-    actor_lr: float = 3e-4
-    critic_lr: float = 3e-4
-    learning_starts: int = 1000
-    updates_per_step: int = 1
     reward_scale: float = 1.0
     alpha_lr: float = 3e-4
     init_alpha: float = 1.0

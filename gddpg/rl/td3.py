@@ -11,60 +11,45 @@ import torch
 
 from gddpg.rl.base import register
 from gddpg.rl.buffer import Batch
-from gddpg.rl.config import RETURN_BOUND_FROM_ENV, AgentConfig, check_return_upper_bound, return_upper_bound
-from gddpg.rl.ddpg import DeterministicActorCritic, actor_ascent_loss, critic_regression_loss, critic_target
+from gddpg.rl.config import return_upper_bound
+from gddpg.rl.ddpg import DeterministicActorCritic, DeterministicActorCriticConfig, actor_ascent_loss, critic_regression_loss, critic_target
 from gddpg.rl.networks import TwinQCritic, soft_update_
-from gddpg.rl.noise import NOISE_KINDS
-from gddpg.validation import check_choice, check_number
+from gddpg.validation import check_number
 
 
 @dataclass
-class TD3Config(AgentConfig):
+class TD3Config(DeterministicActorCriticConfig):
     """TD3 hyperparameters (rlkit defaults).
 
+    The fields it declares or whose default it changes; the others are
+    :class:`~gddpg.rl.ddpg.DeterministicActorCriticConfig`'s (hidden widths 400, 300 and critic
+    learning rate 1e-3, as rlkit's TD3; eq. (2)'s target clipped at the env's bound, as DDPG's) and
+    :class:`~gddpg.rl.config.AgentConfig`'s (γ 0.99, τ 0.005, batch 256, replay 1e6, 1000 uniform random
+    steps first, one update per step: rlkit's TD3 example too).
+
     Args:
-        hidden_sizes: actor and critic hidden widths (rlkit: 400, 300).
-        gamma: discount (0.99).
-        tau: soft target update rate (0.005).
-        batch_size: minibatch size (rlkit example: 256).
-        buffer_size: replay capacity (1e6).
         actor_lr: actor Adam learning rate (1e-3).
-        critic_lr: critics' Adam learning rate (1e-3).
-        learning_starts: uniform random env steps before learning (1000).
-        updates_per_step: gradient updates per env step (1).
+        final_init: 0, PyTorch's default init of the actor's output layer (rlkit's TD3).
         policy_delay: actor and target updates every this many critic updates (2).
         target_noise: σ of the target policy smoothing noise (0.2).
         target_noise_clip: that noise is clipped to ±this (0.5).
         noise: exploration noise kind, "gaussian" (rlkit), "ou" or "none".
         noise_sigma: exploration σ in normalized action units (0.1).
-        return_upper_bound: eq. (2)'s target is clipped at it, as DDPG's
-            (:class:`gddpg.rl.ddpg.DDPGConfig`; default "env": the env's bound).
     """
 
-    hidden_sizes: tuple[int, ...] = (400, 300)
-    gamma: float = 0.99
-    tau: float = 0.005
-    batch_size: int = 256
-    buffer_size: int = 1_000_000
     actor_lr: float = 1e-3
-    critic_lr: float = 1e-3
-    learning_starts: int = 1000
-    updates_per_step: int = 1
+    final_init: float = 0.0
     policy_delay: int = 2
     target_noise: float = 0.2
     target_noise_clip: float = 0.5
     noise: str = "gaussian"
     noise_sigma: float = 0.1
-    return_upper_bound: float | str | None = RETURN_BOUND_FROM_ENV
 
     def validate(self) -> None:
         super().validate()
-        check_return_upper_bound(self.return_upper_bound)
         check_number("policy_delay", self.policy_delay, 1, 1000, integer=True)
         check_number("target_noise", self.target_noise, 0.0, 10.0)
         check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
-        check_choice("noise", self.noise, NOISE_KINDS)
-        check_number("noise_sigma", self.noise_sigma, 0.0, 10.0)
 
 
 @register("td3")
@@ -85,7 +70,7 @@ class TD3(DeterministicActorCritic):
         config = TD3Config() if config is None else config
         super().__init__(obs_dim, act_dim, config, seed)
         c = self.config
-        self._build(lambda: TwinQCritic(obs_dim, act_dim, c.hidden_sizes), None, c.noise, c.noise_sigma)
+        self._build(lambda: TwinQCritic(obs_dim, act_dim, c.hidden_sizes))
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """Critics on the clipped double-Q target every step; actor and targets every ``policy_delay`` steps."""

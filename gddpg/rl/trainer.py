@@ -478,7 +478,8 @@ class Trainer:
         Args:
             path: a checkpoint file, or a run directory holding ``checkpoint.pt``.
             train: loop settings for the continuation (for example a larger
-                ``rollouts``); None keeps the checkpoint's. Its seed is ignored.
+                ``rollouts``); None keeps the checkpoint's. Its seed is ignored; its
+                preset must be the checkpoint's (ValueError otherwise: the run's config came from it).
             out_dir: where to continue logging; None means the checkpoint's
                 directory. ``progress.csv`` there must begin with the rows the
                 checkpoint records (:func:`gddpg.runlog.check_log`: rows a
@@ -493,6 +494,9 @@ class Trainer:
             raise ValueError(f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training")
         agent_cls = get_algorithm(state["algo"])
         tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
+        recorded = TrainConfig(**state["train_config"]).preset  # a checkpoint without one ran on the defaults
+        if tc.preset != recorded:
+            raise ValueError(f"checkpoint {str(path)!r} is a run of preset {recorded!r}: it cannot resume under preset {tc.preset!r}")
         file = _checkpoint_file(path)
         out = Path(out_dir) if out_dir is not None else file.parent
         registered = TRAINERS.get(state["algo"])
