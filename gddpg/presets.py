@@ -126,8 +126,8 @@ def get_preset(name: str) -> Preset:
 
 
 def describe() -> str:
-    """One line per preset, ``name: description``, for ``--help``."""
-    return "; ".join(f"{p.name}: {p.description}" for p in PRESETS.values())
+    """Every preset as ``name: description``, joined by semicolons, for ``--help``."""
+    return "; ".join(f"{p.name}: {p.description.rstrip('.')}" for p in PRESETS.values())
 
 
 __all__ = ["DEFAULT_PRESET", "PRESETS", "Preset", "describe", "get_preset"]

@@ -123,4 +123,32 @@ def test_train_help_names_the_presets(capsys, monkeypatch):
         main(["train", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "--preset {paper,gentle,demo-cartesian,pendulum}" in text
-    assert all(" ".join(f"{p.name}: {p.description}".split()) in text for p in PRESETS.values())
+    assert all(" ".join(f"{p.name}: {p.description.rstrip('.')}".split()) in text for p in PRESETS.values())
+
+
+class _Built(Exception):
+    """Stops the demo where it has built its trainer's arguments."""
+
+
+@pytest.mark.parametrize(
+    ("mode", "preset", "options"),
+    [
+        ("cartesian", "demo-cartesian", {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0}),
+        ("torque", "paper", {}),
+    ],
+)
+def test_demo_trains_in_its_preset(mode, preset, options, tmp_path, monkeypatch, capsys):
+    import gddpg.algorithms
+    from gddpg.guided import GuidedDDPGConfig
+
+    built = {}
+
+    def capture(algo, task, config, train, env_options, out_dir):
+        built.update(algo=algo, config=config, train=train, env_options=env_options)
+        raise _Built
+
+    monkeypatch.setattr(gddpg.algorithms, "make_trainer", capture)
+    assert main(["demo", "--live", "off", "--action-mode", mode, "--rollouts", "1", "--out", str(tmp_path / "demo")]) != 0  # stopped there
+    assert built["config"] == GuidedDDPGConfig(**options) and built["train"].preset == preset
+    assert built["env_options"] == {"action_mode": mode, "clearance": 1e-4}
+    assert f"preset {preset}" in capsys.readouterr().out
