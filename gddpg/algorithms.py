@@ -8,6 +8,8 @@ decision between resuming a run directory and starting it anew
 (:func:`start_or_resume`: ``gddpg train``, ``gddpg sweep`` locally and on
 Ray), a resumed run (:func:`resume`) and a checkpoint's agent
 (:func:`load_agent`: ``evaluate``, ``replay``, ``adapt``, the notebooks).
+:func:`configure` builds a run's config and env options under a named
+setting of :mod:`gddpg.presets`.
 
 >>> from gddpg.algorithms import make_trainer
 >>> make_trainer("guided-ddpg", "lego-2x2", out_dir="runs/g").train()  # doctest: +SKIP
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from gddpg.guided import VARIANTS, GuidedDDPG, GuidedTrainer
+from gddpg.presets import DEFAULT_PRESET, get_preset
 from gddpg.rl.base import Agent
 from gddpg.rl.checkpoint import check_algorithm, load_checkpoint
 from gddpg.rl.config import AgentConfig, TrainConfig
@@ -89,6 +92,24 @@ def resolve(name: str) -> tuple[str, dict[str, Any]]:
         algo, overrides = named[name]
         return algo, dict(overrides)
     raise ValueError(f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(ALGORITHMS))}, variants {', '.join(v for v in named if v not in ALGORITHMS)}")
+
+
+def configure(
+    algo: str,
+    preset: str = DEFAULT_PRESET,
+    overrides: dict[str, Any] | None = None,
+    env_options: dict[str, Any] | None = None,
+) -> tuple[Any, dict[str, Any]]:
+    """(config, env options) of a new run of ``algo`` under the named ``preset``, with the user's options over it.
+
+    Args:
+        algo: a registered algorithm.
+        preset: a name of :data:`gddpg.presets.PRESETS` (ValueError naming the choices otherwise).
+        overrides: config field -> value, applied over the preset's overrides (validated).
+        env_options: keyword arguments of ``gddpg.make_env``, applied over the preset's.
+    """
+    chosen = get_preset(preset)
+    return get_algorithm(algo).config_cls().replace(**{**chosen.config_overrides(algo), **(overrides or {})}), chosen.env(env_options)
 
 
 def make_trainer(
@@ -176,15 +197,22 @@ def start_or_resume(
     """
     if (Path(directory) / "checkpoint.pt").exists():
         return resume(directory, train, algo=algo, repair_log=repair_log)
-    algorithm = get_algorithm(algo)
-    base, source = algorithm.config_cls(), None
-    if init_from is not None:
+    given = dict(train) if isinstance(train, Mapping) else {} if train is None else dataclasses.asdict(train)
+    source = None
+    if init_from is None:
+        train = dataclasses.replace(TrainConfig(), **given)
+        config, env_options = configure(algo, train.preset, overrides, env_options)
+    else:
         source = load_checkpoint(init_from)
         check_algorithm(source, algo, init_from)  # before its config is read as this algorithm's
-        base = algorithm.config_cls.from_dict(source["config"])
-    if isinstance(train, Mapping):
-        train = dataclasses.replace(TrainConfig(), **train)
-    trainer = make_trainer(algo, task, base.replace(**overrides), train, env_options, directory)
+        # its config already holds its preset's overrides: the new run keeps that preset and its env options
+        recorded = TrainConfig(**source["train_config"]).preset
+        if given.get("preset", recorded) != recorded:
+            raise ValueError(f"checkpoint {str(init_from)!r} is a run of preset {recorded!r}, whose config a new run starts from: it cannot start under preset {given['preset']!r}")
+        train = dataclasses.replace(TrainConfig(), **{**given, "preset": recorded})
+        config = get_algorithm(algo).config_cls.from_dict(source["config"]).replace(**overrides)
+        env_options = get_preset(recorded).env(env_options)
+    trainer = make_trainer(algo, task, config, train, env_options, directory)
     if source is not None:
         trainer.warm_start(init_from, keep_replay=keep_replay, state=source)
     return trainer
@@ -211,4 +239,4 @@ def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]
     return agent, scaling, info
 
 
-__all__ = ["ALGORITHMS", "Algorithm", "get_algorithm", "load_agent", "make_trainer", "resolve", "resume", "start_or_resume", "variants"]
+__all__ = ["ALGORITHMS", "Algorithm", "configure", "get_algorithm", "load_agent", "make_trainer", "resolve", "resume", "start_or_resume", "variants"]

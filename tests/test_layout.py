@@ -66,4 +66,3 @@ def test_one_table_of_algorithms_above_the_learners():
 
     modules = [importlib.import_module(f"gddpg.rl.{m.name}") for m in pkgutil.iter_modules(gddpg.rl.__path__)]
     assert [f"{mod.__name__}.{k}" for mod in modules for k, v in vars(mod).items() if holds_classes(v)] == []
-

@@ -5,6 +5,9 @@ Every field of the config of every algorithm (:data:`gddpg.algorithms.ALGORITHMS
 grammar of :func:`gddpg.options.parse_field`, which also reads ``400,300``);
 a flag the chosen algorithm does not have is an error. Env options go through
 ``--env KEY=VALUE`` (e.g. ``--env action_mode=cartesian --env horizon=100``).
+``--preset NAME`` starts from a named setting of :mod:`gddpg.presets` (its env
+options and config overrides, beneath ``--env`` and the flags); the run
+records the name, and ``--resume`` keeps it.
 Writes ``DIR/progress.csv`` (one row per rollout) and ``DIR/checkpoint.pt``;
 ``--resume`` continues a run in DIR from its checkpoint, exactly;
 ``--init-from CKPT`` starts a new run from another run's agent (a
@@ -34,6 +37,7 @@ from typing import Any, get_args
 
 from gddpg.algorithms import ALGORITHMS, get_algorithm, start_or_resume
 from gddpg.options import int_arg, out_arg, parse_env_options, parse_field, parse_value
+from gddpg.presets import DEFAULT_PRESET, PRESETS, describe
 from gddpg.rl.config import TrainConfig, field_types
 
 
@@ -66,6 +70,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=out_arg, help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)")
     parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
     parser.add_argument(
+        "--preset",
+        choices=list(PRESETS),
+        default=None,
+        help=f"named setting, its env options and config overrides beneath --env and the flags (default {DEFAULT_PRESET}): {describe()}".replace("%", "%%"),
+    )
+    parser.add_argument(
         "--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records"
     )
     parser.add_argument(
@@ -77,12 +87,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--init-from",
         metavar="CKPT",
         help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or exported policy of the same --algo: "
-        "its config is the checkpoint's with the flags given here applied, its env only what --task and --env say; replay buffer and counters start empty",
+        "its config is the checkpoint's with the flags given here applied, its env what --task and --env say over its preset's env options; "
+        "replay buffer and counters start empty",
     )
     parser.add_argument("--keep-replay", action="store_true", help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own")
     parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
+        if f.name == "preset":  # its own flag above, with the choices
+            continue
         flag = "--" + f.name.replace("_", "-")
         if f.type in ("bool", bool):
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=f"default {f.default}")
