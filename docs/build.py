@@ -214,7 +214,7 @@ def record_replays(dest: Path) -> list[str]:
     from gddpg.experiments.evaluation import checkpoint_env
     from gddpg.rl.ddpg import DDPG, DDPGConfig
     from gddpg.rl.scaling import Scaling, policy_fn
-    from gddpg.rl.trainer import make_task_env
+    from gddpg.sim.env import make_task_env
     from gddpg.viz import record_replay
 
     dest.mkdir(parents=True, exist_ok=True)

@@ -124,15 +124,6 @@ def parse_field(tp: Any, text: str) -> Any:
     return text
 
 
-def _bool_env_options() -> set[str]:
-    """The assembly env's True/False options (their ``--env`` value may also be written 1 or 0)."""
-    import inspect
-
-    from gddpg.sim.env import AssemblyEnv
-
-    return {p.name for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if isinstance(p.default, bool)}
-
-
 def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
     """``["a=1", "b=x"]`` → ``{"a": 1, "b": "x"}`` (values by :func:`parse_value`); ``flag`` names the option in the error."""
     out: dict[str, Any] = {}
@@ -158,7 +149,9 @@ def parse_env_options(items: list[str] | None) -> dict[str, Any]:
             parts = [parse_value(p) for p in value.split(",")]
             if all(isinstance(p, (int, float)) and not isinstance(p, bool) for p in parts):
                 out[key] = tuple(float(p) for p in parts)
-    flags = _bool_env_options() if out else set()
+    from gddpg.sim.options import flag_options
+
+    flags = flag_options() if out else set()
     for key in flags & set(out):
         if type(out[key]) is int and out[key] in (0, 1):
             out[key] = bool(out[key])

@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2
     check_episodes(args.episodes)
     if str(args.checkpoint) in BASELINES:
-        from gddpg.rl.trainer import make_task_env
+        from gddpg.sim.env import make_task_env
 
         task, options = args.task or "lego-2x2", parse_env_options(args.env)
         options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})

@@ -32,7 +32,8 @@ def run(args: argparse.Namespace) -> int:
     from gddpg.algorithms import load_agent
     from gddpg.options import parse_env_options
     from gddpg.rl.scaling import policy_fn
-    from gddpg.rl.trainer import _checkpoint_file, make_task_env
+    from gddpg.rl.trainer import _checkpoint_file
+    from gddpg.sim.env import make_task_env
     from gddpg.viz import record_replay
 
     # a ValueError here is bad input: gddpg.cli prints it as one line and exits 2

@@ -56,7 +56,7 @@ def _um(clearance: float) -> str:
 def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     """The condition's env: the checkpoint's sizes checked, or (a baseline: ``scaling`` None) as it stands."""
     from gddpg.experiments.evaluation import checkpoint_env
-    from gddpg.rl.trainer import make_task_env
+    from gddpg.sim.env import make_task_env
 
     return make_task_env(task, options) if scaling is None else checkpoint_env(task, options, scaling)
 

@@ -56,7 +56,7 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
         scaling: the checkpoint's :class:`gddpg.rl.scaling.Scaling` (from :func:`gddpg.rl.trainer.load_agent`).
     """
     from gddpg.rl.scaling import Scaling
-    from gddpg.rl.trainer import make_task_env
+    from gddpg.sim.env import make_task_env
 
     env = make_task_env(task, options)
     if Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim or env.action_space.shape[0] != scaling.act_dim:

@@ -37,6 +37,7 @@ from gddpg.rl.config import AgentConfig, TrainConfig, with_env_bounds
 from gddpg.rl.scaling import Scaling, policy_fn
 from gddpg.rundir import hold
 from gddpg.runlog import LOG_NAME, LogDamaged, RunLog, check_log
+from gddpg.sim.env import make_task_env
 
 CHECKPOINT_FORMAT = 1
 # the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see episode_stats)
@@ -172,47 +173,6 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     return str(v)
-
-
-def env_option_names(task: str) -> list[str] | None:
-    """The keyword options ``gddpg.make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking ``**kwargs``)."""
-    import inspect
-
-    from gddpg.sim.tasks import TASKS
-
-    if task in TASKS:
-        from gddpg.sim.env import AssemblyEnv
-
-        return [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p not in ("self", "task")]
-    if task not in gym.registry:
-        return None
-    spec = gym.spec(task)
-    try:
-        creator = gym.envs.registration.load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
-        params = inspect.signature(creator).parameters.values()
-    except Exception:
-        return None
-    if any(p.kind is p.VAR_KEYWORD for p in params):
-        return None
-    make = [p.name for p in inspect.signature(gym.make).parameters.values() if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "id")]
-    return sorted({p.name for p in params if p.name != "self"} | set(spec.kwargs) | set(make))
-
-
-def make_task_env(task: str, options: dict[str, Any] | None = None) -> gym.Env:
-    """``gddpg.make_env(task, **options)``; an option the task does not have is a ValueError naming it and the options it has."""
-    from gddpg import make_env
-
-    options = dict(options or {})
-    if not isinstance(task, str):
-        raise ValueError(f"task must be a task name or a Gymnasium id (a string); got {task!r}")
-    allowed = env_option_names(task)
-    unknown = sorted(set(options) - set(allowed)) if allowed is not None else []
-    if unknown:
-        raise ValueError(f"env option {', '.join(map(str, unknown))} is not an option of task {task!r}; its options are {', '.join(allowed)}")
-    try:
-        return make_env(task, **options)
-    except TypeError as e:  # an env whose options could not be listed beforehand
-        raise ValueError(f"env options {', '.join(map(str, options))} do not fit task {task!r}: {e}") from e
 
 
 # algorithm name -> the Trainer subclass its runs need (e.g. a supervisor's phases); unlisted algorithms use Trainer.

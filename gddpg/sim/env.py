@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import inspect
 import math
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -41,19 +42,12 @@ import numpy as np
 from gddpg.sim.control import CartesianController, orientation_error, site_jacobian
 from gddpg.sim.cost import assembly_cost
 from gddpg.sim.layout import STATE_DIM, STATE_JOINT_POSITIONS, STATE_JOINT_VELOCITIES, STATE_POINT_ERRORS, STATE_WRENCH  # noqa: F401 (the env's names)
+from gddpg.sim.options import ACTION_MODES, FORCE_LIMIT, SPEED_LIMIT  # noqa: F401 (the env's names)
+from gddpg.sim.options import EnvOptions, check_option_names, env_options, option_names
 from gddpg.sim.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
-from gddpg.validation import check_choice, check_count, check_number
 
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
-ACTION_MODES = ("torque", "cartesian")
 SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
-# Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; the
-# documentation's physics page). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
-# power and force limiting. The speed limit is not UR's factory 1.5 m/s: an impact overshoots by about
-# speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
-# (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
-FORCE_LIMIT = 150.0  # N
-SPEED_LIMIT = 0.015  # m/s
 # A pose with the tool pointing down above the nominal hole; IK starts here.
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
 
@@ -62,53 +56,13 @@ class AssemblyEnv(gym.Env):
     """Gymnasium env of one assembly task (see the module docstring for layouts).
 
     Args:
-        task: one of :data:`gddpg.sim.tasks.TASKS`.
-        clearance: hole width minus part width, m, in [0, 2e-3] (paper: 1e-4).
-        hole_offset: the true hole is moved from its nominal position by a
-            uniform random vector in a disc of this radius (m, at most the
-            hole's half-width); the policy observes only the nominal hole.
-        action_mode: "torque" (paper's simulation) or "cartesian" (paper's robot).
-        horizon: control steps per episode (truncation), >= 1.
-        control_dt: seconds per control step (a multiple of ``timestep``).
-        timestep: physics timestep, s.
-        start_radius: the part starts above the nominal hole, laterally within
-            a disc of this radius (m).
-        start_height: height of the part's leading face above the opening (m).
-        gravity_compensation: compensate gravity inside MuJoCo (default on).
-        clearance_range: (low, high) m: each episode draws its clearance
-            uniformly in this range (overrides ``clearance``; the fixture's
-            boxes are moved and resized in place). None: fixed ``clearance``.
-        clearance_choices: two or more clearances (m): each episode draws one
-            of them with equal probability (as ``clearance_range``, which it
-            excludes; for weighting tight clearances, which a uniform range
-            rarely draws). None: fixed ``clearance``.
-        hole_estimate_noise: std (m) of the lateral error of a hole-pose
-            estimate drawn per episode (as from a camera); the observation's
-            hole frame is that estimate. None (default): the nominal hole.
-        torque_scale: torque mode: an action of +-1 commands this fraction of
-            the joint torque limits, in (0, 1] (default 1, the full limits;
-            learning on the insertion wants finer resolution near zero).
-        terminate_on_success: end the episode (terminated) once seated.
-        max_velocity: cartesian mode's speed for an action of 1, m/s.
-        lowlevel_dt: cartesian mode's low-level control period, s.
-        substep_diagnostics: step physics one timestep at a time and report
-            ``max_penetration`` over every substep (slow; for tests).
-        contact: part/fixture contact parameters (default :class:`ContactParams`).
-        force_limit: tool-force limit of the protective stop, N (None: not
-            monitored). The force is the wrist F/T reading, sampled every
-            ``lowlevel_dt`` as a UR controller samples its own.
-        speed_limit: TCP-speed limit of the protective stop, m/s, the part
-            frame's linear speed (None: not monitored).
-        protective_stop: end the episode (terminated) when a limit is crossed,
-            charging it the remaining horizon at the worse of the final and the
-            initial state's cost, so that a stop never pays. False (default):
-            the limits are only monitored (``info["peak_force"]``,
-            ``info["peak_speed"]``, ``info["protective_stop"]``); trajectory
-            optimization needs fixed-length episodes.
-        force_penalty: reward charge per newton by which a step's peak wrist
-            force exceeds ``force_limit`` (N^-1, in [0, 1]; 0: the paper's cost
-            alone). A soft protective stop that keeps episodes fixed-length;
-            the step's excess is ``info["force_excess"]``.
+        args: options by position, in :class:`~gddpg.sim.options.EnvOptions`' order (``task`` first).
+        options: options by name. :class:`~gddpg.sim.options.EnvOptions` lists each with its default
+            and allowed range, and checks them (a ValueError names the option and its range).
+
+    Attributes:
+        options: the checked options; each is also an attribute of the env (``env.horizon``), and
+            ``clearance`` there is the current episode's.
     """
 
     # every reward is -cost <= 0 (minus force and stop charges): no return, and no Q-value, is above 0;
@@ -117,89 +71,22 @@ class AssemblyEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(
-        self,
-        task: str = "lego-2x2",
-        clearance: float = 1e-4,
-        hole_offset: float = 0.0,
-        action_mode: str = "torque",
-        horizon: int = 150,
-        control_dt: float = 0.04,
-        timestep: float = 0.001,
-        start_radius: float = 0.002,
-        start_height: float = 0.004,
-        gravity_compensation: bool = True,
-        torque_scale: float = 1.0,
-        terminate_on_success: bool = False,
-        max_velocity: float = 0.02,
-        lowlevel_dt: float = 0.004,
-        substep_diagnostics: bool = False,
-        contact: ContactParams | None = None,
-        force_limit: float | None = FORCE_LIMIT,
-        speed_limit: float | None = SPEED_LIMIT,
-        protective_stop: bool = False,
-        clearance_range: tuple[float, float] | None = None,
-        hole_estimate_noise: float | None = None,
-        clearance_choices: tuple[float, ...] | None = None,
-        force_penalty: float = 0.0,
-    ):
-        check_choice("task", task, TASKS)
-        check_choice("action_mode", action_mode, ACTION_MODES)
-        for name, flag in (("gravity_compensation", gravity_compensation), ("terminate_on_success", terminate_on_success), ("substep_diagnostics", substep_diagnostics)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise ValueError(f"{name} must be True or False; got {flag!r}")
-        if contact is not None and not isinstance(contact, ContactParams):
-            raise ValueError(f"contact must be None (the default contact) or a gddpg.sim.tasks.ContactParams; got {contact!r}")
-        if clearance_range is not None:
-            if not (isinstance(clearance_range, (tuple, list)) and len(clearance_range) == 2):
-                raise ValueError(f"clearance_range must be None or (low, high) in [0, 0.002] m; got {clearance_range!r}")
-            lo, hi = (check_number("clearance_range", c, 0.0, 0.002, unit=" m") for c in clearance_range)
-            if lo > hi:
-                raise ValueError(f"clearance_range must be (low, high) with low <= high; got {clearance_range!r}")
-            clearance, self.clearance_range = lo, (lo, hi)  # built at the tightest: hole_offset is bounded by it
-        else:
-            self.clearance_range = None
-        if clearance_choices is not None:
-            if clearance_range is not None:
-                raise ValueError("clearance_choices and clearance_range exclude each other: give one of them (or neither)")
-            if not (isinstance(clearance_choices, (tuple, list)) and len(clearance_choices) >= 2):
-                raise ValueError(f"clearance_choices must be None or two or more clearances in [0, 0.002] m; got {clearance_choices!r}")
-            self.clearance_choices: tuple[float, ...] | None = tuple(check_number("clearance_choices", c, 0.0, 0.002, unit=" m") for c in clearance_choices)
-            clearance = min(self.clearance_choices)  # built at the tightest, as for a range
-        else:
-            self.clearance_choices = None
-        self.hole_estimate_noise = None if hole_estimate_noise is None else check_number("hole_estimate_noise", hole_estimate_noise, 0.0, 0.01, unit=" m (None: the nominal hole)")
-        self.geometry = task_geometry(task, clearance)
-        self.task, self.clearance, self.action_mode = task, float(clearance), action_mode
-        self.hole_offset = check_number("hole_offset", hole_offset, 0.0, self.geometry.hole_half_width, unit=" m (the hole's half-width)")
-        self.horizon = check_count("horizon", horizon)
-        self.timestep = check_number("timestep", timestep, 1e-5, 0.01, unit=" s")
-        self.control_dt = check_number("control_dt", control_dt, self.timestep, 1.0, unit=" s")
-        self.n_substeps = round(self.control_dt / self.timestep)
-        if abs(self.n_substeps * self.timestep - self.control_dt) > 1e-9:
-            raise ValueError(f"control_dt must be a multiple of timestep ({self.timestep:g} s); got {control_dt!r}")
-        self.start_radius = check_number("start_radius", start_radius, 0.0, 0.02, unit=" m")
-        self.start_height = check_number("start_height", start_height, 0.0, 0.05, unit=" m")
-        self.max_velocity = check_number("max_velocity", max_velocity, 1e-4, 0.5, unit=" m/s")
-        self.lowlevel_dt = check_number("lowlevel_dt", lowlevel_dt, self.timestep, self.control_dt, unit=" s")
-        self.lowlevel_substeps = max(1, round(self.lowlevel_dt / self.timestep))
-        if self.n_substeps % self.lowlevel_substeps:
-            raise ValueError(f"lowlevel_dt must divide control_dt ({self.control_dt:g} s); got {lowlevel_dt!r}")
-        self.terminate_on_success = bool(terminate_on_success)
-        self.substep_diagnostics = bool(substep_diagnostics)
-        self.force_limit = None if force_limit is None else check_number("force_limit", force_limit, 1.0, 1e4, unit=" N (None: not monitored)")
-        self.speed_limit = None if speed_limit is None else check_number("speed_limit", speed_limit, 1e-3, 10.0, unit=" m/s (None: not monitored)")
-        if not isinstance(protective_stop, (bool, np.bool_)):
-            raise ValueError(f"protective_stop must be True or False; got {protective_stop!r}")
-        self.protective_stop = bool(protective_stop)
-        self.force_penalty = check_number("force_penalty", force_penalty, 0.0, 1.0, unit=" per N")
-        if self.force_penalty and self.force_limit is None:
-            raise ValueError("force_penalty charges the force above force_limit: give a force_limit (N), or force_penalty=0")
+    def __init__(self, *args: Any, **options: Any):
+        o = self.options = env_options(*args, **options)
+        self.task, self.clearance, self.action_mode, self.horizon = o.task, o.clearance, o.action_mode, o.horizon
+        self.hole_offset, self.start_radius, self.start_height = o.hole_offset, o.start_radius, o.start_height
+        self.timestep, self.control_dt, self.n_substeps = o.timestep, o.control_dt, o.n_substeps
+        self.lowlevel_dt, self.lowlevel_substeps, self.max_velocity = o.lowlevel_dt, o.lowlevel_substeps, o.max_velocity
+        self.clearance_range, self.clearance_choices = o.clearance_range, o.clearance_choices
+        self.hole_estimate_noise, self.torque_scale = o.hole_estimate_noise, o.torque_scale
+        self.terminate_on_success, self.substep_diagnostics = o.terminate_on_success, o.substep_diagnostics
+        self.force_limit, self.speed_limit, self.protective_stop = o.force_limit, o.speed_limit, o.protective_stop
+        self.force_penalty = o.force_penalty
+        self.geometry = task_geometry(o.task, o.clearance)
 
-        self.torque_scale = check_number("torque_scale", torque_scale, 1e-4, 1.0)
-        self.model = build_model(self.geometry, self.timestep, contact or ContactParams())
+        self.model = build_model(self.geometry, self.timestep, o.contact or ContactParams())
         self.model.actuator_gear[:, 0] *= self.torque_scale  # gravity compensation keeps the full limits
-        if not gravity_compensation:
+        if not o.gravity_compensation:
             self.model.body_gravcomp[:] = 0.0
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -216,7 +103,7 @@ class AssemblyEnv(gym.Env):
         self.controller = CartesianController(m, self.part_site)
         self._home = self._solve_ik(HOME_QPOS, self.nominal_hole + np.array([0.0, 0.0, self.start_height]))
 
-        n_act = m.nu if action_mode == "torque" else 3
+        n_act = m.nu if o.action_mode == "torque" else 3
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_SCALE.size,), np.float64)
         self.state_dim = 12 + 3 * len(self.point_sites) + 6
@@ -442,16 +329,18 @@ def _disc(rng: np.random.Generator, radius: float) -> np.ndarray:
     return np.array([r * math.cos(a), r * math.sin(a)])
 
 
+# help(AssemblyEnv) and gymnasium.make see the options by name, with their defaults
+AssemblyEnv.__init__.__signature__ = inspect.Signature(
+    [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *inspect.signature(EnvOptions).parameters.values()]
+)
+
+
 def registered_env(**options) -> AssemblyEnv:
     """The entry point of the Gymnasium ids (``gddpg/LegoInsertion-v0``): an option AssemblyEnv does not have is a ValueError naming it."""
-    names = [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p != "self"]
-    unknown = sorted(set(options) - set(names))
-    if unknown:
-        raise ValueError(f"env option {', '.join(unknown)} is not an option of AssemblyEnv; its options are {', '.join(names)}")
     return AssemblyEnv(**options)
 
 
-registered_env.__signature__ = inspect.Signature([p for p in inspect.signature(AssemblyEnv.__init__).parameters.values() if p.name != "self"])
+registered_env.__signature__ = inspect.signature(EnvOptions)
 registered_env.metadata = AssemblyEnv.metadata  # gymnasium.make reads its entry point's render modes
 
 
@@ -459,13 +348,55 @@ def make_env(task: str = "lego-2x2", **options) -> gym.Env:
     """An assembly env by task name (:data:`TASKS`), or any registered Gymnasium id.
 
     An option the assembly env does not have is a ValueError naming it and the options it has.
+
+    Args:
+        task: an assembly task (:data:`TASKS`) or a registered Gymnasium id.
+        options: the env's options (for an assembly task, :class:`~gddpg.sim.options.EnvOptions` but ``task``).
     """
     if task in TASKS:
-        names = [p for p in inspect.signature(AssemblyEnv.__init__).parameters if p not in ("self", "task")]
-        unknown = sorted(set(options) - set(names))
-        if unknown:
-            raise ValueError(f"env option {', '.join(unknown)} is not an option of task {task!r}; its options are {', '.join(names)}")
+        check_option_names(options, option_names(with_task=False), f"task {task!r}")
         return AssemblyEnv(task, **options)
     if task in gym.registry:
         return gym.make(task, **options)
     raise ValueError(f"task must be one of {', '.join(TASKS)} or a registered Gymnasium id; got {task!r}")
+
+
+def env_option_names(task: str) -> list[str] | None:
+    """The keyword options ``make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking ``**kwargs``).
+
+    Args:
+        task: an assembly task (:data:`TASKS`) or a registered Gymnasium id.
+    """
+    if task in TASKS:
+        return option_names(with_task=False)
+    if task not in gym.registry:
+        return None
+    spec = gym.spec(task)
+    try:
+        creator = gym.envs.registration.load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
+        params = inspect.signature(creator).parameters.values()
+    except Exception:
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    make = [p.name for p in inspect.signature(gym.make).parameters.values() if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "id")]
+    return sorted({p.name for p in params if p.name != "self"} | set(spec.kwargs) | set(make))
+
+
+def make_task_env(task: str, options: dict[str, Any] | None = None) -> gym.Env:
+    """``make_env(task, **options)``; an option the task does not have is a ValueError naming it and the options it has.
+
+    Args:
+        task: an assembly task (:data:`TASKS`) or a registered Gymnasium id.
+        options: the env's options by name (None: none).
+    """
+    options = dict(options or {})
+    if not isinstance(task, str):
+        raise ValueError(f"task must be a task name or a Gymnasium id (a string); got {task!r}")
+    allowed = env_option_names(task)
+    if allowed is not None:
+        check_option_names(options, allowed, f"task {task!r}")
+    try:
+        return make_env(task, **options)
+    except TypeError as e:  # an env whose options could not be listed beforehand
+        raise ValueError(f"env options {', '.join(map(str, options))} do not fit task {task!r}: {e}") from e
