@@ -7,7 +7,8 @@ from gymnasium.utils.env_checker import check_env
 
 import gddpg
 from gddpg import TASKS, make_env
-from gddpg.sim.cost import SMOOTHING, assembly_cost, smooth_cost
+from gddpg.gps.cost import SMOOTHING, smooth_cost
+from gddpg.sim.cost import ACTION_WEIGHT, assembly_cost
 from gddpg.sim.env import OBS_SCALE
 
 
@@ -107,7 +108,7 @@ def test_reward_is_minus_the_paper_cost():
 def test_smooth_cost_derivatives_match_finite_differences():
     rng = np.random.default_rng(0)
     d, u = rng.normal(scale=1e-3, size=(3, 3)), rng.normal(size=6)
-    l0, l_d, l_dd, l_u, l_uu = smooth_cost(d, u)
+    l0, l_d, l_dd, l_u, l_uu = smooth_cost(d, u, ACTION_WEIGHT)
     # sqrt(|d|^2 + alpha) exceeds |d| by at most sqrt(alpha), for each of the 3 points and the action
     assert 0.0 < l0 - assembly_cost(d, u) <= (3 + 1e-4) * np.sqrt(SMOOTHING)
     eps = 1e-8  # central differences: the curvature is ~1/|d| ~ 1e3
@@ -115,12 +116,12 @@ def test_smooth_cost_derivatives_match_finite_differences():
     def at_point(i, h):
         dp = d.copy().ravel()
         dp[i] += h
-        return smooth_cost(dp.reshape(3, 3), u)
+        return smooth_cost(dp.reshape(3, 3), u, ACTION_WEIGHT)
 
     def at_action(i, h):
         up = u.copy()
         up[i] += h
-        return smooth_cost(d, up)
+        return smooth_cost(d, up, ACTION_WEIGHT)
 
     for i in range(9):
         (lp, gp, *_), (lm, gm, *_) = at_point(i, eps), at_point(i, -eps)
@@ -195,3 +196,62 @@ def test_torque_scale_scales_the_motor_torque():
 def test_an_unknown_option_is_named_by_make_env_itself():
     with pytest.raises(ValueError, match="env option foo is not an option of task 'lego-2x2'; its options are clearance, "):
         make_env("lego-2x2", foo=1)
+
+
+def test_env_options_are_the_envs_settings_with_their_defaults():
+    import dataclasses
+    import inspect
+
+    from gddpg.sim.env import AssemblyEnv, env_option_names
+    from gddpg.sim.options import EnvOptions, option_names
+
+    env = AssemblyEnv()
+    assert env.options == EnvOptions()
+    for f in dataclasses.fields(EnvOptions):  # every option, with its one default, is what the env runs with
+        if f.name not in ("contact", "gravity_compensation"):
+            assert getattr(env, f.name) == f.default, f.name
+    assert env.n_substeps == 40 and env.lowlevel_substeps == 4  # 0.04 s / 1 ms, 4 ms / 1 ms
+    assert list(inspect.signature(AssemblyEnv).parameters) == option_names() == ["task", *env_option_names("lego-2x2")]
+    assert option_names()[:3] == ["task", "clearance", "hole_offset"] and len(option_names()) == 23
+    positional = AssemblyEnv("ujoint", 5e-5, horizon=7)  # by position in EnvOptions' order, as the env always took them
+    assert (positional.task, positional.clearance, positional.horizon) == ("ujoint", 5e-5, 7)
+    assert make_env("lego-2x2", horizon=12, action_mode="cartesian").unwrapped.options == EnvOptions(horizon=12, action_mode="cartesian")
+
+
+def test_env_options_are_checked_and_stored_as_checked():
+    import dataclasses
+
+    from gddpg.sim.options import EnvOptions, flag_options
+
+    o = EnvOptions(clearance_range=[0, 1e-4], horizon=np.int64(20), start_radius=0)
+    assert o.clearance_range == (0.0, 1e-4) and o.clearance == 0.0  # built at the tightest clearance
+    assert type(o.horizon) is int and type(o.start_radius) is float
+    assert EnvOptions(clearance_choices=[2e-4, 5e-5]).clearance == 5e-5
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        o.horizon = 5
+    assert flag_options() == {"gravity_compensation", "terminate_on_success", "substep_diagnostics", "protective_stop"}
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"torque_scale": 2.0}, "torque_scale must be a number in [0.0001, 1]; got 2.0"),
+        ({"hole_offset": 0.02}, "hole_offset must be a number in [0, 0.00795] m (the hole's half-width); got 0.02"),
+        ({"horizon": 0}, "horizon must be an integer >= 1; got 0"),
+        ({"control_dt": 0.0425}, "control_dt must be a multiple of timestep (0.001 s); got 0.0425"),
+        ({"lowlevel_dt": 0.003}, "lowlevel_dt must divide control_dt (0.04 s); got 0.003"),
+        ({"force_limit": 0.5}, "force_limit must be a number in [1, 10000] N (None: not monitored); got 0.5"),
+        ({"force_limit": None, "force_penalty": 0.1}, "force_penalty charges the force above force_limit"),
+        ({"clearance_range": (2e-4, 1e-4)}, "clearance_range must be (low, high) with low <= high; got (0.0002, 0.0001)"),
+        ({"protective_stop": "yes"}, "protective_stop must be True or False; got 'yes'"),
+        ({"foo": 1, "bar": 2}, "env option bar, foo is not an option of AssemblyEnv; its options are task, clearance, hole_offset, "),
+    ],
+)
+def test_env_option_errors_name_the_option_and_its_range(options, message):
+    from gddpg.sim.env import AssemblyEnv
+    from gddpg.sim.options import EnvOptions, env_options
+
+    for make in (env_options, AssemblyEnv, gddpg.sim.env.registered_env) if "foo" in options else (EnvOptions, AssemblyEnv):
+        with pytest.raises(ValueError) as e:
+            make(**options)
+        assert str(e.value).startswith(message), (make, str(e.value))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import ast
 import json
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -74,9 +75,17 @@ def test_no_journal_in_docstrings():
     assert found == {}
 
 
-def test_gps_package_says_what_it_imports():
-    """gddpg.gps is NumPy except one call into MuJoCo; its docstring must not call it pure numpy."""
+def test_gps_package_is_pure_numpy_and_says_so():
+    """gddpg.gps imports no simulator (no mujoco, nothing of gddpg.sim) and no torch: NumPy, the standard library, itself and gddpg.validation."""
     doc = ast.get_docstring(ast.parse((ROOT / "gddpg/gps/__init__.py").read_text(encoding="utf-8")))
-    imports_mujoco = any("import mujoco" in p.read_text(encoding="utf-8") for p in (ROOT / "gddpg/gps").glob("*.py"))
-    assert "pure numpy" not in doc.lower()
-    assert imports_mujoco == ("mujoco" in doc.lower())
+    imported = set()
+    for path in (ROOT / "gddpg/gps").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                imported |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                imported.add(node.module)
+    own = {m for m in imported if m == "gddpg.validation" or m.startswith("gddpg.gps.")}
+    outside = {m for m in imported - own if m.split(".")[0] not in (*sys.stdlib_module_names, "numpy")}
+    assert outside == set() and "gddpg.gps.trajopt" in own
+    assert "numpy" in imported and "pure numpy" in doc.lower()

@@ -7,8 +7,11 @@ import pytest
 
 import gddpg
 from gddpg.gps import AssemblyCost, LinearGaussianPolicy, TrajectoryOptimizer, fit_dynamics, quadratic_q_values, sample_data, supervision_q_values
+from gddpg.sim.cost import ACTION_WEIGHT
+from gddpg.sim.layout import STATE_POINT_ERRORS
 
 INIT_VAR = {"cartesian": 0.04, "torque": 1e-5}  # normalized action units^2: ~1 mm spread of the part over the horizon
+PAPER = AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT)  # the assembly env's cost, smoothed
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +25,7 @@ def test_sample_data_shapes_and_cost_alignment(cartesian_samples):
     env, _, s = cartesian_samples
     assert s.X.shape == (4, 21, 27) and s.U.shape == (4, 20, 3) and s.obs.shape == (4, 21, 30) and s.R.shape == (4, 20)
     assert np.all(np.abs(s.U) <= 1.0)
-    cm = AssemblyCost()
+    cm = PAPER
     per_step = cm.evaluate(s.X, s.U)
     # sum_t cost_t = -(return) + point_cost(x_0), up to the smoothing (at most sqrt(alpha) per point and step, plus the action norm's)
     gap = per_step.sum(axis=1) - cm.state_cost(s.X[:, 0]) + s.returns
@@ -31,7 +34,7 @@ def test_sample_data_shapes_and_cost_alignment(cartesian_samples):
 
 def test_assembly_cost_expansion_is_a_second_order_model(cartesian_samples):
     _, _, s = cartesian_samples
-    cm = AssemblyCost()
+    cm = PAPER
     X, U = s.X[:1], s.U[:1]
     q = cm.expand(X, U)
     np.testing.assert_allclose(q.evaluate(X, U), cm.evaluate(X, U), rtol=1e-10)  # exact at the expansion point
@@ -48,7 +51,7 @@ def test_assembly_cost_expansion_is_a_second_order_model(cartesian_samples):
 def test_quadratic_supervision_q_on_env_samples(cartesian_samples):
     _, policy, s = cartesian_samples
     dyn = fit_dynamics(s.X, s.U)
-    cost = AssemblyCost().expand(s.X, s.U)
+    cost = PAPER.expand(s.X, s.U)
     q = supervision_q_values(s, "quadratic", dyn, cost, policy, discount=1.0)
     mc = supervision_q_values(s, "monte_carlo", discount=1.0)
     assert q.shape == mc.shape == (4, 20)
@@ -63,14 +66,14 @@ def test_quadratic_supervision_warns_when_model_does_not_explain_samples(cartesi
     dyn = fit_dynamics(s.X, s.U)
     dyn.f[:, 12:21] += 0.01  # a model that drifts 1 cm per step away from the samples
     with caplog.at_level("WARNING", logger="gddpg.gps.supervision"):
-        supervision_q_values(s, "quadratic", dyn, AssemblyCost().expand(s.X, s.U), policy, discount=1.0)
+        supervision_q_values(s, "quadratic", dyn, PAPER.expand(s.X, s.U), policy, discount=1.0)
     assert "differs from the Monte Carlo return" in caplog.text
 
 
 @pytest.mark.parametrize("mode", ["cartesian", "torque"])
 def test_trajectory_optimization_lowers_cost_on_lego(mode):
     env = gddpg.make_env("lego-2x2", action_mode=mode, horizon=30)
-    opt = TrajectoryOptimizer(env, init_var=INIT_VAR[mode], n_samples=5, seed=0)
+    opt = TrajectoryOptimizer(env, PAPER, init_var=INIT_VAR[mode], n_samples=5, seed=0)
     logs = opt.run(3)
     costs = [entry.sample_cost for entry in logs]
     assert costs[2] < 0.9 * costs[0], [str(e) for e in logs]
@@ -82,9 +85,9 @@ def test_trajectory_optimization_lowers_cost_on_lego(mode):
 def test_trajectory_optimizer_rejects_bad_options():
     env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=5)
     with pytest.raises(ValueError, match="n_samples must be"):
-        TrajectoryOptimizer(env, n_samples=1)
+        TrajectoryOptimizer(env, PAPER, n_samples=1)
     with pytest.raises(ValueError, match="init_var must be"):
-        TrajectoryOptimizer(env, init_var=0.0)
+        TrajectoryOptimizer(env, PAPER, init_var=0.0)
     with pytest.raises(ValueError, match="n must be"):
         sample_data(env, LinearGaussianPolicy.constant(5, 27, 3, 0.01), 0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="terminated before its horizon"):
@@ -115,7 +118,7 @@ def test_guided_first_subiteration_with_linearized_actor():
     mean = np.einsum("tij,ntj->nti", lin.K, s.X[:, :T]) + lin.k
     assert np.abs(mean - pi).max() < 0.05 * np.abs(pi).max()  # the actor is linear in the state: the fit reproduces it
     assert np.all(np.linalg.eigvalsh(lin.cov - noise) > -1e-12)
-    opt = TrajectoryOptimizer(env, n_samples=5, seed=0)
+    opt = TrajectoryOptimizer(env, PAPER, n_samples=5, seed=0)
     entry = opt.update(s, reference=lin, adapt=False)
     assert opt.sampled_policy is lin
     assert abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target
@@ -133,7 +136,7 @@ class _ConcaveInU(AssemblyCost):
 
 def test_failed_update_keeps_controller_and_shrinks_trust_region(cartesian_samples, caplog):
     env, policy, s = cartesian_samples
-    opt = TrajectoryOptimizer(env, policy=policy, cost_model=_ConcaveInU(), seed=0)
+    opt = TrajectoryOptimizer(env, _ConcaveInU(STATE_POINT_ERRORS, ACTION_WEIGHT), policy=policy, seed=0)
     with caplog.at_level("WARNING", logger="gddpg.gps.trajopt"):
         entry = opt.update(s)
     assert entry.error is not None and "very large eta" in entry.error and "FAILED" in str(entry)
@@ -145,7 +148,7 @@ def test_failed_update_keeps_controller_and_shrinks_trust_region(cartesian_sampl
 def test_l2_term_adds_gps_quadratic_to_cost_and_its_expansion(cartesian_samples):
     _, _, s = cartesian_samples
     X, U = s.X[:1], s.U[:1]
-    paper, shaped = AssemblyCost(), AssemblyCost(l2=1000.0)
+    paper, shaped = PAPER, AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=1000.0)
     e = X[0, :, 12:21].reshape(-1, 3, 3)
     # known answer: 1/2 l2 sum_p |e_p|^2 on top of the paper's smoothed cost, the action part unchanged
     np.testing.assert_allclose(shaped.evaluate(X, U) - paper.evaluate(X, U), 500.0 * (e * e).sum(axis=(1, 2))[None], rtol=1e-10)
@@ -155,18 +158,21 @@ def test_l2_term_adds_gps_quadratic_to_cost_and_its_expansion(cartesian_samples)
     np.testing.assert_allclose(qs.evaluate(X, U), shaped.evaluate(X, U), rtol=1e-10)  # exact at the expansion point
     np.testing.assert_array_equal(qs.action_const, qp.action_const)
     with pytest.raises(ValueError, match="l2 must be"):
-        AssemblyCost(l2=-1.0)
+        AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=-1.0)
 
 
 def test_action_std_is_a_fraction_of_the_limits_at_any_torque_scale():
-    from gddpg.gps.trajopt import action_std
+    from gddpg.sim.supervisor import action_std
 
     np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5), 0.01), np.full(6, 0.01))
     np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.01), 0.01), np.full(6, 1.0))  # 1.5 N m on the big joints either way
     np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, action_mode="cartesian"), 0.1), np.full(3, 0.1))
     env = gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.5)
-    opt = TrajectoryOptimizer(env, init_std=0.01, seed=0)
+    opt = TrajectoryOptimizer(env, PAPER, init_std=action_std(env, 0.01), seed=0)
     np.testing.assert_allclose(np.sqrt(np.diagonal(opt.policy.cov[0])), np.full(6, 0.02))
+    np.testing.assert_allclose(np.sqrt(np.diagonal(TrajectoryOptimizer(env, PAPER, init_std=0.3, seed=0).policy.cov[0])), np.full(6, 0.3))
+    with pytest.raises(ValueError, match="init_std must be one std or 6"):
+        TrajectoryOptimizer(env, PAPER, init_std=np.full(3, 0.1))
     with pytest.raises(ValueError, match="fraction must be"):
         action_std(env, 0.0)
 
@@ -174,7 +180,7 @@ def test_action_std_is_a_fraction_of_the_limits_at_any_torque_scale():
 def test_point_velocity_state_matches_finite_differences_of_the_point_errors():
     import mujoco
 
-    from gddpg.gps.trajopt import state_with_point_velocities
+    from gddpg.sim.supervisor import state_with_point_velocities
 
     env = gddpg.make_env("lego-2x2", horizon=5)
     env.reset(seed=0)
@@ -198,7 +204,7 @@ def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_
     import dataclasses
 
     env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=10)
-    opt = TrajectoryOptimizer(env, init_var=0.04, n_samples=3, seed=0)
+    opt = TrajectoryOptimizer(env, PAPER, init_var=0.04, n_samples=3, seed=0)
     first = opt.iterate()
     good_policy, prior_size, mult = opt.policy, opt.prior.X.shape[0], opt.trust_region.step_mult
     s = opt.evaluate(3)
@@ -211,7 +217,7 @@ def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_
     ok = opt.update(dataclasses.replace(s, R=s.R * (4.0 * first.sample_cost / -s.returns.mean())))  # 4 x: accepted
     assert ok.error is None and opt.prior.X.shape[0] > prior_size
     with pytest.raises(ValueError, match="reject_factor must be"):
-        TrajectoryOptimizer(env, reject_factor=0.5)
+        TrajectoryOptimizer(env, PAPER, reject_factor=0.5)
 
 
 def test_sample_data_action_bound_clips_and_records_what_ran():

@@ -44,6 +44,8 @@ def _median_ms(fn, repeat: int) -> tuple[float, object]:
 def run(args: argparse.Namespace) -> int:
     import gddpg
     from gddpg.gps import AssemblyCost, DynamicsPrior, LinearGaussianPolicy, constrained_update, fit_dynamics, lqr, sample_data
+    from gddpg.sim.cost import ACTION_WEIGHT
+    from gddpg.sim.layout import STATE_POINT_ERRORS
 
     for name, lo in (("horizon", 1), ("samples", 2), ("prior_trajectories", 1), ("repeat", 1)):
         if getattr(args, name) < lo:
@@ -69,8 +71,9 @@ def run(args: argparse.Namespace) -> int:
 
     gmm_ms, _ = _median_ms(refit, args.repeat)
     fit_ms, dyn = _median_ms(lambda: fit_dynamics(X, U, prior), args.repeat)
-    cost = AssemblyCost().expand(X, U)
-    expand_ms, _ = _median_ms(lambda: AssemblyCost().expand(X, U), args.repeat)
+    cost_model = AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT)
+    cost = cost_model.expand(X, U)
+    expand_ms, _ = _median_ms(lambda: cost_model.expand(X, U), args.repeat)
     bwd_ms, _ = _median_ms(lambda: lqr(dyn, cost, policy, eta=1e-2), args.repeat)
     res = constrained_update(dyn, cost, policy, 0.2 * T)
     dual_ms, _ = _median_ms(lambda: constrained_update(dyn, cost, policy, 0.2 * T), args.repeat)

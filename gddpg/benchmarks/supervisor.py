@@ -4,7 +4,7 @@ Guided-DDPG can learn from its supervisor only what the supervisor can do.
 This runs :class:`gddpg.gps.TrajectoryOptimizer` (fitted dynamics, KL-
 constrained LQG) from a zero-mean controller whose std is ``--init-std``
 of the actuator limits (0.01: 1.5 N m on the UR5's big joints, 0.28 N m on
-the wrist, at any ``torque_scale``; :func:`gddpg.gps.trajopt.action_std`),
+the wrist, at any ``torque_scale``; :func:`gddpg.sim.supervisor.action_std`),
 N = 5 rollouts per iteration, on lego-2x2 in torque mode at the env's
 default full joint torques (the paper's regime), for ``--seeds`` seeds.
 The supervisor's cost is the paper's plus ``--l2`` times the GPS reference's
@@ -112,8 +112,11 @@ def run(args: argparse.Namespace) -> int:
     import gddpg
     from gddpg.gps import AssemblyCost, TrajectoryOptimizer
     from gddpg.gps.cost import SUPERVISOR_L2
-    from gddpg.gps.trajopt import STATE_FUNCTIONS, sample_data
+    from gddpg.gps.trajopt import sample_data
     from gddpg.options import parse_env_options
+    from gddpg.sim.cost import ACTION_WEIGHT
+    from gddpg.sim.layout import STATE_POINT_ERRORS
+    from gddpg.sim.supervisor import STATE_FUNCTIONS, action_std
 
     for name, v, lo in (("seeds", args.seeds, 1), ("iterations", args.iterations, 1), ("samples", args.samples, 2)):
         if v < lo:
@@ -130,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--threshold must be in (0, 1]; got {args.threshold}")
     env_options = parse_env_options(args.env if args.env else list(DEFAULT_ENV))
     budget = args.iterations * args.samples
-    cost_model = AssemblyCost(l2=SUPERVISOR_L2 if args.l2 is None else args.l2)
+    cost_model = AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=SUPERVISOR_L2 if args.l2 is None else args.l2)
     print(
         f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples},"
         + (f" init_var {args.init_var:g} (action units)" if args.init_var is not None else f" init_std {args.init_std:g} of the limits")
@@ -142,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         env = gddpg.make_env(args.task, **env_options)
         opt = TrajectoryOptimizer(
             env,
-            init_std=None if args.init_var is not None else args.init_std,
+            init_std=None if args.init_var is not None else action_std(env, args.init_std),
             init_var=1.0 if args.init_var is None else args.init_var,
             n_samples=args.samples,
             reject_factor=args.reject_factor or None,

@@ -521,8 +521,9 @@ def _fd_grad(f: Callable[[np.ndarray], float], x: np.ndarray, h: float) -> np.nd
 
 
 def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> str:
-    """``fn(point_errors, action, alpha) -> (l_d (3P,), l_u (dU,))`` against central finite differences of :func:`gddpg.sim.cost.smooth_cost`."""
-    from gddpg.sim.cost import ACTION_WEIGHT, smooth_cost
+    """``fn(point_errors, action, alpha) -> (l_d (3P,), l_u (dU,))`` against central finite differences of :func:`gddpg.gps.cost.smooth_cost`."""
+    from gddpg.gps.cost import smooth_cost
+    from gddpg.sim.cost import ACTION_WEIGHT
 
     cases = _cost_cases(seed + 1, 6)
     got, fd = [], []
@@ -531,7 +532,7 @@ def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> 
         if not (isinstance(out, (tuple, list)) and len(out) == 2):
             raise ExerciseWrong("smooth_cost_grad: return the pair (l_d, l_u): the gradient in the point errors and in the action")
         got += [np.ravel(np.asarray(out[0], float)), np.ravel(np.asarray(out[1], float))]
-        fd += [_fd_grad(lambda x, a=a: smooth_cost(x, a, alpha)[0], d, 1e-9), _fd_grad(lambda u, d=d: smooth_cost(d, u, alpha)[0], a, 1e-6)]
+        fd += [_fd_grad(lambda x, a=a: smooth_cost(x, a, ACTION_WEIGHT, alpha)[0], d, 1e-9), _fd_grad(lambda u, d=d: smooth_cost(d, u, ACTION_WEIGHT, alpha)[0], a, 1e-6)]
 
     def wrong(l_d: Callable, l_u: Callable) -> list[np.ndarray]:
         return [v for d, a in cases for v in (np.ravel(l_d(d)), np.ravel(l_u(a)))]

@@ -1,11 +1,17 @@
 """Quadratic trajectory costs, and the second-order expansion of the assembly cost around sample trajectories.
 
 The LQG backward pass needs cost_t(x, u) = 1/2 z^T C_t z + c_t^T z + const_t,
-z = [x; u]. The paper's cost (Sec. IV-A) is l(s, a) = 1e-4 ||a|| + sum_p ||FK_p(s) - p_tgt||;
-the env's state carries the point errors FK_p(s) - p_tgt as x[12:21], so
+z = [x; u]. The paper's cost (Sec. IV-A) is l(s, a) = w ||a|| + sum_p ||FK_p(s) - p_tgt||
+(w = 1e-4, :data:`gddpg.sim.cost.ACTION_WEIGHT`); the env's state carries the
+point errors FK_p(s) - p_tgt in one block (:data:`gddpg.sim.layout.STATE_POINT_ERRORS`), so
 (as in GPS, which puts end-effector points in the state) the point cost is a
 function of the state alone and its expansion is analytic: the derivatives of
-:func:`gddpg.sim.cost.smooth_cost` placed in the [12:21] block, no MuJoCo Jacobian.
+:func:`smooth_cost` placed in that block, no MuJoCo Jacobian. The Euclidean
+norm has no second derivative at zero, which the expansion needs, so
+:func:`smooth_cost` replaces each ||d|| by sqrt(||d||^2 + alpha) (the l1-l2
+penalty of the GPS reference code, without its quadratic part). The block and
+the weight are the caller's (:class:`AssemblyCost`' ``point_slice`` and
+``action_weight``): this package knows no env.
 
 Time alignment. The env's reward r_t = -(1e-4 ||u_t|| + point_cost(x_{t+1}));
 here cost_t = point_cost(x_t) + 1e-4 ||u_t|| for t < T plus a final
@@ -22,9 +28,38 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gddpg.gps.gaussian import symmetrize
-from gddpg.sim.cost import ACTION_WEIGHT, smooth_cost
-from gddpg.sim.layout import STATE_POINT_ERRORS
 from gddpg.validation import check_array, check_positive
+
+SMOOTHING = 1e-8  # m^2: smooth_cost's default alpha; the norm is smoothed below about 0.1 mm
+
+
+def smooth_cost(point_errors: np.ndarray, action: np.ndarray, action_weight: float, alpha: float = SMOOTHING) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The paper's cost with each norm smoothed, sum_p sqrt(||d_p||^2 + alpha) + action_weight sqrt(||u||^2 + alpha), and its derivatives.
+
+    Args:
+        point_errors: (P, 3) point minus target, m.
+        action: (dU,) normalized action.
+        action_weight: the action norm's weight (the assembly env's :data:`gddpg.sim.cost.ACTION_WEIGHT`, 1e-4).
+        alpha: smoothing of each norm, m^2 (the action norm uses alpha too).
+
+    Returns:
+        (l, l_d, l_dd, l_u, l_uu): the cost, its gradient (3P,) and Hessian
+        (3P, 3P) with respect to the stacked point errors, and its gradient
+        (dU,) and Hessian (dU, dU) with respect to the action.
+    """
+    d = np.asarray(point_errors, dtype=float)
+    r = np.sqrt((d * d).sum(axis=1) + alpha)  # (P,)
+    grad_d = d / r[:, None]
+    hess_blocks = np.eye(3)[None] / r[:, None, None] - d[:, :, None] * d[:, None, :] / r[:, None, None] ** 3
+    P = d.shape[0]
+    hess_d = np.zeros((3 * P, 3 * P))
+    for i in range(P):
+        hess_d[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = hess_blocks[i]
+    u = np.asarray(action, dtype=float)
+    ru = np.sqrt(u @ u + alpha)
+    l_u = action_weight * u / ru
+    l_uu = action_weight * (np.eye(u.size) / ru - np.outer(u, u) / ru**3)
+    return float(r.sum() + action_weight * ru), grad_d.ravel(), hess_d, l_u, l_uu
 
 
 @dataclass
@@ -99,9 +134,12 @@ SUPERVISOR_L2 = 1000.0  # 1/m: the trajectory optimizer's default quadratic poin
 
 @dataclass(frozen=True)
 class AssemblyCost:
-    """The paper's assembly cost on the env's 27-dim state, smoothed as :func:`gddpg.sim.cost.smooth_cost` (with its own ``alpha``).
+    """The paper's assembly cost on the env's state, smoothed as :func:`smooth_cost` (with its own ``alpha``).
 
     cost_t = sum_p [sqrt(||x[points]_p||^2 + alpha) + 1/2 l2 ||x[points]_p||^2] + action_weight sqrt(||u_t||^2 + alpha).
+
+    For the assembly env: ``AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT)``
+    (:data:`gddpg.sim.layout.STATE_POINT_ERRORS`, :data:`gddpg.sim.cost.ACTION_WEIGHT`).
 
     The l2 term is the quadratic half of the GPS reference's l1-l2 point
     penalty (cbfinn/gps ``cost_fk``/``evall1l2term``: 1/2 l2 d^2 + l1 sqrt(alpha + d^2),
@@ -122,9 +160,11 @@ class AssemblyCost:
     documentation's supervisor page has the figures).
 
     Args:
-        point_slice: where the stacked point errors (P x 3, m) sit in the state (the env's :data:`~gddpg.sim.env.STATE_POINT_ERRORS`, 12:21).
+        point_slice: where the stacked point errors (P x 3, m) sit in the state
+            (the assembly env's :data:`~gddpg.sim.layout.STATE_POINT_ERRORS`, 12:21).
+        action_weight: the weight of the action norm (the assembly env's :data:`gddpg.sim.cost.ACTION_WEIGHT`, 1e-4), >= 0.
         alpha: the smoothing of each norm, m^2. Default 1e-6 (1 mm), coarser
-            than :data:`gddpg.sim.cost.SMOOTHING` (1e-8): the expansion is averaged
+            than :data:`SMOOTHING` (1e-8): the expansion is averaged
             over samples, and when one sample is seated (curvature
             1/sqrt(alpha) = 1e4 at 0.1 mm smoothing) and the others are
             millimetres away, the averaged quadratic overstates their cost.
@@ -132,11 +172,13 @@ class AssemblyCost:
         l2: weight of the quadratic term, 1/m (0: the paper's cost as printed, smoothed).
     """
 
-    point_slice: slice = field(default_factory=lambda: STATE_POINT_ERRORS)
+    point_slice: slice
+    action_weight: float
     alpha: float = 1e-6
     l2: float = 0.0
 
     def __post_init__(self) -> None:
+        check_positive("action_weight", self.action_weight, 0.0, inclusive_lo=True)
         check_positive("alpha", self.alpha, 0.0)
         check_positive("l2", self.l2, 0.0, inclusive_lo=True)
         n = self.point_slice.stop - self.point_slice.start
@@ -153,7 +195,7 @@ class AssemblyCost:
     def action_cost(self, U: np.ndarray) -> np.ndarray:
         """action_weight sqrt(||u||^2 + alpha) for actions U (..., dU)."""
         U = np.asarray(U)
-        return ACTION_WEIGHT * np.sqrt((U * U).sum(axis=-1) + self.alpha)
+        return self.action_weight * np.sqrt((U * U).sum(axis=-1) + self.alpha)
 
     def evaluate(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Per-step costs (N, T+1) of X (N, T+1, dX), U (N, T, dU); the last column is the final state cost."""
@@ -167,7 +209,7 @@ class AssemblyCost:
         Each sample's expansion l + g^T dz + 1/2 dz^T H dz around its z_n is
         written in absolute coordinates (C = H, c = g - H z_n, const = l - g^T z_n
         + 1/2 z_n^T H z_n) and the N results are averaged. Derivatives are
-        analytic (:func:`gddpg.sim.cost.smooth_cost` on the state's point errors).
+        analytic (:func:`smooth_cost` on the state's point errors).
 
         Args:
             X: (N, T+1, dX) states; a single trajectory (T+1, dX) is accepted.
@@ -192,7 +234,7 @@ class AssemblyCost:
             for t in range(T1):
                 x = X[n, t]
                 u = U[n, t] if t < T else zeros_u
-                _, l_d, l_dd, l_u, l_uu = smooth_cost(x[sl].reshape(P, 3), u, self.alpha)
+                _, l_d, l_dd, l_u, l_uu = smooth_cost(x[sl].reshape(P, 3), u, self.action_weight, self.alpha)
                 if self.l2:
                     l_d = l_d + self.l2 * x[sl]
                     l_dd = l_dd + self.l2 * np.eye(3 * P)

@@ -26,7 +26,6 @@ from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynami
 from gddpg.gps.lqr import ConstrainedUpdate, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, improvement
 from gddpg.gps.policy import LinearGaussianPolicy
 from gddpg.gps.supervision import implausible_supervision, supervision_q_values
-from gddpg.sim.layout import STATE_WRENCH
 from gddpg.validation import check_fractions, check_int, check_positive
 
 log = logging.getLogger(__name__)
@@ -69,67 +68,6 @@ def _default_state(env: Any) -> np.ndarray:
     return env.unwrapped.get_state()
 
 
-def state_without_wrench(env: Any) -> np.ndarray:
-    """The assembly env's state without the wrist force/torque (:data:`~gddpg.sim.env.STATE_WRENCH`): 21 dims, the point errors where they were.
-
-    The wrench changes by newtons over a fraction of a millimetre of contact,
-    and a linear model of it, propagated over the horizon, predicts a wildly
-    spread state: Laplace estimates of the cost far above the rollouts' own
-    costs, then a collapsed trust region. The paper keeps the wrench in the
-    state; the documentation's supervisor page compares the two states.
-    """
-    return env.unwrapped.get_state()[: STATE_WRENCH.start]
-
-
-def state_with_point_velocities(env: Any) -> np.ndarray:
-    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; the point errors where they were, their velocities at [21:30]).
-
-    GPS puts end-effector points *and their velocities* in the state
-    (cbfinn/gps ``END_EFFECTOR_POINT_VELOCITIES`` in ``experiments/mjc_example/hyperparams.py``).
-    Here the point velocities are J_p(q) qdot, which the joint velocities
-    already determine up to the (slowly varying) Jacobian, so they add no
-    information to a Markov state, only a linear coordinate in which the
-    fitted model can write x_{t+1} of the points directly.
-    """
-    import mujoco
-
-    u = env.unwrapped
-    vel = np.empty(6)
-    pv = []
-    for site in u.point_sites:
-        mujoco.mj_objectVelocity(u.model, u.data, mujoco.mjtObj.mjOBJ_SITE, int(site), vel, 0)
-        pv.append(vel[3:].copy())
-    return np.concatenate([u.get_state()[: STATE_WRENCH.start], *pv])
-
-
-STATE_FUNCTIONS: dict[str, Callable[[Any], np.ndarray]] = {
-    "no-wrench": state_without_wrench,
-    "point-velocities": state_with_point_velocities,
-    "full": _default_state,
-}
-
-
-def action_std(env: Any, fraction: float) -> np.ndarray:
-    """Normalized action std that is ``fraction`` of the actuator limits, per action dimension, (dU,).
-
-    In torque mode an action of 1 is ``torque_scale`` of each joint's torque
-    limit (UR5 model: 150 N m on the first three joints, 28 N m on the
-    wrist), so a std of ``fraction`` of the limits is ``fraction / torque_scale``
-    in action units: fraction 0.01 is 1.5 N m / 0.28 N m at any torque
-    scale. In cartesian mode an action of 1 is ``max_velocity`` (the limit),
-    so it is ``fraction`` itself. Used to state the supervisor's noise in
-    physical units (:class:`TrajectoryOptimizer` ``init_std``, guided-DDPG's ``trajopt_noise``).
-
-    Args:
-        env: the assembly env (or a wrapper of it).
-        fraction: std as a fraction of the limits, > 0.
-    """
-    fraction = check_positive("fraction", fraction, 0.0)
-    u = env.unwrapped
-    scale = float(getattr(u, "torque_scale", 1.0)) if getattr(u, "action_mode", "torque") == "torque" else 1.0
-    return np.full(int(np.prod(env.action_space.shape)), fraction / scale)
-
-
 def sample_data(
     env: Any,
     controller: Controller,
@@ -151,7 +89,8 @@ def sample_data(
             draws each rollout's reset seed (random initial states).
         reset_seed: reset every rollout with this seed (one fixed initial
             condition, as GPS's "conditions").
-        state_fn: reads the Markov state from the env (default ``env.unwrapped.get_state()``).
+        state_fn: reads the Markov state from the env (default ``env.unwrapped.get_state()``;
+            the assembly env's are :data:`gddpg.sim.supervisor.STATE_FUNCTIONS`).
         action_bound: b in (0, 1], per action dimension or one for all: the
             controller's actions are clipped to the middle b of the env's
             action box (and recorded clipped, so the dynamics fit sees what
@@ -231,12 +170,16 @@ class TrajectoryOptimizer:
     """iLQG with fitted dynamics and a KL trust region on a fixed-horizon env.
 
     Args:
-        env: the env (e.g. ``gddpg.make_env("lego-2x2", horizon=50)``).
+        env: the env (e.g. ``gddpg.make_env("lego-2x2", horizon=50)``): a Gymnasium env with
+            ``env.unwrapped.horizon`` steps per episode.
+        cost_model: expands the cost around samples, e.g. the assembly env's
+            ``AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT)`` (:class:`~gddpg.gps.cost.AssemblyCost`).
         policy: the initial controller; default N(0, init_var I) at every step.
         init_var: variance of the default initial controller (normalized action units^2).
         init_std: if given, overrides ``init_var``: the default initial
-            controller's std as a fraction of the actuator limits (see
-            :func:`action_std`; 0.01 = 1.5 N m on the UR5's big joints at any ``torque_scale``).
+            controller's std in normalized action units, one number or one per action
+            dimension, > 0. The assembly env's std as a fraction of its actuator limits is
+            :func:`gddpg.sim.supervisor.action_std` (0.01: 1.5 N m on the UR5's big joints at any ``torque_scale``).
         n_samples: rollouts per iteration (N), >= 2.
         reject_factor: when the samples of an update's controller cost more
             than this many times the samples it was computed from, the update
@@ -247,7 +190,6 @@ class TrajectoryOptimizer:
             diverge changed by up to 2.4x (samples seated or on the rim),
             while a divergence multiplied it by 9 to 130; a factor of 2
             rejected ordinary noise and pinned the trust region at its floor.
-        cost_model: expands the cost around samples (default :class:`~gddpg.gps.cost.AssemblyCost`).
         trust_region: the adaptive epsilon (default :class:`~gddpg.gps.lqr.TrustRegion`).
         use_prior: fit the dynamics with the GMM prior (:class:`~gddpg.gps.dynamics.DynamicsPrior`).
         prior: a prior to use (and keep updating); default a fresh one when ``use_prior``.
@@ -255,17 +197,17 @@ class TrajectoryOptimizer:
         seed: seeds the controller noise and the reset seeds.
         eta: the starting dual variable (carried over between iterations).
         state_fn: reads the state from the env (see :func:`sample_data`);
-            default the env's full 27-dim state (the paper keeps the wrench in
-            it); :func:`state_without_wrench` works better on contact.
+            default ``env.unwrapped.get_state()``, the assembly env's full 27-dim state (the paper
+            keeps the wrench in it); :func:`gddpg.sim.supervisor.state_without_wrench` works better on contact.
     """
 
     env: Any
+    cost_model: AssemblyCost
     policy: LinearGaussianPolicy | None = None
     init_var: float = 1e-4
-    init_std: float | None = None
+    init_std: np.ndarray | float | None = None
     n_samples: int = 5
     reject_factor: float | None = 5.0
-    cost_model: AssemblyCost = field(default_factory=AssemblyCost)
     trust_region: TrustRegion = field(default_factory=TrustRegion)
     use_prior: bool = True
     prior: DynamicsPrior | None = None
@@ -285,7 +227,7 @@ class TrajectoryOptimizer:
         if self.policy is None:
             self.env.reset(seed=self.seed)
             dX = np.asarray(self.state_fn(self.env)).size
-            var = self.init_var if self.init_std is None else action_std(self.env, self.init_std) ** 2
+            var = self.init_var if self.init_std is None else self._init_std() ** 2
             self.policy = LinearGaussianPolicy.constant(self.T, dX, self.dU, var)
         if self.use_prior and self.prior is None:
             self.prior = DynamicsPrior()
@@ -296,6 +238,13 @@ class TrajectoryOptimizer:
         self.dynamics: LinearGaussianDynamics | None = None  # fitted to the last samples
         self.cost: QuadraticCost | None = None  # expanded at the last samples
         self.sampled_policy: LinearGaussianPolicy | None = None  # the controller that produced the last samples
+
+    def _init_std(self) -> np.ndarray:
+        """:attr:`init_std` per action dimension, (dU,); ValueError unless every entry is a finite number > 0."""
+        std = np.asarray(self.init_std, dtype=np.float64)
+        if std.shape not in ((), (self.dU,)) or not np.all(np.isfinite(std) & (std > 0)):
+            raise ValueError(f"init_std must be one std or {self.dU} (one per action dimension), each > 0; got {self.init_std!r}")
+        return np.broadcast_to(std, (self.dU,))
 
     def update(self, samples: Samples, reference: LinearGaussianPolicy | None = None, adapt: bool = True, model: tuple[LinearGaussianDynamics, QuadraticCost] | None = None) -> IterationLog:
         """Fit, adapt and update from ``samples`` (Alg. 1 lines 7-9).

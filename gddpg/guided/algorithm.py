@@ -26,13 +26,16 @@ from gddpg.gps.cost import QuadraticCost
 from gddpg.gps.dynamics import LinearGaussianDynamics
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy, ResidualActorController
 from gddpg.gps.supervision import monte_carlo_q_values
-from gddpg.gps.trajopt import STATE_FUNCTIONS, Controller, action_std
+from gddpg.gps.trajopt import Controller
 from gddpg.guided.agent import GuidedDDPG
 from gddpg.guided.buffer import SupervisionBuffer
 from gddpg.guided.config import GuidedDDPGConfig
 from gddpg.guided.losses import supervision_weight
 from gddpg.rl.scaling import policy_fn
 from gddpg.rl.trainer import Trainer, episode_seed, episode_stats, register_trainer
+from gddpg.sim.cost import ACTION_WEIGHT
+from gddpg.sim.layout import STATE_POINT_ERRORS
+from gddpg.sim.supervisor import STATE_FUNCTIONS, action_std
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +97,12 @@ class GuidedTrainer(Trainer):
         self.state_fn = STATE_FUNCTIONS[c.supervisor_state]
         self.gps = (
             TrajectoryOptimizer(
-                self.env, n_samples=c.trajopt_samples, cost_model=AssemblyCost(l2=c.trajopt_l2), trust_region=TrustRegion(base_kl_step=c.base_kl_step), seed=seed, state_fn=self.state_fn
+                self.env,
+                AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=c.trajopt_l2),
+                n_samples=c.trajopt_samples,
+                trust_region=TrustRegion(base_kl_step=c.base_kl_step),
+                seed=seed,
+                state_fn=self.state_fn,
             )
             if c.trajopt
             else None

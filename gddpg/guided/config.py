@@ -7,9 +7,9 @@ from typing import Any
 
 from gddpg.gps.cost import SUPERVISOR_L2
 from gddpg.gps.supervision import METHODS
-from gddpg.gps.trajopt import STATE_FUNCTIONS
 from gddpg.guided.losses import CRITIC_TARGETS
 from gddpg.rl.ddpg import DDPGConfig
+from gddpg.sim.supervisor import STATE_FUNCTIONS
 from gddpg.validation import check_choice, check_number
 
 SUPERVISOR_EXECUTIONS = ("linear", "actor-residual")  # what the supervisor's rollouts of p execute (GuidedDDPGConfig)

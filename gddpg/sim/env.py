@@ -42,8 +42,7 @@ import numpy as np
 from gddpg.sim.control import CartesianController, orientation_error, site_jacobian
 from gddpg.sim.cost import assembly_cost
 from gddpg.sim.layout import STATE_DIM, STATE_JOINT_POSITIONS, STATE_JOINT_VELOCITIES, STATE_POINT_ERRORS, STATE_WRENCH  # noqa: F401 (the env's names)
-from gddpg.sim.options import ACTION_MODES, FORCE_LIMIT, SPEED_LIMIT  # noqa: F401 (the env's names)
-from gddpg.sim.options import EnvOptions, check_option_names, env_options, option_names
+from gddpg.sim.options import ACTION_MODES, FORCE_LIMIT, SPEED_LIMIT, EnvOptions, check_option_names, env_options, option_names  # noqa: F401 (the env's names)
 from gddpg.sim.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
 
 OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
@@ -330,9 +329,8 @@ def _disc(rng: np.random.Generator, radius: float) -> np.ndarray:
 
 
 # help(AssemblyEnv) and gymnasium.make see the options by name, with their defaults
-AssemblyEnv.__init__.__signature__ = inspect.Signature(
-    [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *inspect.signature(EnvOptions).parameters.values()]
-)
+_SELF = inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)
+AssemblyEnv.__init__.__signature__ = inspect.Signature([_SELF, *inspect.signature(EnvOptions).parameters.values()])
 
 
 def registered_env(**options) -> AssemblyEnv:

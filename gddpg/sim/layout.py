@@ -1,8 +1,8 @@
 """The assembly env's state layout (``AssemblyEnv.get_state()``, SI units), by name.
 
-The trajectory optimizer reads the state through these (its cost the point
-errors, :func:`gddpg.gps.trajopt.state_without_wrench` everything before the
-wrench); pure constants, so :mod:`gddpg.gps` stays free of MuJoCo.
+The trajectory optimizer's callers read the state through these (its cost the
+point errors, :func:`gddpg.sim.supervisor.state_without_wrench` everything
+before the wrench).
 """
 
 STATE_JOINT_POSITIONS = slice(0, 6)  # rad

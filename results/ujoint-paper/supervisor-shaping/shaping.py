@@ -26,7 +26,10 @@ import numpy as np
 import gddpg
 from gddpg.gps import AssemblyCost, TrajectoryOptimizer
 from gddpg.gps.cost import SUPERVISOR_L2, QuadraticCost
-from gddpg.gps.trajopt import STATE_FUNCTIONS, sample_data
+from gddpg.gps.trajopt import sample_data
+from gddpg.sim.cost import ACTION_WEIGHT
+from gddpg.sim.layout import STATE_POINT_ERRORS
+from gddpg.sim.supervisor import STATE_FUNCTIONS, action_std
 
 VELOCITIES = slice(21, 30)  # the cost points' velocities in the point-velocities state
 
@@ -76,8 +79,8 @@ def main() -> None:
     a = p.parse_args()
     env = gddpg.make_env("ujoint", **({} if a.horizon is None else {"horizon": a.horizon}))
     full = env.unwrapped.geometry.depth
-    cost = ShapedCost(l2=SUPERVISOR_L2, lateral=a.lateral_weight, velocity=a.velocity_weight)
-    opt = TrajectoryOptimizer(env, init_std=0.01, n_samples=a.samples, reject_factor=a.reject_factor, seed=a.seed, cost_model=cost, state_fn=STATE_FUNCTIONS["point-velocities"])
+    cost = ShapedCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=SUPERVISOR_L2, lateral=a.lateral_weight, velocity=a.velocity_weight)
+    opt = TrajectoryOptimizer(env, cost, init_std=action_std(env, 0.01), n_samples=a.samples, reject_factor=a.reject_factor, seed=a.seed, state_fn=STATE_FUNCTIONS["point-velocities"])
     t0 = time.time()
     for it in range(a.iterations):
         s = sample_data(opt.env, opt.policy, opt.n_samples, opt.rng, opt.reset_seed, opt.state_fn)
