@@ -28,11 +28,11 @@ def _rows(run_dir, drop=("wall_time",)):
 @pytest.mark.parametrize("core", ["Nehalem", "Sandybridge"])  # kernels every x86-64 CPU of the last decade runs
 def test_the_recorded_blas_core_is_the_kernel_openblas_runs(core):
     """OPENBLAS_CORETYPE forces OpenBLAS's kernel at load time: the manifest must report the forced one, not a guess from the CPU."""
-    from gddpg.experiments.sweep import cpu_numerics
+    from gddpg.experiments.sweep_manifest import cpu_numerics
 
     if platform.machine() not in ("x86_64", "AMD64") or cpu_numerics()["blas_core"] is None:
         pytest.skip("needs NumPy's own OpenBLAS on x86-64 (the kernel names are x86's)")
-    code = "import json; from gddpg.experiments.sweep import cpu_numerics; print(json.dumps(cpu_numerics()))"
+    code = "import json; from gddpg.experiments.sweep_manifest import cpu_numerics; print(json.dumps(cpu_numerics()))"
     out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "OPENBLAS_CORETYPE": core}, capture_output=True, text=True, check=True)
     got = json.loads(out.stdout)
     assert got["blas_core"] == core and got["cpu"]

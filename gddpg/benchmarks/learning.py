@@ -38,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.rollouts < 1 or not 0 < args.threshold <= 1:
         raise ValueError("--seeds and --rollouts must be >= 1 and --threshold in (0, 1]")
     from gddpg.experiments.analysis import find_runs, summarize, table1_markdown
-    from gddpg.experiments.sweep import format_summary, plan, run_sweep
+    from gddpg.experiments.sweep import plan, run_sweep
+    from gddpg.experiments.sweep_monitor import format_summary
 
     algos = [a for a in args.algos.split(",") if a]
     specs = plan(algos, list(range(args.seeds)), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, checkpoint_every=50)

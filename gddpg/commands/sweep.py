@@ -12,7 +12,9 @@ import argparse
 import signal
 import sys
 
-from gddpg.experiments.sweep import MAX_RUNS, check_grid, check_sweep_out, format_summary, interrupt_handler, parse_seeds, plan, run_sweep, seed_ranges
+from gddpg.experiments.sweep import MAX_RUNS, check_grid, check_sweep_out, parse_seeds, plan, run_sweep, seed_ranges
+from gddpg.experiments.sweep_executors import interrupt_handler
+from gddpg.experiments.sweep_monitor import format_summary
 from gddpg.options import int_arg, out_arg, parse_env_options
 
 

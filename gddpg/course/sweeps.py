@@ -79,7 +79,8 @@ def shrink(spec: Any) -> Any:
 
 def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
     """Train whatever the sweeps still lack (finished runs skipped, interrupted ones resumed), all in one run_sweep call."""
-    from gddpg.experiments.sweep import format_summary, plan, run_sweep
+    from gddpg.experiments.sweep import plan, run_sweep
+    from gddpg.experiments.sweep_monitor import format_summary
 
     specs = []
     for sw in sweeps:
