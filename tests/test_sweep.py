@@ -4,9 +4,12 @@ import csv
 import json
 import os
 import platform
+import secrets
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -168,10 +171,31 @@ def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(t
     assert [int(r["rollout"]) for r in _rows(out / "ddpg" / "seed0")] == list(range(1, 151))
 
 
-def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path):
-    pytest.importorskip("ray")
+@pytest.fixture
+def local_ray(monkeypatch):
+    """A Ray head on this machine (`make test` installs Ray), private to the test: its own token and session directory.
+
+    Ray 2.61 authenticates every cluster with a token; ``RAY_AUTH_TOKEN`` gives it one without writing
+    ``~/.ray/auth_token``. One CPU and no dashboard: the raylet must register within Ray's 30 s on 2 busy cores.
+    """
+    ray = pytest.importorskip("ray")
+    session = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's Unix socket paths must fit 107 bytes
+    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
+    monkeypatch.setenv("RAY_TMPDIR", session)
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)  # start a head here, never join another cluster
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+        shutil.rmtree(session, ignore_errors=True)
+
+
+@pytest.mark.xdist_group("ray")
+def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path, local_ray):
     out = tmp_path / "sweep"
     assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, **FAST), ray_address="local")] == ["done"]
+    assert local_ray.is_initialized()  # a sweep leaves the Ray it joined running
     assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, out, **FAST), ray_address="local")] == ["done"]  # resumed from the sent checkpoint
     fresh = tmp_path / "fresh"
     run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, fresh, **FAST), workers=1)
