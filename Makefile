@@ -31,8 +31,8 @@ format: $(STAMP)
 test: $(STAMP) lint
 	bash tests/ensure_chromium.sh
 	bash tests/ensure_mathjax.sh
-	$(PY) -m pytest -m "not docs" tests
-	FAST=1 GDDPG_SOLUTIONS=1 $(PY) -m pytest --nbmake --nbmake-timeout=600 notebooks
+	$(PY) -m pytest -n auto -m "not docs" tests
+	FAST=1 GDDPG_SOLUTIONS=1 $(PY) -m pytest -n auto --nbmake --nbmake-timeout=600 notebooks
 
 course: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks/

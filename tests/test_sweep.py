@@ -191,7 +191,6 @@ def local_ray(monkeypatch):
         shutil.rmtree(session, ignore_errors=True)
 
 
-@pytest.mark.xdist_group("ray")
 def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path, local_ray):
     out = tmp_path / "sweep"
     assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, **FAST), ray_address="local")] == ["done"]
