@@ -33,7 +33,8 @@ from gddpg.rl.ddpg import DDPG
 from gddpg.rl.sac import SAC
 from gddpg.rl.scaling import Scaling
 from gddpg.rl.td3 import TD3
-from gddpg.rl.trainer import Trainer, make_task_env
+from gddpg.rl.trainer import Trainer
+from gddpg.sim.env import make_task_env
 
 
 @dataclass(frozen=True)
