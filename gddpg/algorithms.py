@@ -92,7 +92,9 @@ def resolve(name: str) -> tuple[str, dict[str, Any]]:
     if name in named:
         algo, overrides = named[name]
         return algo, dict(overrides)
-    raise ValueError(f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(ALGORITHMS))}, variants {', '.join(v for v in named if v not in ALGORITHMS)}")
+    raise ValueError(
+        f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(ALGORITHMS))}, variants {', '.join(v for v in named if v not in ALGORITHMS)}"
+    )
 
 
 def configure(
@@ -110,7 +112,9 @@ def configure(
         env_options: keyword arguments of ``gddpg.make_env``, applied over the preset's.
     """
     chosen = get_preset(preset)
-    return get_algorithm(algo).config_cls().replace(**{**chosen.config_overrides(algo), **(overrides or {})}), chosen.env(env_options)
+    return get_algorithm(algo).config_cls().replace(
+        **{**chosen.config_overrides(algo), **(overrides or {})}
+    ), chosen.env(env_options)
 
 
 def make_trainer(
@@ -209,7 +213,9 @@ def start_or_resume(
         # its config already holds its preset's overrides: the new run keeps that preset and its env options
         recorded = TrainConfig(**source["train_config"]).preset
         if given.get("preset", recorded) != recorded:
-            raise ValueError(f"checkpoint {str(init_from)!r} is a run of preset {recorded!r}, whose config a new run starts from: it cannot start under preset {given['preset']!r}")
+            raise ValueError(
+                f"checkpoint {str(init_from)!r} is a run of preset {recorded!r}, whose config a new run starts from: it cannot start under preset {given['preset']!r}"
+            )
         train = dataclasses.replace(TrainConfig(), **{**given, "preset": recorded})
         config = get_algorithm(algo).config_cls.from_dict(source["config"]).replace(**overrides)
         env_options = get_preset(recorded).env(env_options)
@@ -240,4 +246,15 @@ def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]
     return agent, scaling, info
 
 
-__all__ = ["ALGORITHMS", "Algorithm", "configure", "get_algorithm", "load_agent", "make_trainer", "resolve", "resume", "start_or_resume", "variants"]
+__all__ = [
+    "ALGORITHMS",
+    "Algorithm",
+    "configure",
+    "get_algorithm",
+    "load_agent",
+    "make_trainer",
+    "resolve",
+    "resume",
+    "start_or_resume",
+    "variants",
+]

@@ -14,14 +14,26 @@ import sys
 
 # command name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("gddpg.commands.demo", "train guided-DDPG on lego-2x2 for a few minutes: success rate, learning curve, meshcat replay"),
+    "demo": (
+        "gddpg.commands.demo",
+        "train guided-DDPG on lego-2x2 for a few minutes: success rate, learning curve, meshcat replay",
+    ),
     "bench": ("gddpg.benchmarks", "benchmarks that print figures (gddpg bench --help lists them)"),
-    "train": ("gddpg.commands.train", "train an agent (ddpg, td3, sac, guided-ddpg) on a task or Gymnasium id, with CSV log and checkpoints"),
+    "train": (
+        "gddpg.commands.train",
+        "train an agent (ddpg, td3, sac, guided-ddpg) on a task or Gymnasium id, with CSV log and checkpoints",
+    ),
     "replay": ("gddpg.commands.replay", "write the meshcat HTML replay of one evaluation episode of a checkpoint"),
     "evaluate": ("gddpg.commands.evaluate", "mean return and success rate of a checkpoint's deterministic policy"),
-    "sweep": ("gddpg.commands.sweep", "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary"),
+    "sweep": (
+        "gddpg.commands.sweep",
+        "train a grid of algorithms x seeds in parallel (or on Ray), resumable, with sweep.json and a summary",
+    ),
     "plot": ("gddpg.commands.plot", "the paper's Fig. 5 / 6a-c learning curves and Table I from a sweep's runs"),
-    "adapt": ("gddpg.commands.adapt", "adaptability study (paper Sec. IV-B.4): success under unknown hole offsets, other shapes, tighter clearances"),
+    "adapt": (
+        "gddpg.commands.adapt",
+        "adaptability study (paper Sec. IV-B.4): success under unknown hole offsets, other shapes, tighter clearances",
+    ),
 }
 
 
@@ -33,8 +45,15 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
-    top = argparse.ArgumentParser(prog="gddpg", description="guided-DDPG for high-precision assembly (add --debug to any command to see tracebacks)")
-    top.add_argument("command", choices=sorted(COMMANDS), help="; ".join(f"{k}: {v[1]}" for k, v in sorted(COMMANDS.items())).replace("%", "%%"))
+    top = argparse.ArgumentParser(
+        prog="gddpg",
+        description="guided-DDPG for high-precision assembly (add --debug to any command to see tracebacks)",
+    )
+    top.add_argument(
+        "command",
+        choices=sorted(COMMANDS),
+        help="; ".join(f"{k}: {v[1]}" for k, v in sorted(COMMANDS.items())).replace("%", "%%"),
+    )
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
         top.parse_args(argv[:1] or ["--help"])  # prints help or the error naming the choices
         return 2

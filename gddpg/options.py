@@ -161,7 +161,9 @@ def parse_env_options(items: list[str] | None) -> dict[str, Any]:
 def out_arg(text: str) -> str:
     """The argparse ``type`` of an output directory or file flag: not empty (an unset shell variable would write into the current directory)."""
     if not text.strip():
-        raise argparse.ArgumentTypeError("must name a directory or file; got an empty string (an unset shell variable?)")
+        raise argparse.ArgumentTypeError(
+            "must name a directory or file; got an empty string (an unset shell variable?)"
+        )
     return text
 
 
@@ -188,11 +190,28 @@ def attach_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]
     for tok in argv:
         prev = out[-1] if out else ""
         action = parser._option_string_actions.get(prev) if prev.startswith("--") else None  # noqa: SLF001 (argparse has no public lookup)
-        if action is not None and action.nargs is None and len(tok) > 1 and tok[0] == "-" and (tok[1].isdigit() or tok[1] == "."):
+        if (
+            action is not None
+            and action.nargs is None
+            and len(tok) > 1
+            and tok[0] == "-"
+            and (tok[1].isdigit() or tok[1] == ".")
+        ):
             out[-1] = f"{prev}={tok}"
         else:
             out.append(tok)
     return out
 
 
-__all__ = ["attach_values", "int_arg", "out_arg", "out_path", "parse_env_options", "parse_field", "parse_int", "parse_options", "parse_sizes", "parse_value"]
+__all__ = [
+    "attach_values",
+    "int_arg",
+    "out_arg",
+    "out_path",
+    "parse_env_options",
+    "parse_field",
+    "parse_int",
+    "parse_options",
+    "parse_sizes",
+    "parse_value",
+]

@@ -71,7 +71,9 @@ def decode(data: bytes, path: str | os.PathLike) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise LogDamaged(f"{path} is damaged or not a gddpg log: byte 0x{data[e.start]:02x} at offset {e.start} is not UTF-8 text") from None
+        raise LogDamaged(
+            f"{path} is damaged or not a gddpg log: byte 0x{data[e.start]:02x} at offset {e.start} is not UTF-8 text"
+        ) from None
 
 
 def read_log(path: str | os.PathLike, allow_empty: bool = False) -> tuple[list[str], list[list[str]]]:
@@ -89,7 +91,9 @@ def read_log(path: str | os.PathLike, allow_empty: bool = False) -> tuple[list[s
     if not rows or not rows[0]:
         raise LogDamaged(f"{path} is empty: a gddpg log holds a header and one row per rollout")
     if len(rows) == 1 and not allow_empty:
-        raise LogDamaged(f"{path} holds only its header and no rows: it is damaged (the header is written with the first rollout's row)")
+        raise LogDamaged(
+            f"{path} holds only its header and no rows: it is damaged (the header is written with the first rollout's row)"
+        )
     return rows[0], rows[1:]
 
 
@@ -113,7 +117,9 @@ class RunLog:
         if not text:
             self.path.unlink(missing_ok=True)
         elif not self.path.exists() or self.path.read_bytes() != text.encode():
-            tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")  # a kill while cutting the log leaves the old one
+            tmp = self.path.with_name(
+                f".{self.path.name}.{os.getpid()}.tmp"
+            )  # a kill while cutting the log leaves the old one
             try:
                 with open(tmp, "w", newline="") as f:
                     f.write(text)
@@ -150,7 +156,12 @@ class RunLog:
     def record(self) -> dict[str, Any]:
         """What a checkpoint records of the log: its file name, row count, SHA-256 of its bytes, and its text."""
         text = self.text()
-        return {"file": LOG_NAME, "rows": max(0, len(self.lines) - 1), "sha256": hashlib.sha256(text.encode()).hexdigest(), "text": text}
+        return {
+            "file": LOG_NAME,
+            "rows": max(0, len(self.lines) - 1),
+            "sha256": hashlib.sha256(text.encode()).hexdigest(),
+            "text": text,
+        }
 
 
 def _rollout(row: list[str], header: list[str]) -> int | None:
@@ -204,11 +215,17 @@ def _numbering_problem(numbers: list[int]) -> str | None:
             return f"the row of rollout {n} appears twice: a duplicated row"
         seen.add(n)
         if i and n != numbers[i - 1] + 1:
-            return f"the rows of rollouts {_ranges(list(range(numbers[i - 1] + 1, n)))} are missing" if n > numbers[i - 1] else "its rows are out of order"
+            return (
+                f"the rows of rollouts {_ranges(list(range(numbers[i - 1] + 1, n)))} are missing"
+                if n > numbers[i - 1]
+                else "its rows are out of order"
+            )
     return None
 
 
-def check_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool = True) -> tuple[list[str], list[list[str]]] | None:
+def check_log(
+    path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool = True
+) -> tuple[list[str], list[list[str]]] | None:
     """(header, rows) that ``path`` keeps when a run resumes from a checkpoint at ``rollout`` (None: no log yet); LogDamaged if it does not match.
 
     The file must begin with exactly the rows the checkpoint records. After
@@ -226,7 +243,9 @@ def check_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoin
         same_dir: ``path`` is the checkpoint's own log (a log missing elsewhere is a new one).
     """
     recorded = (record or {}).get("rows", 0)
-    ways = "restore the file, or resume with --repair-log to set it aside and rewrite the log from the checkpoint's copy"
+    ways = (
+        "restore the file, or resume with --repair-log to set it aside and rewrite the log from the checkpoint's copy"
+    )
     if not path.exists():
         if same_dir and recorded:
             raise LogDamaged(f"{path} is missing: {checkpoint} records {recorded} rows of it (deleted?); {ways}")
@@ -270,13 +289,17 @@ def check_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoin
         n = _rollout(row, header)
         if len(row) != len(header) or n != expect + i:
             shown = f"rollout {n}" if n is not None else repr(",".join(row)[:40])
-            raise LogDamaged(f"{path} does not match {checkpoint}: row {len(rows) + i + 1}, after the {recorded} rows the checkpoint records, is {shown}, not rollout {expect + i}; {ways}")
+            raise LogDamaged(
+                f"{path} does not match {checkpoint}: row {len(rows) + i + 1}, after the {recorded} rows the checkpoint records, is {shown}, not rollout {expect + i}; {ways}"
+            )
         if n <= rollout:
             rows.append(row)
     return header, rows
 
 
-def resume_log(path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool, repair: bool) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
+def resume_log(
+    path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool, repair: bool
+) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
     """The log a run resumes with: :func:`check_log`'s (header, rows), or with ``repair`` a damaged log rewritten (:func:`repair_log`).
 
     Args:
@@ -303,14 +326,18 @@ def aside_name(path: Path) -> Path:
     return candidate
 
 
-def repair_log(path: Path, record: dict[str, Any] | None, checkpoint: Path) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
+def repair_log(
+    path: Path, record: dict[str, Any] | None, checkpoint: Path
+) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
     """Keep a damaged log aside (:func:`aside_name`) and rewrite ``path`` from the checkpoint's copy; ((header, rows) or None, where the old file went).
 
     Raises:
         LogDamaged: the checkpoint holds no copy of the log to rewrite it from.
     """
     if record is None:
-        raise LogDamaged(f"--repair-log: {checkpoint} holds no copy of its log to rewrite {path} from; restore the file from a backup")
+        raise LogDamaged(
+            f"--repair-log: {checkpoint} holds no copy of its log to rewrite {path} from; restore the file from a backup"
+        )
     aside = None
     if path.exists():
         aside = aside_name(path)
@@ -328,4 +355,15 @@ def repair_log(path: Path, record: dict[str, Any] | None, checkpoint: Path) -> t
     return ((rows[0], rows[1:]) if rows else None), aside
 
 
-__all__ = ["LOG_NAME", "LogDamaged", "RunLog", "aside_name", "check_log", "decode", "format_row", "parse_text", "read_log", "repair_log"]
+__all__ = [
+    "LOG_NAME",
+    "LogDamaged",
+    "RunLog",
+    "aside_name",
+    "check_log",
+    "decode",
+    "format_row",
+    "parse_text",
+    "read_log",
+    "repair_log",
+]

@@ -21,7 +21,16 @@ def _show(x: float) -> str:
     return "inf" if x == math.inf else str(x) if isinstance(x, _INTEGERS) else f"{x:g}"
 
 
-def check_number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf, *, integer: bool = False, lo_open: bool = False, unit: str = "") -> Any:
+def check_number(
+    name: str,
+    value: Any,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    integer: bool = False,
+    lo_open: bool = False,
+    unit: str = "",
+) -> Any:
     """``value`` (a float, or an int if ``integer``) if it is a finite number in [lo, hi] ((lo, hi] if ``lo_open``), else ValueError.
 
     Args:
@@ -35,7 +44,9 @@ def check_number(name: str, value: Any, lo: float = -math.inf, hi: float = math.
     ok = isinstance(value, _INTEGERS if integer else _NUMBERS) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
     if not ok:
-        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'} in {'(' if lo_open else '['}{_show(lo)}, {_show(hi)}]{unit}; got {value!r}")
+        raise ValueError(
+            f"{name} must be {'an integer' if integer else 'a number'} in {'(' if lo_open else '['}{_show(lo)}, {_show(hi)}]{unit}; got {value!r}"
+        )
     return int(value) if integer else float(value)
 
 
@@ -80,10 +91,20 @@ def check_array(name: str, value: Any, ndim: int, shape: tuple[int | None, ...] 
     if shape is not None:
         for axis, (got, want) in enumerate(zip(arr.shape, shape, strict=True)):
             if want is not None and got != want:
-                raise ValueError(f"{name} must have shape {tuple('*' if s is None else s for s in shape)}; got {arr.shape} (axis {axis})")
+                raise ValueError(
+                    f"{name} must have shape {tuple('*' if s is None else s for s in shape)}; got {arr.shape} (axis {axis})"
+                )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return arr
 
 
-__all__ = ["check_array", "check_choice", "check_count", "check_fractions", "check_int", "check_number", "check_positive"]
+__all__ = [
+    "check_array",
+    "check_choice",
+    "check_count",
+    "check_fractions",
+    "check_int",
+    "check_number",
+    "check_positive",
+]

@@ -23,7 +23,9 @@ def random_pd(rng: np.random.Generator, n: int, lo: float = 0.5) -> np.ndarray:
 def lq_problem(rng: np.random.Generator, T: int = 20, dX: int = 4, dU: int = 2, noise: float = 0.01):
     A, B = random_system(rng, dX, dU, radius=0.95)
     c = 0.1 * rng.standard_normal(dX)
-    dyn = LinearGaussianDynamics.time_invariant(A, B, T, c=c, cov=noise * np.eye(dX), x0_mean=rng.standard_normal(dX), x0_cov=0.1 * np.eye(dX))
+    dyn = LinearGaussianDynamics.time_invariant(
+        A, B, T, c=c, cov=noise * np.eye(dX), x0_mean=rng.standard_normal(dX), x0_cov=0.1 * np.eye(dX)
+    )
     cost = QuadraticCost.time_invariant(random_pd(rng, dX), random_pd(rng, dU, 0.2), T, Q_final=random_pd(rng, dX))
     return dyn, cost
 

@@ -13,7 +13,14 @@ from gddpg.rl import TrainConfig
 def checkpoint(tmp_path_factory):
     """A one-rollout DDPG run on lego-2x2 (10-step episodes): an untrained policy is enough to check the plumbing."""
     out = tmp_path_factory.mktemp("adapt_run")
-    make_trainer("ddpg", "lego-2x2", None, TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), {"horizon": 10}, out).train()
+    make_trainer(
+        "ddpg",
+        "lego-2x2",
+        None,
+        TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False),
+        {"horizon": 10},
+        out,
+    ).train()
     return str(out / "checkpoint.pt")
 
 
@@ -22,7 +29,9 @@ def _value(text: str, key: str) -> str:
 
 
 def test_rows_are_the_requested_conditions_in_order(checkpoint):
-    rows = adaptability_table(checkpoint, episodes=1, offsets_mm=[0, 3], clearances=[1e-5, 0.0], shapes=["lego-cylinder"])
+    rows = adaptability_table(
+        checkpoint, episodes=1, offsets_mm=[0, 3], clearances=[1e-5, 0.0], shapes=["lego-cylinder"]
+    )
     assert [(r.study, r.condition, r.task) for r in rows] == [
         ("reference", "lego-2x2 (training: clearance 100 µm, offset radius 0 mm)", "lego-2x2"),
         ("offset", "offset radius 0 mm", "lego-2x2"),
@@ -33,21 +42,36 @@ def test_rows_are_the_requested_conditions_in_order(checkpoint):
     ]
     # The checkpoint's options stay; only the studied one changes.
     assert rows[0].env_options == {"horizon": 10} and rows[3].env_options == {"horizon": 10, "hole_offset": 0.0}
-    assert rows[2].env_options == {"horizon": 10, "hole_offset": 0.003} and rows[5].env_options == {"horizon": 10, "clearance": 0.0}
+    assert rows[2].env_options == {"horizon": 10, "hole_offset": 0.003} and rows[5].env_options == {
+        "horizon": 10,
+        "clearance": 0.0,
+    }
     assert all(r.episodes == 1 and len(r.final_infos) == 1 and 0.0 <= r.success_rate <= 1.0 for r in rows)
 
 
 @pytest.mark.parametrize(
     ("drawn", "label"),
-    [({"clearance_range": (0.0, 1e-4)}, "clearance 0 to 100 µm"), ({"clearance_choices": (0.0, 5e-6, 1e-4)}, "clearance one of 0, 5 µm, 100 µm")],
+    [
+        ({"clearance_range": (0.0, 1e-4)}, "clearance 0 to 100 µm"),
+        ({"clearance_choices": (0.0, 5e-6, 1e-4)}, "clearance one of 0, 5 µm, 100 µm"),
+    ],
 )
 def test_a_policy_trained_over_ranges_is_measured_at_each_fixed_condition(tmp_path, drawn, label):
     """Trained with a random offset and a drawn clearance: the reference row is that distribution; every other row fixes its condition."""
     from gddpg.sim.env import make_env
 
     train_opts = {"horizon": 10, "hole_offset": 0.005, **drawn}
-    make_trainer("ddpg", "lego-2x2", None, TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), train_opts, tmp_path).train()
-    rows = adaptability_table(str(tmp_path / "checkpoint.pt"), episodes=1, offsets_mm=[2], clearances=[1e-6], shapes=["lego-4x2"], grid=True)
+    make_trainer(
+        "ddpg",
+        "lego-2x2",
+        None,
+        TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False),
+        train_opts,
+        tmp_path,
+    ).train()
+    rows = adaptability_table(
+        str(tmp_path / "checkpoint.pt"), episodes=1, offsets_mm=[2], clearances=[1e-6], shapes=["lego-4x2"], grid=True
+    )
     assert rows[0].condition == f"lego-2x2 (training: {label}, offset radius 5 mm)"
     for row, (offset, clearance) in zip(rows[1:], [(0.002, 1e-6), (0.0, 1e-4)], strict=True):
         env = make_env(row.task, **row.env_options).unwrapped
@@ -102,7 +126,9 @@ def test_needs_an_assembly_checkpoint(checkpoint):
 
 def test_format_markdown_known_answer():
     rows = [
-        AdaptRow("reference", "ref", "lego-2x2", {}, 2, 0.5, 5.9876, -1.0, mean_time_to_seat_s=1.234, median_peak_force=20.06),
+        AdaptRow(
+            "reference", "ref", "lego-2x2", {}, 2, 0.5, 5.9876, -1.0, mean_time_to_seat_s=1.234, median_peak_force=20.06
+        ),
         AdaptRow("offset", "offset radius 1 mm", "lego-2x2", {}, 2, 1.0, 6.0, -1.0),
     ]
     head = "| condition | success rate | mean time to seat s | median peak force N | mean depth mm | episodes |\n|---|---|---|---|---|---|\n"
@@ -127,21 +153,48 @@ def test_the_grid_runs_every_offset_at_every_clearance_and_draws_a_line_per_clea
 
 
 def test_the_spiral_baseline_runs_through_the_same_table():
-    rows = adaptability_table("spiral", episodes=2, offsets_mm=[0], clearances=[1e-4], shapes=[], grid=True, env_options={"action_mode": "cartesian", "horizon": 100})
+    rows = adaptability_table(
+        "spiral",
+        episodes=2,
+        offsets_mm=[0],
+        clearances=[1e-4],
+        shapes=[],
+        grid=True,
+        env_options={"action_mode": "cartesian", "horizon": 100},
+    )
     assert [r.study for r in rows] == ["reference", "grid"]
-    assert rows[0].success_rate == 1.0 and 1.0 < rows[0].mean_time_to_seat_s < 4.0  # it seats the brick from the nominal hole
+    assert (
+        rows[0].success_rate == 1.0 and 1.0 < rows[0].mean_time_to_seat_s < 4.0
+    )  # it seats the brick from the nominal hole
     assert rows[0].mean_return == rows[1].mean_return  # the same condition, the same seeded episodes
 
 
 def test_cli_writes_markdown(checkpoint, tmp_path, capsys):
     md = tmp_path / "out" / "adapt.md"
-    argv = ["adapt", checkpoint, "--episodes", "1", "--offsets", "0,2", "--clearances", "1e-6", "--shapes", "lego-4x2-incomplete", "--out", str(md), "--no-progress", "--no-grid"]
+    argv = [
+        "adapt",
+        checkpoint,
+        "--episodes",
+        "1",
+        "--offsets",
+        "0,2",
+        "--clearances",
+        "1e-6",
+        "--shapes",
+        "lego-4x2-incomplete",
+        "--out",
+        str(md),
+        "--no-progress",
+        "--no-grid",
+    ]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     text = md.read_text(encoding="utf-8")
     assert printed == text + f"wrote {md}\n"
     assert text.startswith("# Adaptability of ddpg after 1 rollouts on lego-2x2")
-    assert [line.split(" | ")[0] for line in text.splitlines() if line.startswith("| ") and "condition" not in line] == [
+    assert [
+        line.split(" | ")[0] for line in text.splitlines() if line.startswith("| ") and "condition" not in line
+    ] == [
         "| lego-2x2 (training: clearance 100 µm, offset radius 0 mm)",
         "| offset radius 0 mm",
         "| offset radius 2 mm",
@@ -151,7 +204,12 @@ def test_cli_writes_markdown(checkpoint, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "argv,message", [(["--episodes", "0"], "--episodes must be an integer >= 1"), (["--offsets", "6,9"], "offsets: offset radius 9 mm"), (["--clearances", "1"], "clearances: clearance 1e+06 µm")]
+    "argv,message",
+    [
+        (["--episodes", "0"], "--episodes must be an integer >= 1"),
+        (["--offsets", "6,9"], "offsets: offset radius 9 mm"),
+        (["--clearances", "1"], "clearances: clearance 1e+06 µm"),
+    ],
 )
 def test_cli_errors(checkpoint, capsys, argv, message):
     assert main(["adapt", checkpoint, *argv, "--no-progress"]) == 2
@@ -166,7 +224,31 @@ def test_cli_rejects_non_numbers(checkpoint, capsys):
 
 def test_cli_grid_writes_the_figure_next_to_the_table(checkpoint, tmp_path, capsys):
     md = tmp_path / "adapt.md"
-    assert main(["adapt", checkpoint, "--episodes", "1", "--offsets", "0,1", "--clearances", "1e-4,0", "--shapes", "", "--out", str(md), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "adapt",
+                checkpoint,
+                "--episodes",
+                "1",
+                "--offsets",
+                "0,1",
+                "--clearances",
+                "1e-4,0",
+                "--shapes",
+                "",
+                "--out",
+                str(md),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert md.with_suffix(".png").stat().st_size > 0
     rows = [line.split(" | ")[0] for line in md.read_text(encoding="utf-8").splitlines() if line.startswith("| offset")]
-    assert rows == ["| offset radius 0 mm, clearance 100 µm", "| offset radius 1 mm, clearance 100 µm", "| offset radius 0 mm, clearance 0", "| offset radius 1 mm, clearance 0"]
+    assert rows == [
+        "| offset radius 0 mm, clearance 100 µm",
+        "| offset radius 1 mm, clearance 100 µm",
+        "| offset radius 0 mm, clearance 0",
+        "| offset radius 1 mm, clearance 0",
+    ]

@@ -13,7 +13,14 @@ import pytest  # noqa: E402
 
 from gddpg.cli import main  # noqa: E402
 from gddpg.commands.plot import sweep_setting  # noqa: E402
-from gddpg.experiments.analysis import consistent_reaching, find_runs, first_reaching, read_rows, summarize, table1_markdown  # noqa: E402
+from gddpg.experiments.analysis import (
+    consistent_reaching,
+    find_runs,
+    first_reaching,
+    read_rows,
+    summarize,
+    table1_markdown,
+)  # noqa: E402
 from gddpg.experiments.plots import figure_runs, plot_figure  # noqa: E402
 
 COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
@@ -130,7 +137,10 @@ def test_safety_columns_count_limit_crossings_before_the_threshold(tmp_path):
     write(tmp_path / "ddpg" / "seed1", safe_rows({100: 0.0}, 400, 400, lambda r: 3000.0))
     s = summarize(find_runs(tmp_path), 0.9, 400)
     g, d = s["guided-ddpg"], s["ddpg"]
-    assert [x.crossings_to_threshold for x in g.seeds] == [10] and [x.crossings_to_threshold for x in d.seeds] == [200, 400]
+    assert [x.crossings_to_threshold for x in g.seeds] == [10] and [x.crossings_to_threshold for x in d.seeds] == [
+        200,
+        400,
+    ]
     assert g.seeds[0].median_peak_force == 150.5  # median of 101..200: the rollouts up to the threshold (1..100)
     assert d.median_peak_force == 2000.0  # median over seeds of 1000 and 3000
     assert str(d.crossings_to_threshold) == "> 300 [200–> 400]"
@@ -139,8 +149,12 @@ def test_safety_columns_count_limit_crossings_before_the_threshold(tmp_path):
     assert "ratio ddpg / guided-ddpg median rollouts over a safety limit before the threshold: >= 30.00" in md
     # logs from before the safety columns: n/a, no ratio line
     old = summarize(_sweep(tmp_path / "old", {"ddpg": [100], "guided-ddpg": [100]}), 0.9, 600)
-    assert old["ddpg"].crossings_to_threshold is None and "median rollouts over a safety limit" not in table1_markdown(old)
-    assert "| ddpg | 1 | 100 [100–100] | 10 [10–10] | 100 [100–100] | 10 [10–10] | 1/1 |\n" in table1_markdown(old)  # and no safety columns
+    assert old["ddpg"].crossings_to_threshold is None and "median rollouts over a safety limit" not in table1_markdown(
+        old
+    )
+    assert "| ddpg | 1 | 100 [100–100] | 10 [10–10] | 100 [100–100] | 10 [10–10] | 1/1 |\n" in table1_markdown(
+        old
+    )  # and no safety columns
 
 
 def _legend(ax) -> list[str]:
@@ -152,23 +166,41 @@ def test_plot_figure_picks_the_figures_labels_in_order(tmp_path):
     runs = _sweep(tmp_path, {label: [100, 200] for label in labels}, budget=300)
     with pytest.warns(UserWarning, match="w/o critic guidance.*DDPG \\+ supervision in replay"):
         ax = plot_figure(runs, "fig5", task="lego-2x2")
-    assert _legend(ax) == ["guided-DDPG (2 seeds)", "w/o policy guidance (2 seeds)", "DDPG (2 seeds)", "success threshold 0.9"]
+    assert _legend(ax) == [
+        "guided-DDPG (2 seeds)",
+        "w/o policy guidance (2 seeds)",
+        "DDPG (2 seeds)",
+        "success threshold 0.9",
+    ]
     assert ax.get_title() == "Fig. 5: supervision variants (lego-2x2, 2 seeds)"
     with pytest.warns(UserWarning, match="c = 100"):
         assert _legend(plot_figure(runs, "fig6a"))[:2] == ["c = 1 (2 seeds)", "c = 10 (2 seeds)"]
     with pytest.warns(UserWarning, match="SAC"):
-        assert _legend(plot_figure(runs, "fig6b", threshold=None)) == ["guided-DDPG (2 seeds)", "DDPG (2 seeds)", "TD3 (2 seeds)"]
+        assert _legend(plot_figure(runs, "fig6b", threshold=None)) == [
+            "guided-DDPG (2 seeds)",
+            "DDPG (2 seeds)",
+            "TD3 (2 seeds)",
+        ]
     # SAC at the paper's reward scale 10 is the SAC curve where both scales ran
     both = {"sac": runs["ddpg"], "sac:reward_scale=10.0": runs["td3"]}
-    assert figure_runs(both, "fig6b")[1] == {"sac:reward_scale=10.0": "SAC"} and figure_runs({"sac": runs["ddpg"]}, "fig6b")[1] == {"sac": "SAC"}
-    with pytest.raises(ValueError, match=r"fig6a shows guided-ddpg:c=1 or guided-ddpg, guided-ddpg:c=10, guided-ddpg:c=100; .* found \(ddpg\)"):
+    assert figure_runs(both, "fig6b")[1] == {"sac:reward_scale=10.0": "SAC"} and figure_runs(
+        {"sac": runs["ddpg"]}, "fig6b"
+    )[1] == {"sac": "SAC"}
+    with pytest.raises(
+        ValueError,
+        match=r"fig6a shows guided-ddpg:c=1 or guided-ddpg, guided-ddpg:c=10, guided-ddpg:c=100; .* found \(ddpg\)",
+    ):
         plot_figure({"ddpg": runs["ddpg"]}, "fig6a")
     plt.close("all")
 
 
 def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
-    _sweep(tmp_path, {"guided-ddpg": [100, 200], "ddpg": [None, 300], "td3": [None, None], "sac": [300, None]}, budget=300)
-    (tmp_path / "sweep.json").write_text(json.dumps({"task": "ujoint", "algos": ["guided-ddpg", "ddpg", "td3", "sac"], "seeds": 2, "rollouts": 300}))
+    _sweep(
+        tmp_path, {"guided-ddpg": [100, 200], "ddpg": [None, 300], "td3": [None, None], "sac": [300, None]}, budget=300
+    )
+    (tmp_path / "sweep.json").write_text(
+        json.dumps({"task": "ujoint", "algos": ["guided-ddpg", "ddpg", "td3", "sac"], "seeds": 2, "rollouts": 300})
+    )
     assert main(["plot", str(tmp_path), "--figure", "fig6c"]) == 0
     assert (tmp_path / "fig6c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["plot", str(tmp_path), "--figure", "table1", "--out", str(tmp_path / "t" / "t1.md")]) == 0
@@ -176,13 +208,19 @@ def test_cli_writes_the_figure_png_and_table1(tmp_path, capsys):
     assert "| ddpg | 2 | > 300 [300–> 300] |" in printed  # budget from sweep.json
     assert (tmp_path / "t" / "t1.md").read_text() in printed
     # figure titles name the env options the sweep ran with
-    assert sweep_setting({"task": "lego-2x2", "env_options": {"torque_scale": 0.01, "start_radius": 0.005}}) == "lego-2x2, torque_scale=0.01, start_radius=0.005"
+    assert (
+        sweep_setting({"task": "lego-2x2", "env_options": {"torque_scale": 0.01, "start_radius": 0.005}})
+        == "lego-2x2, torque_scale=0.01, start_radius=0.005"
+    )
     assert sweep_setting({"task": "ujoint"}) == "ujoint" and sweep_setting({}) is None
     capsys.readouterr()
     assert main(["plot", str(tmp_path), "--figure", "table1", "--budget", "0"]) == 2
     assert "--budget must be an integer >= 1 (rollouts per run); got 0" in capsys.readouterr().err
     assert main(["plot", str(tmp_path), "--figure", "fig5", "--metric", "eval_sucess"]) == 2
-    assert re.search("gddpg plot: error: --metric 'eval_sucess' is not a progress.csv column.*columns: env_steps", capsys.readouterr().err)
+    assert re.search(
+        "gddpg plot: error: --metric 'eval_sucess' is not a progress.csv column.*columns: env_steps",
+        capsys.readouterr().err,
+    )
     with pytest.raises(SystemExit):  # argparse lists the five choices
         main(["plot", str(tmp_path), "--figure", "fig7"])
     (tmp_path / "empty").mkdir()
@@ -201,17 +239,28 @@ def test_a_run_set_names_runs_from_several_sweeps(tmp_path, capsys):
     spec = {
         "task": "lego-2x2",
         "rollouts": 300,
-        "runs": {"ddpg": ["../b/ddpg/seed1"], "guided-ddpg": ["../a/guided-ddpg@normalize_critic_action=true/seed0", "../b/guided-ddpg@normalize_critic_action=true/seed1"]},
+        "runs": {
+            "ddpg": ["../b/ddpg/seed1"],
+            "guided-ddpg": [
+                "../a/guided-ddpg@normalize_critic_action=true/seed0",
+                "../b/guided-ddpg@normalize_critic_action=true/seed1",
+            ],
+        },
     }
     (figs / "runs.json").write_text(json.dumps(spec))
     runs = find_runs(figs)
     assert list(runs) == ["guided-ddpg", "ddpg"]  # a sweep's label order, not the file's
     assert [p.parent.parent.name for p in runs["guided-ddpg"]] == ["a", "b"]  # seeds in the listed order
     s = summarize(runs, 0.9, 300)
-    assert [x.rollouts_to_threshold for x in s["guided-ddpg"].seeds] == [200, 100] and s["ddpg"].rollouts_to_threshold.median == 300
+    assert [x.rollouts_to_threshold for x in s["guided-ddpg"].seeds] == [200, 100] and s[
+        "ddpg"
+    ].rollouts_to_threshold.median == 300
     # the CLI reads the set's settings as a sweep.json's (the budget) and writes beside it
     assert main(["plot", str(figs), "--figure", "table1"]) == 0
-    assert "budget 300 rollouts" in (figs / "table1.md").read_text() and "ratio ddpg / guided-ddpg median rollouts to threshold: 2.00" in capsys.readouterr().out
+    assert (
+        "budget 300 rollouts" in (figs / "table1.md").read_text()
+        and "ratio ddpg / guided-ddpg median rollouts to threshold: 2.00" in capsys.readouterr().out
+    )
     (figs / "other.json").write_text(json.dumps(spec))
     with pytest.warns(UserWarning, match="no runs for TD3"):
         assert main(["plot", str(figs / "other.json"), "--figure", "fig6b"]) == 0 and (figs / "fig6b.png").is_file()
@@ -219,7 +268,10 @@ def test_a_run_set_names_runs_from_several_sweeps(tmp_path, capsys):
     for bad, match in (
         ("{", "is not valid JSON"),
         (json.dumps({"runs": {"ddpg": []}}), 'needs "runs"'),
-        (json.dumps({"runs": {"ddpg": ["../b/ddpg/seed7"]}}), r"'ddpg' names '../b/ddpg/seed7', which hold no progress.csv"),
+        (
+            json.dumps({"runs": {"ddpg": ["../b/ddpg/seed7"]}}),
+            r"'ddpg' names '../b/ddpg/seed7', which hold no progress.csv",
+        ),
     ):
         (figs / "bad.json").write_text(bad)
         with pytest.raises(ValueError, match=match):
@@ -231,7 +283,12 @@ def test_a_run_longer_than_the_budget_is_measured_within_it(tmp_path):
     # extended past the budget and reaching only after it: unreached within the budget, and bounded by the budget
     _write(tmp_path / "ddpg" / "seed0", _rows({100: 0.0, 200: 0.0, 300: 1.0}, 300))
     s = summarize(find_runs(tmp_path), 0.9, 200)["ddpg"]
-    assert s.reached == 0 and str(s.rollouts_to_threshold) == "> 200 [> 200–> 200]" and s.seeds[0].rollouts_run == 200 and s.incomplete == 0
+    assert (
+        s.reached == 0
+        and str(s.rollouts_to_threshold) == "> 200 [> 200–> 200]"
+        and s.seeds[0].rollouts_run == 200
+        and s.incomplete == 0
+    )
     assert summarize(find_runs(tmp_path), 0.9, 300)["ddpg"].rollouts_to_threshold.median == 300
     # its figure stops at the budget too
     with pytest.warns(UserWarning):

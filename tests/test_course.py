@@ -119,9 +119,13 @@ def _epoch(trainer, actor_always=False, linearize_always=False, n_roll_offset=0,
 
     c, s = trainer.config, trainer.schedule
     for i in range(c.n_trajopt):
-        S, row = yield from trainer.collect_samples(trainer.actor_controller() if i == 0 or actor_always else trainer.gps.policy)
+        S, row = yield from trainer.collect_samples(
+            trainer.actor_controller() if i == 0 or actor_always else trainer.gps.policy
+        )
         model = trainer.fit_dynamics(S)
-        row.update(trainer.update_trajectory(S, trainer.linearize_actor(S) if i == 0 or linearize_always else None, model))
+        row.update(
+            trainer.update_trajectory(S, trainer.linearize_actor(S) if i == 0 or linearize_always else None, model)
+        )
         if advance:
             s.next_iteration(c.n_trajopt)
         yield row
@@ -177,11 +181,20 @@ WRONG = {
             (lambda c, a, o: -c(o, a(o)).sum(), "sums"),
         ],
     ),
-    "soft_update": (checks.check_soft_update, sol.soft_update, [(_soft_swapped, "swapped"), (_soft_hard, "hard update"), (_soft_not_in_place, "in place")]),
+    "soft_update": (
+        checks.check_soft_update,
+        sol.soft_update,
+        [(_soft_swapped, "swapped"), (_soft_hard, "hard update"), (_soft_not_in_place, "in place")],
+    ),
     "ddpg_update": (
         checks.check_ddpg_update,
         sol.ddpg_update,
-        [(_update_online_target, "online networks"), (_update_actor_first, "before the critic"), (_update_no_zero_grad, "pile up"), (_update_no_targets, "never moved")],
+        [
+            (_update_online_target, "online networks"),
+            (_update_actor_first, "before the critic"),
+            (_update_no_zero_grad, "pile up"),
+            (_update_no_targets, "never moved"),
+        ],
     ),
     "assembly_cost": (
         checks.check_assembly_cost,
@@ -196,7 +209,11 @@ WRONG = {
     "smooth_cost_grad": (
         checks.check_smooth_cost_grad,
         sol.smooth_cost_grad,
-        [(_smooth_grad_plain, "plain norm"), (_smooth_grad_unweighted, "action weight"), (_smooth_grad_squared, "squared distance")],
+        [
+            (_smooth_grad_plain, "plain norm"),
+            (_smooth_grad_unweighted, "action weight"),
+            (_smooth_grad_squared, "squared distance"),
+        ],
     ),
     "backward_step": (
         checks.check_backward_step,
@@ -204,11 +221,19 @@ WRONG = {
         [(_backward_without_Vf, "V'f"), (_backward_without_Qxu_k, "Q_xu k"), (_backward_without_Qxu_K, "Q_xu K")],
     ),
     "step_kl": (checks.check_step_kl, sol.step_kl, [(_kl_at_mean, "state-spread"), (_kl_reversed, "KL(p_hat || p)")]),
-    "eta_step": (checks.check_eta_step, sol.eta_step, [(_eta_swapped, "wrong way"), (_eta_arithmetic, "geometric mean")]),
+    "eta_step": (
+        checks.check_eta_step,
+        sol.eta_step,
+        [(_eta_swapped, "wrong way"), (_eta_arithmetic, "geometric mean")],
+    ),
     "w_to": (
         checks.check_w_to,
         sol.w_to,
-        [(lambda c, n: c / (1 + n), "c / (1 + N_roll)"), (lambda c, n: 1 / (c + n), "1 / (c + N_roll)"), (lambda c, n: c / (c + n + 1), "off by one")],
+        [
+            (lambda c, n: c / (1 + n), "c / (1 + N_roll)"),
+            (lambda c, n: 1 / (c + n), "1 / (c + N_roll)"),
+            (lambda c, n: c / (c + n + 1), "off by one"),
+        ],
     ),
     "guided_epoch": (
         checks.check_guided_epoch,
@@ -258,11 +283,19 @@ WRONG = {
             (lambda q, u, a, w: -q.mean() + w * (u - a).norm(dim=1).mean(), "square"),
         ],
     ),
-    "w_to_from_log": (checks.check_w_to_from_log, sol.w_to_from_log, [(_w_all_rows, "supervisor's rollouts"), (_w_off_by_one, "current rollout")]),
+    "w_to_from_log": (
+        checks.check_w_to_from_log,
+        sol.w_to_from_log,
+        [(_w_all_rows, "supervisor's rollouts"), (_w_off_by_one, "current rollout")],
+    ),
     "median_over_seeds": (
         checks.check_median_over_seeds,
         sol.median_over_seeds,
-        [(_median_dropping, "drops the unreached"), (_median_never_bound, "never reports a lower bound"), (_median_any_none, "every median")],
+        [
+            (_median_dropping, "drops the unreached"),
+            (_median_never_bound, "never reports a lower bound"),
+            (_median_any_none, "every median"),
+        ],
     ),
     "safe_success": (
         checks.check_safe_success,
@@ -286,7 +319,10 @@ def test_check_accepts_the_reference(name, capsys):
 @pytest.mark.parametrize("name", list(WRONG))
 def test_check_stops_at_the_stub_saying_what_to_write(name):
     check, _, _ = WRONG[name]
-    with pytest.raises(ExerciseNotDone, match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); course\.hint\('{name}'\)"):
+    with pytest.raises(
+        ExerciseNotDone,
+        match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); course\.hint\('{name}'\)",
+    ):
         check(_stub)
 
 
@@ -306,7 +342,11 @@ def test_the_epoch_without_mistakes_is_the_reference(capsys):
 
 def test_every_check_rejects_at_least_two_wrong_answers():
     assert all(len(wrong) >= 2 for _, _, wrong in WRONG.values())
-    assert set(WRONG) | {"offset_zero_row"} == {n for n in dir(sol) if not n.startswith("_") and callable(getattr(sol, n)) and getattr(sol, n).__module__ == sol.__name__}
+    assert set(WRONG) | {"offset_zero_row"} == {
+        n
+        for n in dir(sol)
+        if not n.startswith("_") and callable(getattr(sol, n)) and getattr(sol, n).__module__ == sol.__name__
+    }
 
 
 # ----- the references against the package ------------------------------------------
@@ -333,23 +373,49 @@ def test_step_kl_sums_to_kl_divergence():
 
     rng = np.random.default_rng(4)
     T, dX, dU = 5, 3, 2
-    dyn = LinearGaussianDynamics.time_invariant(rng.normal(size=(dX, dX)) * 0.5, rng.normal(size=(dX, dU)), T, cov=0.01 * np.eye(dX), x0_mean=np.ones(dX), x0_cov=np.eye(dX))
+    dyn = LinearGaussianDynamics.time_invariant(
+        rng.normal(size=(dX, dX)) * 0.5,
+        rng.normal(size=(dX, dU)),
+        T,
+        cov=0.01 * np.eye(dX),
+        x0_mean=np.ones(dX),
+        x0_cov=np.eye(dX),
+    )
 
     def policy():
         a = rng.normal(size=(T, dU, dU))
-        return LinearGaussianPolicy(rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), a @ np.swapaxes(a, 1, 2) + 0.3 * np.eye(dU))
+        return LinearGaussianPolicy(
+            rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), a @ np.swapaxes(a, 1, 2) + 0.3 * np.eye(dU)
+        )
 
     p, p_hat = policy(), policy()
     m = forward(p, dyn)
-    total = sum(sol.step_kl(m.mu[t, :dX], m.sigma[t, :dX, :dX], p.K[t], p.k[t], p.cov[t], p_hat.K[t], p_hat.k[t], p_hat.cov[t]) for t in range(T))
+    total = sum(
+        sol.step_kl(m.mu[t, :dX], m.sigma[t, :dX, :dX], p.K[t], p.k[t], p.cov[t], p_hat.K[t], p_hat.k[t], p_hat.cov[t])
+        for t in range(T)
+    )
     assert total == pytest.approx(kl_divergence(p, p_hat, dyn), rel=1e-9)
 
 
 def test_eta_step_search_matches_constrained_update_kl():
-    from gddpg.gps import LinearGaussianDynamics, LinearGaussianPolicy, QuadraticCost, constrained_update, kl_divergence, lqr
+    from gddpg.gps import (
+        LinearGaussianDynamics,
+        LinearGaussianPolicy,
+        QuadraticCost,
+        constrained_update,
+        kl_divergence,
+        lqr,
+    )
 
     T = 20
-    dyn = LinearGaussianDynamics.time_invariant(np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.0], [0.1]]), T, cov=1e-4 * np.eye(2), x0_mean=np.array([1.0, 0.0]), x0_cov=0.01 * np.eye(2))
+    dyn = LinearGaussianDynamics.time_invariant(
+        np.array([[1.0, 0.1], [0.0, 1.0]]),
+        np.array([[0.0], [0.1]]),
+        T,
+        cov=1e-4 * np.eye(2),
+        x0_mean=np.array([1.0, 0.0]),
+        x0_cov=0.01 * np.eye(2),
+    )
     cost = QuadraticCost.time_invariant(np.diag([1.0, 0.1]), np.array([[0.01]]), T)
     p_hat, target = LinearGaussianPolicy.constant(T, 2, 1, 1.0), 0.2 * T
     eta, lo, hi = 1.0, 1e-8, 1e16
@@ -368,8 +434,12 @@ def test_lower_bound_loss_is_gddpg_guided():
     g = torch.Generator().manual_seed(0)
     q_sup, q_to = torch.randn(16, generator=g), torch.randn(16, generator=g)
     zero = torch.zeros(4)
-    assert torch.allclose(sol.critic_loss_lower_bound(zero, zero, q_sup, q_to, 1.0), critic_supervision_loss(q_sup, q_to, "lower_bound"))
-    assert torch.allclose(sol.critic_loss_printed(zero, zero, q_sup, q_to, 1.0), critic_supervision_loss(q_sup, q_to, "regression"))
+    assert torch.allclose(
+        sol.critic_loss_lower_bound(zero, zero, q_sup, q_to, 1.0), critic_supervision_loss(q_sup, q_to, "lower_bound")
+    )
+    assert torch.allclose(
+        sol.critic_loss_printed(zero, zero, q_sup, q_to, 1.0), critic_supervision_loss(q_sup, q_to, "regression")
+    )
     u, a = torch.randn(8, 6, generator=g), torch.randn(8, 6, generator=g)
     assert torch.allclose(sol.guided_actor_loss(torch.zeros(3), u, a, 1.0), actor_supervision_loss(u, a))
 
@@ -377,7 +447,9 @@ def test_lower_bound_loss_is_gddpg_guided():
 def test_attempt_swaps_in_the_reference_only_with_gddpg_solutions(monkeypatch):
     monkeypatch.delenv("GDDPG_SOLUTIONS", raising=False)
     mine = attempt(sol.w_to, "w_to")
-    assert mine(3.0, 7) == sol.w_to(3.0, 7) and attempt(mine, "w_to") is mine  # the learner's own function, wrapped once
+    assert (
+        mine(3.0, 7) == sol.w_to(3.0, 7) and attempt(mine, "w_to") is mine
+    )  # the learner's own function, wrapped once
     with pytest.raises(ExerciseNotDone, match="^finish exercise 03.1 first: 'w_to' is still the stub"):
         attempt(_stub, "w_to")(1.0, 0)  # a later cell calling an unfinished exercise
 
@@ -395,7 +467,12 @@ def test_attempt_swaps_in_the_reference_only_with_gddpg_solutions(monkeypatch):
 def test_feedback_renders_as_one_line_in_ipython():
     for error in (ExerciseNotDone("finish exercise 01.1 first: x"), ExerciseWrong("critic_target: it misses gamma")):
         lines = error._render_traceback_()  # what IPython shows instead of the traceback
-        assert len(lines) == 1 and "\n" not in lines[0] and lines[0].endswith(str(error)) and type(error).__name__ in lines[0]
+        assert (
+            len(lines) == 1
+            and "\n" not in lines[0]
+            and lines[0].endswith(str(error))
+            and type(error).__name__ in lines[0]
+        )
 
 
 def test_expect_is_one_line_with_numbers():
@@ -410,7 +487,9 @@ def test_an_unrecognised_wrong_answer_shows_got_against_expected_on_the_input():
     with pytest.raises(ExerciseWrong) as err:
         checks.check_critic_target(lambda r, d, q, g: r + 0.5 * g * (1 - d) * q)
     message = str(err.value)
-    assert re.search(r"got -?\d[\d.e+-]* against expected -?\d[\d.e+-]* at element \d+ of 256 \(input: rew -?\d", message), message
+    assert re.search(
+        r"got -?\d[\d.e+-]* against expected -?\d[\d.e+-]* at element \d+ of 256 \(input: rew -?\d", message
+    ), message
     with pytest.raises(ExerciseWrong, match=r"got -?\d[\d.e+-]* against expected -?\d[\d.e+-]* at element \d of 5"):
         checks.check_step_kl(lambda *a: 2 * sol.step_kl(*a))  # the KL without its 1/2
 
@@ -424,7 +503,9 @@ def test_hint_ladder_and_reveal_for_every_exercise(capsys):
         assert len(entry.levels) == 3 and re.fullmatch(r"0[0-7]\.\d", entry.number)
         for level in (1, 2, 3):
             hint(name, level)
-            assert capsys.readouterr().out.startswith(f"exercise {entry.number} ({name}), hint {level}/3: {entry.levels[level - 1]}")
+            assert capsys.readouterr().out.startswith(
+                f"exercise {entry.number} ({name}), hint {level}/3: {entry.levels[level - 1]}"
+            )
         assert f"def {name}(" in reveal(name) and f"def {name}(" in capsys.readouterr().out
     with pytest.raises(ValueError, match=r"level must be an integer in \[1, 3\]"):
         hint("w_to", 4)
@@ -469,7 +550,10 @@ def _row_in_metres(agent, scaling, info, episodes):
     return success, depth / 1e3
 
 
-@pytest.mark.parametrize(("wrong", "words"), [(_row_wrong_seed, "seed 0"), (_row_without_options, "checkpoint's options"), (_row_in_metres, "wrong unit")])
+@pytest.mark.parametrize(
+    ("wrong", "words"),
+    [(_row_wrong_seed, "seed 0"), (_row_without_options, "checkpoint's options"), (_row_in_metres, "wrong unit")],
+)
 def test_offset_zero_row_rejects(cartesian_agent, wrong, words):
     with pytest.raises(ExerciseWrong, match=words):
         checks.check_offset_zero_row(wrong, *cartesian_agent, 2)
@@ -493,12 +577,20 @@ def _solution_lines(name):
     import inspect
 
     lines = inspect.getsource(getattr(sol, name)).splitlines()[1:]
-    return [ln.split("#")[0].strip() for ln in lines if ln.strip() and not ln.strip().startswith(('"""', "#")) and len(ln.split("#")[0].strip()) > 12]
+    return [
+        ln.split("#")[0].strip()
+        for ln in lines
+        if ln.strip() and not ln.strip().startswith(('"""', "#")) and len(ln.split("#")[0].strip()) > 12
+    ]
 
 
 @pytest.mark.parametrize("prefix", ["01", "02", "03"])
 def test_notebooks_01_to_03_have_two_multi_line_exercises(prefix):
-    names = [re.search(r"course.attempt\(\w+, \"(\w+)\"\)", "".join(c["source"])).group(1) for c in _cells(prefix) if "check" in c.get("metadata", {}).get("tags", [])]
+    names = [
+        re.search(r"course.attempt\(\w+, \"(\w+)\"\)", "".join(c["source"])).group(1)
+        for c in _cells(prefix)
+        if "check" in c.get("metadata", {}).get("tags", [])
+    ]
     assert sum(len(_solution_lines(n)) >= 2 for n in names) >= 2, names  # more than one line
 
 
@@ -526,14 +618,24 @@ def test_notebook_exercises_are_stubs_followed_by_checks(prefix, count):
         with pytest.raises(NotImplementedError, match="^exercise: ") as stub:
             fn(*[None] * len(inspect.signature(fn).parameters))
         check = "".join(cells[i + 1]["source"])
-        assert "check" in tags[i + 1] and f"{fn.__name__} = course.attempt({fn.__name__}, " in check and "checks.check_" in check
-        assert not re.search(r"^\s*(assert |np\.testing\.)", check, re.M), "a check cell tests with course.expect (one line), not assert"
+        assert (
+            "check" in tags[i + 1]
+            and f"{fn.__name__} = course.attempt({fn.__name__}, " in check
+            and "checks.check_" in check
+        )
+        assert not re.search(r"^\s*(assert |np\.testing\.)", check, re.M), (
+            "a check cell tests with course.expect (one line), not assert"
+        )
         name = re.search(rf"{fn.__name__} = course.attempt\({fn.__name__}, \"(\w+)\"\)", check).group(1)
         says = str(stub.value).removeprefix("exercise: ")
         # the stub says what to write, never how: no formula, no code, not the hint ladder's last rung
         assert not FORMULA.search(says) and HINTS[name].levels[-1] not in says, says
-        assert not any(line in source for line in _solution_lines(name)), f"{name}: the stub cell holds a line of the solution"
-        assert HINTS[name].number == f"{prefix}.{stubs.index(i) + 1}", f"{name} is exercise {prefix}.{stubs.index(i) + 1} of its notebook"
+        assert not any(line in source for line in _solution_lines(name)), (
+            f"{name}: the stub cell holds a line of the solution"
+        )
+        assert HINTS[name].number == f"{prefix}.{stubs.index(i) + 1}", (
+            f"{name} is exercise {prefix}.{stubs.index(i) + 1} of its notebook"
+        )
     code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
     assert not re.search(r"\b(agent|trainer|env)\._[a-z]", code), "a notebook uses only public attributes"
     text = "".join(cells[0]["source"])
@@ -576,8 +678,16 @@ def test_a_notebook_without_solutions_stops_at_its_first_check_in_one_line(monke
     (path,) = NOTEBOOKS.glob("07_*.ipynb")
     nb = nbformat.read(path, as_version=4)
     with pytest.raises(CellExecutionError):
-        NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
-    (stopped,) = [c for c in nb.cells if c.cell_type == "code" and any(o.output_type == "error" for o in c.get("outputs", []))]
+        NotebookClient(
+            nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
+        ).execute()
+    (stopped,) = [
+        c for c in nb.cells if c.cell_type == "code" and any(o.output_type == "error" for o in c.get("outputs", []))
+    ]
     assert "check" in stopped.metadata.get("tags", [])
     (error,) = [o for o in stopped.outputs if o.output_type == "error"]
-    assert error.ename == "ExerciseNotDone" and len(error.traceback) == 1 and "finish exercise 07.1 first" in error.traceback[0]
+    assert (
+        error.ename == "ExerciseNotDone"
+        and len(error.traceback) == 1
+        and "finish exercise 07.1 first" in error.traceback[0]
+    )

@@ -61,7 +61,14 @@ def site(tmp_path_factory) -> Path:
 
 def dom(page: Path, profile: Path, budget_ms: int = 15000, query: str = "") -> str:
     """The page's DOM after ``budget_ms`` of virtual time in headless Chromium (its scripts run)."""
-    args = [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--virtual-time-budget={budget_ms}", "--dump-dom", page.as_uri() + query]
+    args = [
+        chromium(),
+        *FLAGS,
+        f"--user-data-dir={profile}",
+        f"--virtual-time-budget={budget_ms}",
+        "--dump-dom",
+        page.as_uri() + query,
+    ]
     run = subprocess.run(args, capture_output=True, text=True, timeout=240)
     assert run.returncode == 0, f"chromium failed ({run.returncode}): {run.stderr[-2000:]}"
     return run.stdout
@@ -70,7 +77,15 @@ def dom(page: Path, profile: Path, budget_ms: int = 15000, query: str = "") -> s
 def screenshot(url: str, out: Path, profile: Path, size: tuple[int, int]) -> np.ndarray:
     from PIL import Image
 
-    args = [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--screenshot={out}", f"--window-size={size[0]},{size[1]}", "--virtual-time-budget=8000", url]
+    args = [
+        chromium(),
+        *FLAGS,
+        f"--user-data-dir={profile}",
+        f"--screenshot={out}",
+        f"--window-size={size[0]},{size[1]}",
+        "--virtual-time-budget=8000",
+        url,
+    ]
     run = subprocess.run(args, capture_output=True, text=True, timeout=240)
     assert run.returncode == 0 and out.exists(), f"chromium failed ({run.returncode}): {run.stderr[-2000:]}"
     return np.asarray(Image.open(out).convert("RGB"), dtype=np.int32)
@@ -110,7 +125,14 @@ def test_home_page(site, tmp_path):
     html = dom(site / "index.html", tmp_path / "profile")
     text = " ".join(visible(html).text)
     assert "guided-DDPG" in text and "jupyter lab notebooks/" in html
-    for page in ("course/index.html", "results/index.html", "settings/index.html", "reference/cli.html", "reference/api.html", "physics.html"):
+    for page in (
+        "course/index.html",
+        "results/index.html",
+        "settings/index.html",
+        "reference/cli.html",
+        "reference/api.html",
+        "physics.html",
+    ):
         assert f'href="{page}' in html, f"the home page does not link {page}"
     assert 'src="replays/guided-ddpg-seating.html"' in html
 
@@ -171,7 +193,9 @@ def test_reference_pages_cover_the_code(site):
         assert f"gddpg {name}" in text, f"the CLI reference lacks `gddpg {name}`"
     assert "--supervisor-action-bound" in text, "the train command's flags are not in the CLI reference"
     api = "".join(p.read_text(encoding="utf-8") for p in (site / "reference" / "generated").glob("gddpg.guided*.html"))
-    assert "GuidedDDPGConfig" in api and "critic_supervision_loss" in api, "the API reference lacks guided-DDPG's config and losses"
+    assert "GuidedDDPGConfig" in api and "critic_supervision_loss" in api, (
+        "the API reference lacks guided-DDPG's config and losses"
+    )
 
 
 @pytest.mark.parametrize("name", ["table1", "fig5", "fig6", "adaptability", "supervisor"])

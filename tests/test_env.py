@@ -64,7 +64,9 @@ def test_a_seed_gives_the_same_start_at_every_hole_offset_and_the_offset_scales_
     np.testing.assert_array_equal(starts[0], starts[1])
     np.testing.assert_array_equal(starts[0], starts[2])
     assert np.all(offsets[0] == 0.0) and np.linalg.norm(offsets[1]) > 0
-    np.testing.assert_allclose(offsets[2], 3 * offsets[1], rtol=1e-9)  # same direction, radius x 3 (uniform-in-disc draw)
+    np.testing.assert_allclose(
+        offsets[2], 3 * offsets[1], rtol=1e-9
+    )  # same direction, radius x 3 (uniform-in-disc draw)
 
 
 def test_start_region_and_observation_layout():
@@ -194,7 +196,9 @@ def test_torque_scale_scales_the_motor_torque():
 
 
 def test_an_unknown_option_is_named_by_make_env_itself():
-    with pytest.raises(ValueError, match="env option foo is not an option of task 'lego-2x2'; its options are clearance, "):
+    with pytest.raises(
+        ValueError, match="env option foo is not an option of task 'lego-2x2'; its options are clearance, "
+    ):
         make_env("lego-2x2", foo=1)
 
 
@@ -215,7 +219,9 @@ def test_env_options_are_the_envs_settings_with_their_defaults():
     assert option_names()[:3] == ["task", "clearance", "hole_offset"] and len(option_names()) == 23
     positional = AssemblyEnv("ujoint", 5e-5, horizon=7)  # by position in EnvOptions' order, as the env always took them
     assert (positional.task, positional.clearance, positional.horizon) == ("ujoint", 5e-5, 7)
-    assert make_env("lego-2x2", horizon=12, action_mode="cartesian").unwrapped.options == EnvOptions(horizon=12, action_mode="cartesian")
+    assert make_env("lego-2x2", horizon=12, action_mode="cartesian").unwrapped.options == EnvOptions(
+        horizon=12, action_mode="cartesian"
+    )
 
 
 def test_env_options_are_checked_and_stored_as_checked():
@@ -242,16 +248,24 @@ def test_env_options_are_checked_and_stored_as_checked():
         ({"lowlevel_dt": 0.003}, "lowlevel_dt must divide control_dt (0.04 s); got 0.003"),
         ({"force_limit": 0.5}, "force_limit must be a number in [1, 10000] N (None: not monitored); got 0.5"),
         ({"force_limit": None, "force_penalty": 0.1}, "force_penalty charges the force above force_limit"),
-        ({"clearance_range": (2e-4, 1e-4)}, "clearance_range must be (low, high) with low <= high; got (0.0002, 0.0001)"),
+        (
+            {"clearance_range": (2e-4, 1e-4)},
+            "clearance_range must be (low, high) with low <= high; got (0.0002, 0.0001)",
+        ),
         ({"protective_stop": "yes"}, "protective_stop must be True or False; got 'yes'"),
-        ({"foo": 1, "bar": 2}, "env option bar, foo is not an option of AssemblyEnv; its options are task, clearance, hole_offset, "),
+        (
+            {"foo": 1, "bar": 2},
+            "env option bar, foo is not an option of AssemblyEnv; its options are task, clearance, hole_offset, ",
+        ),
     ],
 )
 def test_env_option_errors_name_the_option_and_its_range(options, message):
     from gddpg.sim.env import AssemblyEnv
     from gddpg.sim.options import EnvOptions, env_options
 
-    for make in (env_options, AssemblyEnv, gddpg.sim.env.registered_env) if "foo" in options else (EnvOptions, AssemblyEnv):
+    for make in (
+        (env_options, AssemblyEnv, gddpg.sim.env.registered_env) if "foo" in options else (EnvOptions, AssemblyEnv)
+    ):
         with pytest.raises(ValueError) as e:
             make(**options)
         assert str(e.value).startswith(message), (make, str(e.value))

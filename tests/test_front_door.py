@@ -44,9 +44,13 @@ def test_readme_is_short_and_names_the_course_command_early():
     lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
     assert len(lines) <= README_MAX_LINES, f"README.md has {len(lines)} lines (at most {README_MAX_LINES})"
     first = "\n".join(lines[:COURSE_COMMAND_BY_LINE])
-    assert "make course" in first or "jupyter lab notebooks" in first, f"no course command in README's first {COURSE_COMMAND_BY_LINE} lines"
+    assert "make course" in first or "jupyter lab notebooks" in first, (
+        f"no course command in README's first {COURSE_COMMAND_BY_LINE} lines"
+    )
     makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
-    assert re.search(r"^course:.*\n\t.*jupyter lab notebooks/", makefile, re.MULTILINE), "make course must open jupyter lab on notebooks/"
+    assert re.search(r"^course:.*\n\t.*jupyter lab notebooks/", makefile, re.MULTILINE), (
+        "make course must open jupyter lab on notebooks/"
+    )
 
 
 def test_readme_links_resolve():
@@ -56,7 +60,9 @@ def test_readme_links_resolve():
             assert (ROOT / target).exists(), f"README links to {target}, which does not exist"
 
 
-@pytest.mark.parametrize("path", [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))], ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize(
+    "path", [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))], ids=lambda p: str(p.relative_to(ROOT))
+)
 def test_no_journal_in_readme_and_site_pages(path):
     assert journal(path.read_text(encoding="utf-8")) == []
 
@@ -71,7 +77,12 @@ def test_no_journal_in_notebook_prose():
 
 
 def test_no_journal_in_docstrings():
-    found = {f"{p.relative_to(ROOT)}:{name}": journal(doc) for p in sorted((ROOT / "gddpg").rglob("*.py")) for name, doc in docstrings(p) if journal(doc)}
+    found = {
+        f"{p.relative_to(ROOT)}:{name}": journal(doc)
+        for p in sorted((ROOT / "gddpg").rglob("*.py"))
+        for name, doc in docstrings(p)
+        if journal(doc)
+    }
     assert found == {}
 
 

@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 from _gps_lq import random_pd, random_system
 
-from gddpg.gps import DynamicsPrior, GaussianMixture, LinearGaussianDynamics, LinearGaussianPolicy, fit_dynamics, linearize_policy
+from gddpg.gps import (
+    DynamicsPrior,
+    GaussianMixture,
+    LinearGaussianDynamics,
+    LinearGaussianPolicy,
+    fit_dynamics,
+    linearize_policy,
+)
 
 
 def _system(seed: int, T: int):

@@ -34,7 +34,9 @@ def test_lqr_matches_dare_gain_at_early_steps(seed):
         np.testing.assert_allclose(policy.K[t], K_inf, rtol=1e-7, atol=1e-8)
         np.testing.assert_allclose(info.V[t], P, rtol=1e-7, atol=1e-8)  # V_t -> the Riccati solution (1/2 x^T P x)
     np.testing.assert_allclose(policy.k[0], 0.0, atol=1e-10)
-    np.testing.assert_allclose(policy.cov[0], np.linalg.inv(R + B.T @ P @ B), rtol=1e-7)  # max-entropy covariance Q_uu^-1
+    np.testing.assert_allclose(
+        policy.cov[0], np.linalg.inv(R + B.T @ P @ B), rtol=1e-7
+    )  # max-entropy covariance Q_uu^-1
     assert info.eta == 1.0
 
 
@@ -69,7 +71,9 @@ def test_lqr_large_eta_returns_prev_policy_and_small_eta_the_lqr_gains():
     np.testing.assert_allclose(close.K, prev.K, atol=1e-6)
     np.testing.assert_allclose(close.k, prev.k, atol=1e-6)
     np.testing.assert_allclose(close.cov, prev.cov, rtol=1e-6)
-    far, _ = lqr(dyn, cost, prev, eta=1e-9)  # the cost dominates: the mean gains are plain LQR's, the covariance eta Q_uu^-1
+    far, _ = lqr(
+        dyn, cost, prev, eta=1e-9
+    )  # the cost dominates: the mean gains are plain LQR's, the covariance eta Q_uu^-1
     opt, _ = lqr(dyn, cost)
     np.testing.assert_allclose(far.K, opt.K, atol=1e-5)
     np.testing.assert_allclose(far.k, opt.k, atol=1e-5)

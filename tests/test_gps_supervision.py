@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from _gps_lq import lq_problem, random_policy
 
-from gddpg.gps import QuadraticCost, Samples, lqr, monte_carlo_q_values, quadratic_q_values, reward_q_function, supervision_q_values
+from gddpg.gps import (
+    QuadraticCost,
+    Samples,
+    lqr,
+    monte_carlo_q_values,
+    quadratic_q_values,
+    reward_q_function,
+    supervision_q_values,
+)
 
 
 def _split_cost(T=12, seed=0):
@@ -25,7 +33,12 @@ def _rewards(cost: QuadraticCost, X, U):
     Z = np.concatenate([X[:, :-1], U], axis=2)
     full = 0.5 * np.einsum("nti,tij,ntj->nt", Z, cost.C, Z) + np.einsum("nti,ti->nt", Z, cost.c) + cost.const
     xs = X[:, :-1]
-    state = 0.5 * np.einsum("nti,tij,ntj->nt", xs, cost.C[:, :dX, :dX], xs) + np.einsum("nti,ti->nt", xs, cost.c[:, :dX]) + cost.const - cost.action_const
+    state = (
+        0.5 * np.einsum("nti,tij,ntj->nt", xs, cost.C[:, :dX, :dX], xs)
+        + np.einsum("nti,ti->nt", xs, cost.c[:, :dX])
+        + cost.const
+        - cost.action_const
+    )
     action = full - state
     xT = X[:, -1]
     final = 0.5 * np.einsum("ni,ij,nj->n", xT, cost.C_final, xT) + xT @ cost.c_final + cost.const_final

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 
 import gddpg
-from gddpg.gps import AssemblyCost, LinearGaussianPolicy, TrajectoryOptimizer, fit_dynamics, quadratic_q_values, sample_data, supervision_q_values
+from gddpg.gps import (
+    AssemblyCost,
+    LinearGaussianPolicy,
+    TrajectoryOptimizer,
+    fit_dynamics,
+    quadratic_q_values,
+    sample_data,
+    supervision_q_values,
+)
 from gddpg.sim.cost import ACTION_WEIGHT
 from gddpg.sim.layout import STATE_POINT_ERRORS
 
@@ -91,7 +99,14 @@ def test_trajectory_optimizer_rejects_bad_options():
     with pytest.raises(ValueError, match="n must be"):
         sample_data(env, LinearGaussianPolicy.constant(5, 27, 3, 0.01), 0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="terminated before its horizon"):
-        sample_data(gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=40, terminate_on_success=True, start_radius=0.0), _Seat(), 1, np.random.default_rng(0))
+        sample_data(
+            gddpg.make_env(
+                "lego-2x2", action_mode="cartesian", horizon=40, terminate_on_success=True, start_radius=0.0
+            ),
+            _Seat(),
+            1,
+            np.random.default_rng(0),
+        )
 
 
 class _Seat:
@@ -151,9 +166,13 @@ def test_l2_term_adds_gps_quadratic_to_cost_and_its_expansion(cartesian_samples)
     paper, shaped = PAPER, AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=1000.0)
     e = X[0, :, 12:21].reshape(-1, 3, 3)
     # known answer: 1/2 l2 sum_p |e_p|^2 on top of the paper's smoothed cost, the action part unchanged
-    np.testing.assert_allclose(shaped.evaluate(X, U) - paper.evaluate(X, U), 500.0 * (e * e).sum(axis=(1, 2))[None], rtol=1e-10)
+    np.testing.assert_allclose(
+        shaped.evaluate(X, U) - paper.evaluate(X, U), 500.0 * (e * e).sum(axis=(1, 2))[None], rtol=1e-10
+    )
     qp, qs = paper.expand(X, U), shaped.expand(X, U)
-    np.testing.assert_allclose(qs.C[:, 12:21, 12:21] - qp.C[:, 12:21, 12:21], np.broadcast_to(1000.0 * np.eye(9), (20, 9, 9)), atol=1e-9)
+    np.testing.assert_allclose(
+        qs.C[:, 12:21, 12:21] - qp.C[:, 12:21, 12:21], np.broadcast_to(1000.0 * np.eye(9), (20, 9, 9)), atol=1e-9
+    )
     np.testing.assert_allclose(qs.C_final[12:21, 12:21] - qp.C_final[12:21, 12:21], 1000.0 * np.eye(9), atol=1e-9)
     np.testing.assert_allclose(qs.evaluate(X, U), shaped.evaluate(X, U), rtol=1e-10)  # exact at the expansion point
     np.testing.assert_array_equal(qs.action_const, qp.action_const)
@@ -165,12 +184,18 @@ def test_action_std_is_a_fraction_of_the_limits_at_any_torque_scale():
     from gddpg.sim.supervisor import action_std
 
     np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5), 0.01), np.full(6, 0.01))
-    np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.01), 0.01), np.full(6, 1.0))  # 1.5 N m on the big joints either way
-    np.testing.assert_allclose(action_std(gddpg.make_env("lego-2x2", horizon=5, action_mode="cartesian"), 0.1), np.full(3, 0.1))
+    np.testing.assert_allclose(
+        action_std(gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.01), 0.01), np.full(6, 1.0)
+    )  # 1.5 N m on the big joints either way
+    np.testing.assert_allclose(
+        action_std(gddpg.make_env("lego-2x2", horizon=5, action_mode="cartesian"), 0.1), np.full(3, 0.1)
+    )
     env = gddpg.make_env("lego-2x2", horizon=5, torque_scale=0.5)
     opt = TrajectoryOptimizer(env, PAPER, init_std=action_std(env, 0.01), seed=0)
     np.testing.assert_allclose(np.sqrt(np.diagonal(opt.policy.cov[0])), np.full(6, 0.02))
-    np.testing.assert_allclose(np.sqrt(np.diagonal(TrajectoryOptimizer(env, PAPER, init_std=0.3, seed=0).policy.cov[0])), np.full(6, 0.3))
+    np.testing.assert_allclose(
+        np.sqrt(np.diagonal(TrajectoryOptimizer(env, PAPER, init_std=0.3, seed=0).policy.cov[0])), np.full(6, 0.3)
+    )
     with pytest.raises(ValueError, match="init_std must be one std or 6"):
         TrajectoryOptimizer(env, PAPER, init_std=np.full(3, 0.1))
     with pytest.raises(ValueError, match="fraction must be"):
@@ -208,12 +233,22 @@ def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_
     first = opt.iterate()
     good_policy, prior_size, mult = opt.policy, opt.prior.X.shape[0], opt.trust_region.step_mult
     s = opt.evaluate(3)
-    bad = dataclasses.replace(s, R=s.R * (6.0 * first.sample_cost / -s.returns.mean()))  # 6 x the previous samples' cost
+    bad = dataclasses.replace(
+        s, R=s.R * (6.0 * first.sample_cost / -s.returns.mean())
+    )  # 6 x the previous samples' cost
     entry = opt.update(bad)
-    assert entry.error is not None and entry.error.startswith("step rejected: sample cost") and entry.sample_cost == pytest.approx(6.0 * first.sample_cost)
-    assert opt.trust_region.step_mult == pytest.approx(0.1 * mult) and entry.kl_target == pytest.approx(0.2 * 0.1 * mult * 10)
+    assert (
+        entry.error is not None
+        and entry.error.startswith("step rejected: sample cost")
+        and entry.sample_cost == pytest.approx(6.0 * first.sample_cost)
+    )
+    assert opt.trust_region.step_mult == pytest.approx(0.1 * mult) and entry.kl_target == pytest.approx(
+        0.2 * 0.1 * mult * 10
+    )
     assert opt.prior.X.shape[0] == prior_size and len(opt.history) == 2  # the rejected samples are logged, not fitted
-    assert opt.policy is not good_policy and abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target  # a smaller step from the same samples
+    assert (
+        opt.policy is not good_policy and abs(entry.kl - entry.kl_target) < 0.1 * entry.kl_target
+    )  # a smaller step from the same samples
     ok = opt.update(dataclasses.replace(s, R=s.R * (4.0 * first.sample_cost / -s.returns.mean())))  # 4 x: accepted
     assert ok.error is None and opt.prior.X.shape[0] > prior_size
     with pytest.raises(ValueError, match="reject_factor must be"):
@@ -227,7 +262,9 @@ def test_sample_data_action_bound_clips_and_records_what_ran():
     bound = np.array([0.2, 0.5, 1.0])
     S = sample_data(env, wide, 3, np.random.default_rng(0), action_bound=bound)
     assert np.all(np.abs(S.U) <= bound + 1e-12)
-    assert np.allclose(np.abs(S.U).max(axis=(0, 1)), bound)  # the bound is reached: the draws were clipped, not rescaled
+    assert np.allclose(
+        np.abs(S.U).max(axis=(0, 1)), bound
+    )  # the bound is reached: the draws were clipped, not rescaled
     same = sample_data(env, wide, 3, np.random.default_rng(0), action_bound=1.0)
     full = sample_data(env, wide, 3, np.random.default_rng(0))
     assert np.array_equal(same.U, full.U) and np.array_equal(same.X, full.X)  # b = 1 is the env's own box

@@ -9,11 +9,28 @@ import pytest
 import torch
 
 from gddpg.algorithms import make_trainer, resume
-from gddpg.guided import VARIANTS, GuidedDDPG, GuidedDDPGConfig, GuidedTrainer, actor_supervision_loss, critic_supervision_loss, supervision_weight
+from gddpg.guided import (
+    VARIANTS,
+    GuidedDDPG,
+    GuidedDDPGConfig,
+    GuidedTrainer,
+    actor_supervision_loss,
+    critic_supervision_loss,
+    supervision_weight,
+)
 from gddpg.rl import DDPG, DDPGConfig, TrainConfig
 from gddpg.rl.buffer import Batch
 
-TINY = {"hidden_sizes": (32, 32), "batch_size": 16, "supervision_batch": 16, "trajopt_samples": 2, "n_trajopt": 2, "n_ddpg": 2, "n_inc": 1, "epochs": 2}
+TINY = {
+    "hidden_sizes": (32, 32),
+    "batch_size": 16,
+    "supervision_batch": 16,
+    "trajopt_samples": 2,
+    "n_trajopt": 2,
+    "n_ddpg": 2,
+    "n_inc": 1,
+    "epochs": 2,
+}
 ENV = {"horizon": 8, "torque_scale": 0.01}
 
 
@@ -51,12 +68,20 @@ def test_schedule_buffers_and_weights_follow_algorithm_1():
     updates = [r["updates"] for r in rows]
     assert updates[5] == 0 and updates[7] == 2 * T
     # the trajectory update of each sub-iteration is logged
-    assert all(np.isfinite(r["kl"]) and r["kl_target"] > 0 for r in rows if r["phase"].startswith("trajopt") and "kl" in r)
+    assert all(
+        np.isfinite(r["kl"]) and r["kl_target"] > 0 for r in rows if r["phase"].startswith("trajopt") and "kl" in r
+    )
 
 
 def _batch(n=16, obs_dim=30, act_dim=6, seed=0):
     g = torch.Generator().manual_seed(seed)
-    return Batch(torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1, -torch.rand(n, generator=g), torch.randn(n, obs_dim, generator=g), torch.zeros(n))
+    return Batch(
+        torch.randn(n, obs_dim, generator=g),
+        torch.rand(n, act_dim, generator=g) * 2 - 1,
+        -torch.rand(n, generator=g),
+        torch.randn(n, obs_dim, generator=g),
+        torch.zeros(n),
+    )
 
 
 def _pair(**overrides):
@@ -83,7 +108,9 @@ def test_zero_weight_is_exactly_ddpg():
 def test_critic_supervision_regression_and_lower_bound_known_values():
     q, q_to = torch.tensor([-1.0, -3.0]), torch.tensor([-2.0, -2.0])
     assert critic_supervision_loss(q, q_to, "regression").item() == 1.0  # ((1)^2 + (-1)^2) / 2
-    assert critic_supervision_loss(q, q_to, "lower_bound").item() == 0.5  # only the critic below Q^to counts: (0 + 1^2) / 2
+    assert (
+        critic_supervision_loss(q, q_to, "lower_bound").item() == 0.5
+    )  # only the critic below Q^to counts: (0 + 1^2) / 2
     above = torch.tensor([-1.0, -0.5], requires_grad=True)
     critic_supervision_loss(above, q_to, "lower_bound").backward()
     assert torch.equal(above.grad, torch.zeros(2))  # a critic above the supervisor's value is left alone
@@ -96,7 +123,11 @@ def test_critic_supervision_regression_and_lower_bound_known_values():
 def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, q_value):
     batch = _batch()
     g = torch.Generator().manual_seed(1)
-    obs, act, q_to = torch.randn(16, 30, generator=g), torch.rand(16, 6, generator=g) * 2 - 1, torch.full((16,), q_value)
+    obs, act, q_to = (
+        torch.randn(16, 30, generator=g),
+        torch.rand(16, 6, generator=g) * 2 - 1,
+        torch.full((16,), q_value),
+    )
     results = {}
     for w in (0.0, 1.0):
         _, agent = _pair(actor_lr=1e-2, critic_lr=1e-2, critic_target=critic_target)
@@ -106,7 +137,10 @@ def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, 
         for _ in range(20):
             out = agent.update(batch, (obs, act, q_to), w_to=w)
         with torch.no_grad():
-            results[w] = (actor_supervision_loss(agent.actor(obs), act).item(), ((agent.critic(obs, act) - q_to) ** 2).mean().item())
+            results[w] = (
+                actor_supervision_loss(agent.actor(obs), act).item(),
+                ((agent.critic(obs, act) - q_to) ** 2).mean().item(),
+            )
         if w > 0:
             assert {"critic_supervision", "actor_supervision"} <= set(out)
     assert results[1.0][0] < 0.5 * before_u and results[1.0][0] < results[0.0][0]  # actor moved toward a
@@ -141,7 +175,16 @@ def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, va
     assert len(rows) == 12 and (tmp_path / "checkpoint.pt").exists()
     with open(tmp_path / "progress.csv") as f:
         logged = list(csv.DictReader(f))
-    assert len(logged) == 12 and {"rollout", "env_steps", "return", "success", "wall_time", "phase", "w_to", "eta"} <= set(logged[0])
+    assert len(logged) == 12 and {
+        "rollout",
+        "env_steps",
+        "return",
+        "success",
+        "wall_time",
+        "phase",
+        "w_to",
+        "eta",
+    } <= set(logged[0])
     if VARIANTS[variant].get("trajopt") is False:
         assert all(r["phase"] == "ddpg" for r in logged) and len(trainer.r1) == 0
 
@@ -154,7 +197,10 @@ def test_resume_continues_identically(tmp_path, execution, split):
     first.train()
     assert first.pending  # a half-collected batch of supervisor samples is in the checkpoint
     assert first.p_hat is not None  # the linearized actor that the residual execution needs is in the checkpoint
-    resumed = resume(tmp_path / "split", train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False))
+    resumed = resume(
+        tmp_path / "split",
+        train=TrainConfig(rollouts=16, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False),
+    )
     rest = resumed.train()
     assert len(rest) == 16 - split
     for a, b in zip(full[split:], rest, strict=True):
@@ -167,8 +213,44 @@ def test_cli_trains_evaluates_and_replays(tmp_path, capsys):
     from gddpg.cli import main
 
     out = tmp_path / "run"
-    flags = ["--hidden-sizes", "32,32", "--batch-size", "16", "--supervision-batch", "16", "--trajopt-samples", "2", "--n-trajopt", "1", "--n-ddpg", "2", "--epochs", "1"]
-    assert main(["train", "--algo", "guided-ddpg", "--task", "lego-2x2", "--seed", "0", "--rollouts", "6", "--out", str(out), "--no-progress", "--env", "horizon=8", *flags]) == 0
+    flags = [
+        "--hidden-sizes",
+        "32,32",
+        "--batch-size",
+        "16",
+        "--supervision-batch",
+        "16",
+        "--trajopt-samples",
+        "2",
+        "--n-trajopt",
+        "1",
+        "--n-ddpg",
+        "2",
+        "--epochs",
+        "1",
+    ]
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "guided-ddpg",
+                "--task",
+                "lego-2x2",
+                "--seed",
+                "0",
+                "--rollouts",
+                "6",
+                "--out",
+                str(out),
+                "--no-progress",
+                "--env",
+                "horizon=8",
+                *flags,
+            ]
+        )
+        == 0
+    )
     assert (out / "progress.csv").exists() and (out / "checkpoint.pt").exists()
     capsys.readouterr()
     assert main(["evaluate", str(out), "--episodes", "2", "--clearance", "1e-5", "--hole-offset", "0.001"]) == 0
@@ -220,7 +302,9 @@ def test_absurd_supervision_is_a_logged_failure_of_the_epoch_not_a_crash(tmp_pat
     assert len(rows) == 17 and len(trainer.r1) == 0  # both epochs ran; R_1 got nothing
     failed = [r for r in rows if r.get("supervision_error")]
     assert [r["epoch"] for r in failed] == [0, 1] and all(r["phase"] == "final" for r in failed)
-    assert "epoch 0: supervision skipped" in failed[0]["supervision_error"] and "-7e+147" in failed[0]["supervision_error"]
+    assert (
+        "epoch 0: supervision skipped" in failed[0]["supervision_error"] and "-7e+147" in failed[0]["supervision_error"]
+    )
     assert sum("supervision skipped" in m for m in caplog.messages) == 2
     with open(tmp_path / "progress.csv") as f:
         logged = list(csv.DictReader(f))
@@ -230,7 +314,14 @@ def test_absurd_supervision_is_a_logged_failure_of_the_epoch_not_a_crash(tmp_pat
 def test_trajopt_noise_is_a_fraction_of_the_limits():
     trainer = tiny_trainer(rollouts=1)  # ENV torque_scale 0.01: 0.01 of the limits is an action std of 1
     np.testing.assert_allclose(trainer.noise_cov, np.eye(6))
-    full = make_trainer("guided-ddpg", "lego-2x2", GuidedDDPGConfig(**TINY), TrainConfig(rollouts=1, eval_every=0, progress=False), {"horizon": 8}, None)
+    full = make_trainer(
+        "guided-ddpg",
+        "lego-2x2",
+        GuidedDDPGConfig(**TINY),
+        TrainConfig(rollouts=1, eval_every=0, progress=False),
+        {"horizon": 8},
+        None,
+    )
     np.testing.assert_allclose(full.noise_cov, np.eye(6) * 1e-4)
     assert full.gps.cost_model.l2 == GuidedDDPGConfig().trajopt_l2 == 1000.0
 
@@ -244,7 +335,12 @@ def test_every_rollout_logs_its_peak_force_and_speed_supervisor_and_actor_alike(
 
 
 def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
-    assert GuidedDDPGConfig.from_dict({**GuidedDDPGConfig().to_dict(), "supervisor_state": "point-velocities"}).supervisor_state == "point-velocities"
+    assert (
+        GuidedDDPGConfig.from_dict(
+            {**GuidedDDPGConfig().to_dict(), "supervisor_state": "point-velocities"}
+        ).supervisor_state
+        == "point-velocities"
+    )
     old = {k: v for k, v in GuidedDDPGConfig().to_dict().items() if k != "supervisor_state"}
     assert GuidedDDPGConfig.from_dict({**old, "wrench_in_state": True}).supervisor_state == "full"
     assert GuidedDDPGConfig.from_dict({**old, "wrench_in_state": False}).supervisor_state == "no-wrench"
@@ -257,7 +353,9 @@ def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
 def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_path):
     """supervisor_action_bound = k: the actor's range becomes k max_i |a_ij| of R_1's first samples, and a checkpoint keeps it."""
     k = 2.0
-    trainer = tiny_trainer(tmp_path / "run", rollouts=12, supervisor_action_bound=k)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts; then epoch 1's trajopt
+    trainer = tiny_trainer(
+        tmp_path / "run", rollouts=12, supervisor_action_bound=k
+    )  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts; then epoch 1's trajopt
     assert torch.equal(trainer.agent.actor.bound, torch.ones(6))  # the full range until R_1 is filled
     trainer.train()
     first = trainer.r1.act[: 2 * ENV["horizon"]].abs().max(dim=0).values.double()
@@ -280,7 +378,9 @@ def test_a_warm_started_run_keeps_the_loaded_actor_range(tmp_path):
     first.train()
     loaded = first.agent.actor.bound.clone()
     assert torch.all(loaded < 1.0)
-    nxt = tiny_trainer(tmp_path / "next", rollouts=8, supervisor_action_bound=0.3)  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts
+    nxt = tiny_trainer(
+        tmp_path / "next", rollouts=8, supervisor_action_bound=0.3
+    )  # epoch 0: 4 trajopt, 2 final, 2 actor rollouts
     nxt.warm_start(tmp_path / "first")
     nxt.train()
     assert len(nxt.r1) == 2 * ENV["horizon"]  # R_1 was filled afresh...
@@ -308,7 +408,9 @@ def test_a_checkpoint_that_predates_an_option_resumes_with_its_value_of_then(tmp
     assert (resumed.supervisor_action_bound, resumed.normalize_critic_action) == (0.0, False)
     assert GuidedDDPGConfig.from_dict(today.to_dict()) == today  # a checkpoint of today keeps today's values
     # the critic scale follows the bound: with normalize on, the critic sees a / b once R_1 sets b
-    trainer = tiny_trainer(tmp_path / "run", rollouts=12, supervisor_action_bound=0.3)  # the tiny env saturates: k < 1 keeps b < 1
+    trainer = tiny_trainer(
+        tmp_path / "run", rollouts=12, supervisor_action_bound=0.3
+    )  # the tiny env saturates: k < 1 keeps b < 1
     trainer.train()
     b = trainer.agent.actor.bound
     assert torch.all(b < 1.0)
@@ -322,7 +424,9 @@ def test_residual_supervisor_is_the_actor_plus_the_updates_change():
 
     rng = np.random.default_rng(0)
     T, dX, dU = 3, 4, 2
-    p_hat = LinearGaussianPolicy(rng.standard_normal((T, dU, dX)), rng.standard_normal((T, dU)), np.repeat(np.eye(dU)[None], T, axis=0))
+    p_hat = LinearGaussianPolicy(
+        rng.standard_normal((T, dU, dX)), rng.standard_normal((T, dU)), np.repeat(np.eye(dU)[None], T, axis=0)
+    )
     dK, dk = rng.standard_normal((T, dU, dX)), rng.standard_normal((T, dU))
     p = LinearGaussianPolicy(p_hat.K + dK, p_hat.k + dk, p_hat.cov)
     actor = lambda o: np.tanh(o[:dU])
@@ -342,7 +446,11 @@ def test_actor_guidance_in_the_actors_units_divides_by_its_range():
     batch = _batch()
     g = torch.Generator().manual_seed(2)
     b = torch.tensor([0.05, 0.1, 0.05, 0.02, 0.05, 0.04])
-    obs, act, q_to = torch.randn(16, 30, generator=g), (torch.rand(16, 6, generator=g) * 2 - 1) * b, torch.full((16,), -1.0)
+    obs, act, q_to = (
+        torch.randn(16, 30, generator=g),
+        (torch.rand(16, 6, generator=g) * 2 - 1) * b,
+        torch.full((16,), -1.0),
+    )
     terms = {}
     for units in ("env", "range"):
         _, agent = _pair(actor_guidance_units=units)
@@ -359,7 +467,9 @@ def test_actor_guidance_in_the_actors_units_divides_by_its_range():
 
 def test_final_rows_log_q_to_beside_the_samples_own_return():
     """The final sampling's row carries Q^to at t = 0 and the samples' Monte Carlo return: equal when Q^to is that return."""
-    rows = tiny_trainer(rollouts=6, q_method="monte_carlo").train()  # epoch 0: 4 trajopt rollouts, then the 2 final ones
+    rows = tiny_trainer(
+        rollouts=6, q_method="monte_carlo"
+    ).train()  # epoch 0: 4 trajopt rollouts, then the 2 final ones
     final = [r for r in rows if r["phase"] == "final" and r.get("q_to") is not None]
     assert len(final) == 1 and final[0]["q_to"] == final[0]["q_mc"] and final[0]["q_mc"] < 0
     quadratic = [r for r in tiny_trainer(rollouts=6).train() if r.get("q_to") is not None]

@@ -23,7 +23,22 @@ from gddpg.rl.checkpoint import load_checkpoint
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
 # ddpg on lego-2x2 with 8-step episodes: a rollout takes milliseconds
-FAST = ["--algo", "ddpg", "--task", "lego-2x2", "--env", "horizon=8", "--env", "torque_scale=0.01", "--seed", "3", "--eval-every", "2", "--eval-episodes", "1"]
+FAST = [
+    "--algo",
+    "ddpg",
+    "--task",
+    "lego-2x2",
+    "--env",
+    "horizon=8",
+    "--env",
+    "torque_scale=0.01",
+    "--seed",
+    "3",
+    "--eval-every",
+    "2",
+    "--eval-episodes",
+    "1",
+]
 FAST += ["--hidden-sizes", "8x8", "--batch-size", "8", "--learning-starts", "20", "--no-progress"]
 
 
@@ -53,7 +68,22 @@ def runs(tmp_path_factory):
     """A straight 14-rollout run, and a 12-rollout run of the same seed (checkpoint at 12) to damage and resume to 14."""
     d = tmp_path_factory.mktemp("runs")
     assert main(["train", *FAST, "--rollouts", "14", "--out", str(d / "straight")]) == 0
-    assert main(["train", *FAST, "--rollouts", "12", "--checkpoint-every", "4", "--keep-checkpoints", "--out", str(d / "base")]) == 0
+    assert (
+        main(
+            [
+                "train",
+                *FAST,
+                "--rollouts",
+                "12",
+                "--checkpoint-every",
+                "4",
+                "--keep-checkpoints",
+                "--out",
+                str(d / "base"),
+            ]
+        )
+        == 0
+    )
     return d
 
 
@@ -78,8 +108,25 @@ def resume(run, *extra):
 # two `train` processes started at once on one --out: one runs, the other exits 2 naming its pid
 def test_two_writers_on_one_directory(tmp_path):
     out = tmp_path / "run"
-    cmd = lambda seed: [sys.executable, "-m", "gddpg", "train", *FAST, "--seed", str(seed), "--rollouts", "100000", "--checkpoint-every", "1", "--out", str(out)]
-    procs = [subprocess.Popen(cmd(seed), cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for seed in (3, 4)]
+    cmd = lambda seed: [
+        sys.executable,
+        "-m",
+        "gddpg",
+        "train",
+        *FAST,
+        "--seed",
+        str(seed),
+        "--rollouts",
+        "100000",
+        "--checkpoint-every",
+        "1",
+        "--out",
+        str(out),
+    ]
+    procs = [
+        subprocess.Popen(cmd(seed), cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for seed in (3, 4)
+    ]
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and all(p.poll() is None for p in procs):
@@ -109,7 +156,13 @@ def test_two_writers_on_one_directory(tmp_path):
 def test_truncated_log_is_refused_then_repaired(runs, tmp_path):
     run = damaged(runs, tmp_path, lambda lines: lines[:6] + [lines[6][:9]])  # rollouts 1-5 and part of 6
     before = (run / "progress.csv").read_bytes()
-    assert_error(resume(run), 2, f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}", "the rows of rollouts 6-12 are missing", "--repair-log")
+    assert_error(
+        resume(run),
+        2,
+        f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}",
+        "the rows of rollouts 6-12 are missing",
+        "--repair-log",
+    )
     assert (run / "progress.csv").read_bytes() == before
     rc, out, err = resume(run, "--repair-log")
     assert rc == 0 and "Traceback" not in err, err
@@ -129,12 +182,20 @@ def test_deleted_log_is_refused_then_rewritten(runs, tmp_path):
 
 # a row duplicated (in the middle, or the last one again at the end), then --resume: refused
 @pytest.mark.parametrize(
-    ("where", "phrase"), [(3, "the row of rollout 3 appears twice (lines 4 and 5): a duplicated row"), (12, "row 13, after the 12 rows the checkpoint records, is rollout 12, not rollout 13")]
+    ("where", "phrase"),
+    [
+        (3, "the row of rollout 3 appears twice (lines 4 and 5): a duplicated row"),
+        (12, "row 13, after the 12 rows the checkpoint records, is rollout 12, not rollout 13"),
+    ],
 )
 def test_duplicated_row_is_refused(runs, tmp_path, capsys, where, phrase):
     run = damaged(runs, tmp_path, lambda lines: lines[: where + 1] + [lines[where]] + lines[where + 1 :])
     argv = ["train", "--algo", "ddpg", "--out", run, "--resume", "--rollouts", "14", "--no-progress"]
-    assert_error(resume(run) if where == 3 else in_process(argv, capsys), 2, f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}: {phrase}")
+    assert_error(
+        resume(run) if where == 3 else in_process(argv, capsys),
+        2,
+        f"{run / 'progress.csv'} does not match {run / 'checkpoint.pt'}: {phrase}",
+    )
 
 
 def test_changed_row_is_refused(runs, tmp_path):
@@ -144,7 +205,12 @@ def test_changed_row_is_refused(runs, tmp_path):
         return lines[:4] + [b",".join(fields)] + lines[5:]
 
     run = damaged(runs, tmp_path, edit)
-    assert_error(resume(run), 2, f"{run / 'progress.csv'} does not match", "the row of rollout 4 differs from the checkpoint's copy (column return)")
+    assert_error(
+        resume(run),
+        2,
+        f"{run / 'progress.csv'} does not match",
+        "the row of rollout 4 differs from the checkpoint's copy (column return)",
+    )
 
 
 def test_rows_a_kill_left_past_the_checkpoint_are_cut_off(runs, tmp_path):
@@ -169,17 +235,40 @@ def test_empty_out_is_refused(tmp_path, capsys, monkeypatch):
 
 # sweep overrides go through train's checks before any worker starts
 @pytest.mark.parametrize(
-    ("entry", "phrase"), [("ddpg:noise_sigma=abc", "noise_sigma must be a float; got 'abc'"), ("ddpg:noise_sigma=-1", "noise_sigma must be a number in [0, 10]"), ("guided-ddpg:c=nan", "c must be")]
+    ("entry", "phrase"),
+    [
+        ("ddpg:noise_sigma=abc", "noise_sigma must be a float; got 'abc'"),
+        ("ddpg:noise_sigma=-1", "noise_sigma must be a number in [0, 10]"),
+        ("guided-ddpg:c=nan", "c must be"),
+    ],
 )
 def test_sweep_overrides_are_checked_before_any_run(tmp_path, capsys, entry, phrase):
     argv = ["sweep", "--algos", entry, "--rollouts", "1", "--out", tmp_path / "sw"]
-    assert_error(gddpg(*argv) if entry.endswith("abc") else in_process(argv, capsys), 2, f"--algos entry {entry!r}", phrase)
+    assert_error(
+        gddpg(*argv) if entry.endswith("abc") else in_process(argv, capsys), 2, f"--algos entry {entry!r}", phrase
+    )
     assert not (tmp_path / "sw").exists()
 
 
 # a grid of 10^8 runs: refused at once with its size
 def test_sweep_grid_size_is_limited(tmp_path):
-    assert_error(gddpg("sweep", "--algos", "ddpg,td3", "--seeds", "0-100000000", "--rollouts", "1", "--out", tmp_path / "sw", timeout=60), 2, "would start 200000002 runs", "--max-runs 1000")
+    assert_error(
+        gddpg(
+            "sweep",
+            "--algos",
+            "ddpg,td3",
+            "--seeds",
+            "0-100000000",
+            "--rollouts",
+            "1",
+            "--out",
+            tmp_path / "sw",
+            timeout=60,
+        ),
+        2,
+        "would start 200000002 runs",
+        "--max-runs 1000",
+    )
     assert not (tmp_path / "sw").exists()
 
 
@@ -193,11 +282,19 @@ def test_sweep_workers_at_least_one(tmp_path, capsys, workers):
 # sweep --out a file, or a train run's directory
 def test_sweep_out_file_or_run_directory_is_refused(runs, tmp_path):
     (tmp_path / "file").write_text("x")
-    assert_error(gddpg("sweep", "--algos", "ddpg", "--rollouts", "1", "--out", tmp_path / "file"), 2, f"--out must be a directory (new, or a sweep's); '{tmp_path / 'file'}' is a file")
+    assert_error(
+        gddpg("sweep", "--algos", "ddpg", "--rollouts", "1", "--out", tmp_path / "file"),
+        2,
+        f"--out must be a directory (new, or a sweep's); '{tmp_path / 'file'}' is a file",
+    )
     run = tmp_path / "run"
     shutil.copytree(runs / "base", run)
     before = sorted(p.name for p in run.iterdir())
-    assert_error(gddpg("sweep", "--algos", "ddpg", "--rollouts", "1", "--out", run), 2, f"--out '{run}' holds a run of `gddpg train`")
+    assert_error(
+        gddpg("sweep", "--algos", "ddpg", "--rollouts", "1", "--out", run),
+        2,
+        f"--out '{run}' holds a run of `gddpg train`",
+    )
     assert sorted(p.name for p in run.iterdir()) == before
 
 
@@ -231,10 +328,15 @@ def test_disk_full_names_the_cause_and_keeps_the_checkpoint(tmp_path):
     out = tmp_path / "run"
     rc, _, err = gddpg("train", *FAST, "--rollouts", "4", "--checkpoint-every", "2", "--out", out, code=DISK_FULL)
     assert rc == 1 and "Traceback" not in err, err
-    assert f"cannot write {out / 'checkpoint.pt'}: No space left on device (ENOSPC); the previous checkpoint.pt there is kept" in err, err
+    assert (
+        f"cannot write {out / 'checkpoint.pt'}: No space left on device (ENOSPC); the previous checkpoint.pt there is kept"
+        in err
+    ), err
     assert load_checkpoint(out)["counters"]["rollout"] == 2
     assert not list(out.glob("*.tmp"))
-    rc, _, err = gddpg("train", "--algo", "ddpg", "--out", out, "--resume", "--no-progress")  # the rows past rollout 2 are cut off
+    rc, _, err = gddpg(
+        "train", "--algo", "ddpg", "--out", out, "--resume", "--no-progress"
+    )  # the rows past rollout 2 are cut off
     assert rc == 0, err
     assert [r["rollout"] for r in rows(out / "progress.csv")] == ["1", "2", "3", "4"]
 
@@ -247,14 +349,27 @@ def test_garbled_or_header_only_log_names_the_file(runs, tmp_path, capsys):
     shutil.copytree(runs / "base", header_only)
     (header_only / "progress.csv").write_bytes((header_only / "progress.csv").read_bytes().splitlines(keepends=True)[0])
     argv = ["train", "--algo", "ddpg", "--out", header_only, "--resume", "--rollouts", "14", "--no-progress"]
-    assert_error(in_process(argv, capsys), 2, f"{header_only / 'progress.csv'} does not match", "rows of rollouts 1-12 are missing")
+    assert_error(
+        in_process(argv, capsys),
+        2,
+        f"{header_only / 'progress.csv'} does not match",
+        "rows of rollouts 1-12 are missing",
+    )
     sweep = tmp_path / "sweep"
     for name, source in (("garbled", garbled), ("header", header_only)):
         d = sweep / name / "ddpg" / "seed0"
         d.mkdir(parents=True)
         shutil.copy(source / "progress.csv", d / "progress.csv")
-    assert_error(gddpg("plot", sweep / "garbled", "--figure", "fig6b"), 2, f"{sweep / 'garbled' / 'ddpg' / 'seed0' / 'progress.csv'} is damaged")
-    assert_error(in_process(["plot", sweep / "header", "--figure", "table1"], capsys), 2, f"{sweep / 'header' / 'ddpg' / 'seed0' / 'progress.csv'} holds only its header")
+    assert_error(
+        gddpg("plot", sweep / "garbled", "--figure", "fig6b"),
+        2,
+        f"{sweep / 'garbled' / 'ddpg' / 'seed0' / 'progress.csv'} is damaged",
+    )
+    assert_error(
+        in_process(["plot", sweep / "header", "--figure", "table1"], capsys),
+        2,
+        f"{sweep / 'header' / 'ddpg' / 'seed0' / 'progress.csv'} holds only its header",
+    )
 
 
 # SIGKILL while best.pt (or a checkpoint) is written: the next start removes the orphaned temporary file
@@ -278,7 +393,9 @@ def test_orphaned_temporary_file_is_removed_on_the_next_start(tmp_path, name, nt
     out = tmp_path / "run"
     argv = ["train", *FAST, "--rollouts", "4", "--eval-every", "1", "--checkpoint-every", "1", "--out", out]
     cmd = [sys.executable, "-c", KILLED_IN_WRITE, *map(str, argv)]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env={**ENV, "KILL_IN": name, "KILL_AT": str(nth)}, timeout=120)
+    p = subprocess.run(
+        cmd, capture_output=True, text=True, cwd=ROOT, env={**ENV, "KILL_IN": name, "KILL_AT": str(nth)}, timeout=120
+    )
     assert p.returncode == -signal.SIGKILL, p.stderr
     orphans = list(out.glob(f".{name}.*.tmp"))
     assert len(orphans) == 1
@@ -332,13 +449,24 @@ def test_env_keeps_gymnasiums_contract():
 def test_one_grammar_for_numbers(tmp_path, capsys):
     rc, out, err = gddpg("train", *FAST, "--rollouts", "2e0", "--env", "horizon=4e0", "--out", tmp_path / "run")
     assert rc == 0, err
-    assert [r["rollout"] for r in rows(tmp_path / "run" / "progress.csv")] == ["1", "2"] and load_checkpoint(tmp_path / "run")["env_options"]["horizon"] == 4
-    assert_error(gddpg("train", *FAST, "--rollouts", "1", "--hidden-sizes", "-5x3", "--out", tmp_path / "x"), 2, "hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got (-5, 3)")
-    for argv in (["train", *FAST, "--rollouts", "1.5", "--out", str(tmp_path / "x")], ["sweep", "--algos", "ddpg", "--rollouts", "1e-3", "--out", str(tmp_path / "sw")]):
+    assert [r["rollout"] for r in rows(tmp_path / "run" / "progress.csv")] == ["1", "2"] and load_checkpoint(
+        tmp_path / "run"
+    )["env_options"]["horizon"] == 4
+    assert_error(
+        gddpg("train", *FAST, "--rollouts", "1", "--hidden-sizes", "-5x3", "--out", tmp_path / "x"),
+        2,
+        "hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got (-5, 3)",
+    )
+    for argv in (
+        ["train", *FAST, "--rollouts", "1.5", "--out", str(tmp_path / "x")],
+        ["sweep", "--algos", "ddpg", "--rollouts", "1e-3", "--out", str(tmp_path / "sw")],
+    ):
         with pytest.raises(SystemExit) as exit_info:  # argparse's error, as the subprocess above would print it
             main(argv)
         assert exit_info.value.code == 2
-        assert f"argument --rollouts: invalid int value: '{argv[argv.index('--rollouts') + 1]}'" in capsys.readouterr().err
+        assert (
+            f"argument --rollouts: invalid int value: '{argv[argv.index('--rollouts') + 1]}'" in capsys.readouterr().err
+        )
     assert not (tmp_path / "x").exists() and not (tmp_path / "sw").exists()
 
 
@@ -376,13 +504,25 @@ with hold(sys.argv[1], file=sys.argv[2] or None):
 """
 
 
-@pytest.mark.parametrize(("file", "argv"), [("", ["sweep", "--algos", "ddpg", "--rollouts", "1", "--out", "{d}"]), ("t.md", ["adapt", "spiral", "--episodes", "1", "--out", "{d}/t.md"])])
+@pytest.mark.parametrize(
+    ("file", "argv"),
+    [
+        ("", ["sweep", "--algos", "ddpg", "--rollouts", "1", "--out", "{d}"]),
+        ("t.md", ["adapt", "spiral", "--episodes", "1", "--out", "{d}/t.md"]),
+    ],
+)
 def test_sweep_and_adapt_refuse_a_held_output(tmp_path, file, argv):
     d = tmp_path / "out"
-    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(d), file], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(d), file], cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
-        assert_error(gddpg(*[a.replace("{d}", str(d)) for a in argv]), 2, f"is being written by another process (pid {holder.pid}")
+        assert_error(
+            gddpg(*[a.replace("{d}", str(d)) for a in argv]),
+            2,
+            f"is being written by another process (pid {holder.pid}",
+        )
     finally:
         holder.kill()
         holder.wait()
@@ -397,4 +537,6 @@ def test_integer_grammar():
         with pytest.raises(ValueError, match="integer"):
             parse_int(bad)
     assert parse_field(int, "1e6") == 1000000 and parse_field(tuple[int, ...], "400x300") == (400, 300)
-    assert [parse_value(t) for t in ("1e3", "1e-4", "2.5", "7", "x")] == [1000, 1e-4, 2.5, 7, "x"] and type(parse_value("1e3")) is int
+    assert [parse_value(t) for t in ("1e3", "1e-4", "2.5", "7", "x")] == [1000, 1e-4, 2.5, 7, "x"] and type(
+        parse_value("1e3")
+    ) is int

@@ -19,7 +19,16 @@ from gddpg.rl.checkpoint import atomic_save
 from gddpg.rl.interrupts import Interrupted
 
 TINY = dict(hidden_sizes=(16, 16), batch_size=16, learning_starts=50)
-GUIDED = dict(hidden_sizes=(16, 16), batch_size=16, supervision_batch=16, trajopt_samples=2, n_trajopt=1, n_ddpg=2, n_inc=1, epochs=2)
+GUIDED = dict(
+    hidden_sizes=(16, 16),
+    batch_size=16,
+    supervision_batch=16,
+    trajopt_samples=2,
+    n_trajopt=1,
+    n_ddpg=2,
+    n_inc=1,
+    epochs=2,
+)
 GUIDED_ENV = {"horizon": 8, "torque_scale": 0.01}
 
 
@@ -91,7 +100,9 @@ def _interrupted_then_resumed(build, out, n, signum):
         tr.train()
     assert info.value.signum == signum and info.value.checkpoint == out / "checkpoint.pt"
     state = load_checkpoint(out)
-    assert state["interrupted"] and state["counters"]["rollout"] == len(_rows(out / "progress.csv")) == info.value.rollout
+    assert (
+        state["interrupted"] and state["counters"]["rollout"] == len(_rows(out / "progress.csv")) == info.value.rollout
+    )
     resumed = resume(out)
     resumed.train()
     return state, resumed
@@ -153,7 +164,11 @@ def test_signal_while_a_checkpoint_is_written_waits_for_it(tmp_path, monkeypatch
     tr = make_trainer("ddpg", "Pendulum-v1", get_algorithm("ddpg").config_cls().replace(**TINY), tc, out_dir=tmp_path)
     with pytest.raises(Interrupted):
         tr.train()
-    assert calls == ["checkpoint.pt", "checkpoint.pt", "checkpoint.pt"]  # rollout 1, rollout 2 (finished), the interrupt's
+    assert calls == [
+        "checkpoint.pt",
+        "checkpoint.pt",
+        "checkpoint.pt",
+    ]  # rollout 1, rollout 2 (finished), the interrupt's
     assert load_checkpoint(tmp_path)["counters"]["rollout"] == 2 and not list(tmp_path.glob("*.tmp"))
 
 
@@ -176,14 +191,36 @@ def test_atomic_save_keeps_the_old_file_when_the_write_fails(tmp_path, monkeypat
 def test_cli_sigterm_leaves_a_checkpoint_that_resumes_exactly(tmp_path):
     from gddpg.cli import main
 
-    common = ["--algo", "ddpg", "--task", "Pendulum-v1", "--rollouts", "4", "--seed", "1", "--eval-every", "1", "--eval-episodes", "1", "--no-progress"]
+    common = [
+        "--algo",
+        "ddpg",
+        "--task",
+        "Pendulum-v1",
+        "--rollouts",
+        "4",
+        "--seed",
+        "1",
+        "--eval-every",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--no-progress",
+    ]
     common += ["--hidden-sizes", "16,16", "--batch-size", "16", "--learning-starts", "50"]
     assert main(["train", *common, "--out", str(tmp_path / "straight")]) == 0
     cut = tmp_path / "cut"
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "gddpg", "train", *common, "--out", str(cut)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gddpg", "train", *common, "--out", str(cut)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not ((cut / "progress.csv").exists() and len(_rows(cut / "progress.csv")) >= 1):
+    while time.monotonic() < deadline and not (
+        (cut / "progress.csv").exists() and len(_rows(cut / "progress.csv")) >= 1
+    ):
         time.sleep(0.02)
     time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
@@ -191,7 +228,12 @@ def test_cli_sigterm_leaves_a_checkpoint_that_resumes_exactly(tmp_path):
     if proc.returncode == 0:  # the run finished before the signal (a very fast machine): nothing to test
         pytest.skip("the run ended before SIGTERM arrived")
     assert proc.returncode == 128 + signal.SIGTERM, err
-    assert "Traceback" not in err and "interrupted by SIGTERM" in err and "--resume" in err and str(cut / "checkpoint.pt") in err
+    assert (
+        "Traceback" not in err
+        and "interrupted by SIGTERM" in err
+        and "--resume" in err
+        and str(cut / "checkpoint.pt") in err
+    )
     assert main(["train", "--algo", "ddpg", "--out", str(cut), "--resume", "--no-progress"]) == 0
     assert _rows(cut / "progress.csv") == _rows(tmp_path / "straight" / "progress.csv")
     assert_same(load_checkpoint(cut)["agent"], load_checkpoint(tmp_path / "straight")["agent"])

@@ -27,7 +27,13 @@ def test_guided_update_without_supervision_is_ddpgs():
     from gddpg.rl.buffer import Batch
 
     g = torch.Generator().manual_seed(0)
-    batch = Batch(torch.randn(8, 5, generator=g), torch.rand(8, 2, generator=g) * 2 - 1, -torch.rand(8, generator=g), torch.randn(8, 5, generator=g), torch.zeros(8))
+    batch = Batch(
+        torch.randn(8, 5, generator=g),
+        torch.rand(8, 2, generator=g) * 2 - 1,
+        -torch.rand(8, generator=g),
+        torch.randn(8, 5, generator=g),
+        torch.zeros(8),
+    )
     torch.manual_seed(0)
     ddpg = DDPG(5, 2, DDPGConfig(hidden_sizes=(16,)))
     torch.manual_seed(0)
@@ -55,7 +61,12 @@ def test_one_table_of_algorithms_above_the_learners():
     from gddpg.guided import GuidedDDPG, GuidedTrainer
     from gddpg.rl import DDPG, SAC, TD3, Agent, Trainer
 
-    expected = {"ddpg": (DDPG, Trainer), "td3": (TD3, Trainer), "sac": (SAC, Trainer), "guided-ddpg": (GuidedDDPG, GuidedTrainer)}
+    expected = {
+        "ddpg": (DDPG, Trainer),
+        "td3": (TD3, Trainer),
+        "sac": (SAC, Trainer),
+        "guided-ddpg": (GuidedDDPG, GuidedTrainer),
+    }
     assert {n: (a.agent_cls, a.trainer_cls) for n, a in ALGORITHMS.items()} == expected
     assert all(a.name == n and a.config_cls is a.agent_cls.config_cls for n, a in ALGORITHMS.items())
     assert resolve("no-critic-guidance") == ("guided-ddpg", {"critic_guidance": False})

@@ -51,7 +51,14 @@ class _Text(HTMLParser):
 
 
 def rendered_dom(path: Path, profile: Path) -> str:
-    args = [chromium(), *FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=15000", "--dump-dom", path.as_uri()]
+    args = [
+        chromium(),
+        *FLAGS,
+        f"--user-data-dir={profile}",
+        "--virtual-time-budget=15000",
+        "--dump-dom",
+        path.as_uri(),
+    ]
     run = subprocess.run(args, capture_output=True, text=True, timeout=180)
     assert run.returncode == 0, f"chromium failed ({run.returncode}): {run.stderr[-2000:]}"
     return run.stdout
@@ -75,7 +82,9 @@ def play_once(replay: str) -> str:
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    assert local_mathjax() is not None, "no local MathJax: run `bash tests/ensure_mathjax.sh` (make test does; it needs root and apt-get) or set GDDPG_MATHJAX"
+    assert local_mathjax() is not None, (
+        "no local MathJax: run `bash tests/ensure_mathjax.sh` (make test does; it needs root and apt-get) or set GDDPG_MATHJAX"
+    )
     mp = pytest.MonkeyPatch()
     mp.setenv("FAST", "1")
     mp.setenv("GDDPG_SOLUTIONS", "1")
@@ -94,14 +103,18 @@ def exported(tmp_path_factory):
 def test_exported_equations_are_typeset_offline(exported, prefix, tmp_path):
     page = exported[prefix]
     source = page.read_text()
-    assert not re.findall(r'<script[^>]* src="https?://', source), "every script comes from this machine, none from a CDN"
+    assert not re.findall(r'<script[^>]* src="https?://', source), (
+        "every script comes from this machine, none from a CDN"
+    )
     assert 'src="file://' in source and "MathJax.js" in source
     text = _Text()
     text.feed(rendered_dom(page, tmp_path / "profile"))
     (path,) = NOTEBOOKS.glob(f"{prefix}_*.ipynb")
     cells = json.loads(path.read_text())["cells"]
     maths = sum(len(RAW_MATH.findall("".join(c["source"]))) for c in cells if c["cell_type"] == "markdown")
-    assert text.mathjax >= min(maths, 1), f"MathJax typeset {text.mathjax} elements for {maths} equations in the markdown"
+    assert text.mathjax >= min(maths, 1), (
+        f"MathJax typeset {text.mathjax} elements for {maths} equations in the markdown"
+    )
     raw = RAW_MATH.findall(" ".join(text.parts))
     assert not raw, f"raw LaTeX left in the page: {raw[:5]}"
 

@@ -18,7 +18,16 @@ def _write(run, rows):
 
 
 def test_first_reaching_and_load_progress(tmp_path):
-    _write(tmp_path / "a", [[1, 1.0, "", "ddpg"], [2, 2.0, 0.5, "ddpg"], [3, 3.0, "", "ddpg"], [4, 4.0, 0.9, "ddpg"], [5, 5.0, 1.0, "ddpg"]])
+    _write(
+        tmp_path / "a",
+        [
+            [1, 1.0, "", "ddpg"],
+            [2, 2.0, 0.5, "ddpg"],
+            [3, 3.0, "", "ddpg"],
+            [4, 4.0, 0.9, "ddpg"],
+            [5, 5.0, 1.0, "ddpg"],
+        ],
+    )
     p = load_progress(tmp_path / "a")
     np.testing.assert_array_equal(p["rollout"], [1, 2, 3, 4, 5])
     assert np.isnan(p["eval_success"][0]) and p["eval_success"][3] == 0.9
@@ -41,7 +50,10 @@ def test_learning_curve_is_the_mean_over_seeds_with_the_min_max_band(tmp_path):
     assert band[:, 1].min() == 0.0 and band[:, 1].max() == 1.0
     assert any(np.allclose(other.get_ydata(), 0.9) for other in ax.get_lines()[1:])  # the threshold line
     # a seed that stopped at 20 is not carried on: at 30 and 40 the curve is the longer seed's alone
-    _write(tmp_path / "s2", [[10, 1.0, 1.0, "ddpg"], [20, 2.0, 1.0, "ddpg"], [30, 3.0, 0.0, "ddpg"], [40, 4.0, 0.2, "ddpg"]])
+    _write(
+        tmp_path / "s2",
+        [[10, 1.0, 1.0, "ddpg"], [20, 2.0, 1.0, "ddpg"], [30, 3.0, 0.0, "ddpg"], [40, 4.0, 0.2, "ddpg"]],
+    )
     ax = plot_learning_curves({"algo": [tmp_path / "s0", tmp_path / "s2"]}, threshold=None)
     np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), [0.5, 1.0, 0.0, 0.2])
 
@@ -72,7 +84,9 @@ def test_unseated_ends_bands_rollouts_by_the_match_they_stopped_at():
     assert g.stages == (0.0, 0.008) and g.depth == 0.014
     depths = [-0.002, 0.0004, 0.003, 0.0081, 0.0079, 0.012, 0.0125]
     lateral = [5e-3, 4e-3, 1e-3, 2e-3, 1e-3, 1e-4, 2e-4]
-    ends = unseated_ends([{"insertion_depth": d, "lateral_error": e} for d, e in zip(depths, lateral)], g.stages, g.depth)
+    ends = unseated_ends(
+        [{"insertion_depth": d, "lateral_error": e} for d, e in zip(depths, lateral)], g.stages, g.depth
+    )
     assert [(name, n) for name, n, _ in ends] == [
         ("at or above match 1 (0 mm)", 2),
         ("between matches 1 and 2", 1),
@@ -81,7 +95,9 @@ def test_unseated_ends_bands_rollouts_by_the_match_they_stopped_at():
     ]
     assert [m["lateral_error"] for _, _, m in ends] == pytest.approx([4.5e-3, 1e-3, 1.5e-3, 1.5e-4])
     # one match at the opening when a task has no stages (the Lego bricks); any info key gets its median
-    lego = unseated_ends([{"insertion_depth": -1e-3, "lateral_error": 2e-3, "contact_force": 3.0}], (), 0.006, keys=("contact_force",))
+    lego = unseated_ends(
+        [{"insertion_depth": -1e-3, "lateral_error": 2e-3, "contact_force": 3.0}], (), 0.006, keys=("contact_force",)
+    )
     assert [(name, n) for name, n, _ in lego] == [("at or above match 1 (0 mm)", 1), ("past match 1, short of 6 mm", 0)]
     assert lego[0][2] == {"contact_force": 3.0} and np.isnan(lego[1][2]["contact_force"])
 
@@ -95,5 +111,7 @@ def test_end_descent_reads_the_cost_points_heights():
     heights = np.linspace(0.019, 0.0, 20)[:, None]  # 1 mm a step down to the target
     states[:, STATE_POINT_ERRORS] = np.hstack([np.full((20, 2), 0.3), heights] * 3)  # x, y off (ignored), z per point
     assert end_descent(states, 5) == pytest.approx(0.005)
-    states[-8:, STATE_POINT_ERRORS.start + 2 : STATE_POINT_ERRORS.stop : 3] = 0.004  # jammed 4 mm short for the last 8 steps
+    states[-8:, STATE_POINT_ERRORS.start + 2 : STATE_POINT_ERRORS.stop : 3] = (
+        0.004  # jammed 4 mm short for the last 8 steps
+    )
     assert end_descent(states, 5) == pytest.approx(0.0)

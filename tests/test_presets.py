@@ -21,11 +21,17 @@ def _config_of(entry):
     return get_algorithm(algo).config_cls().replace(**overrides)
 
 
-@pytest.mark.parametrize(("name", "entry", "env"), [("gentle", GENTLE_STRING, {"torque_scale": 0.01}), ("demo-cartesian", DEMO_STRING, {"action_mode": "cartesian"})])
+@pytest.mark.parametrize(
+    ("name", "entry", "env"),
+    [("gentle", GENTLE_STRING, {"torque_scale": 0.01}), ("demo-cartesian", DEMO_STRING, {"action_mode": "cartesian"})],
+)
 def test_a_preset_is_the_option_string_it_names(name, entry, env):
     config, env_options = configure("guided-ddpg", name)
     assert config == _config_of(entry) and env_options == env
-    assert configure("guided-ddpg", name, {"c": 10.0}, {"horizon": 30}) == (_config_of(entry + ":c=10"), {**env, "horizon": 30})
+    assert configure("guided-ddpg", name, {"c": 10.0}, {"horizon": 30}) == (
+        _config_of(entry + ":c=10"),
+        {**env, "horizon": 30},
+    )
     assert configure("ddpg", name) == (get_algorithm("ddpg").config_cls(), env)  # DDPG keeps its own defaults there
 
 
@@ -40,7 +46,15 @@ def test_paper_is_the_defaults_and_every_preset_validates():
 
 
 def test_pendulum_preset_is_the_zoo_tuning():
-    zoo = dict(hidden_sizes=(256, 256), gamma=0.98, tau=0.005, batch_size=256, actor_lr=1e-3, critic_lr=1e-3, learning_starts=1000)
+    zoo = dict(
+        hidden_sizes=(256, 256),
+        gamma=0.98,
+        tau=0.005,
+        batch_size=256,
+        actor_lr=1e-3,
+        critic_lr=1e-3,
+        learning_starts=1000,
+    )
     cfg = {algo: configure(algo, "pendulum")[0] for algo in ("ddpg", "td3", "sac")}
     assert cfg["ddpg"] == get_algorithm("ddpg").config_cls(**zoo, noise="gaussian", noise_sigma=0.1)
     assert cfg["td3"] == get_algorithm("td3").config_cls(**zoo) and cfg["td3"].noise_sigma == 0.1
@@ -54,7 +68,9 @@ def test_sweep_preset_equals_the_option_string_and_is_recorded(tmp_path):
     assert spec.overrides == by_string.overrides and spec.env_options == by_string.env_options == {"torque_scale": 0.01}
     assert spec.train.preset == "gentle" and by_string.train.preset == DEFAULT_PRESET
     assert spec.run_dir == out / "guided-ddpg" / "seed0"
-    (variant,) = plan(["no-critic-guidance:c=10"], [0], "lego-2x2", 1, out, preset="gentle")  # a variant's and the entry's over it
+    (variant,) = plan(
+        ["no-critic-guidance:c=10"], [0], "lego-2x2", 1, out, preset="gentle"
+    )  # a variant's and the entry's over it
     assert variant.overrides == {**spec.overrides, "critic_guidance": False, "c": 10.0}
     assert write_manifest([spec], command="test")["preset"] == "gentle"
     assert json.loads((out / "sweep.json").read_text())["preset"] == "gentle"
@@ -75,32 +91,154 @@ def test_a_sweep_json_without_a_preset_continues_on_the_defaults(tmp_path):
 
 def test_train_records_the_preset_and_resume_keeps_it(tmp_path, capsys):
     out = tmp_path / "run"
-    argv = ["train", "--algo", "td3", "--task", "Pendulum-v1", "--preset", "pendulum", "--rollouts", "1", "--out", str(out), *TINY]
+    argv = [
+        "train",
+        "--algo",
+        "td3",
+        "--task",
+        "Pendulum-v1",
+        "--preset",
+        "pendulum",
+        "--rollouts",
+        "1",
+        "--out",
+        str(out),
+        *TINY,
+    ]
     assert main(argv) == 0
     state = load_checkpoint(out)
     assert state["train_config"]["preset"] == "pendulum" and state["env_options"] == {}
     # the env bound filled in: Pendulum declares none
-    assert state["config"] == {**configure("td3", "pendulum")[0].to_dict(), "hidden_sizes": (16, 16), "return_upper_bound": None}
+    assert state["config"] == {
+        **configure("td3", "pendulum")[0].to_dict(),
+        "hidden_sizes": (16, 16),
+        "return_upper_bound": None,
+    }
     assert main(["train", "--algo", "td3", "--out", str(out), "--resume", "--rollouts", "2", "--no-progress"]) == 0
-    assert load_checkpoint(out)["train_config"]["preset"] == "pendulum" and load_checkpoint(out)["counters"]["rollout"] == 2
-    assert main(["train", "--algo", "td3", "--out", str(out), "--resume", "--preset", "pendulum", "--rollouts", "3", "--no-progress"]) == 0
+    assert (
+        load_checkpoint(out)["train_config"]["preset"] == "pendulum"
+        and load_checkpoint(out)["counters"]["rollout"] == 2
+    )
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "td3",
+                "--out",
+                str(out),
+                "--resume",
+                "--preset",
+                "pendulum",
+                "--rollouts",
+                "3",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert main(["train", "--algo", "td3", "--out", str(out), "--resume", "--preset", "paper", "--rollouts", "4", "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "td3",
+                "--out",
+                str(out),
+                "--resume",
+                "--preset",
+                "paper",
+                "--rollouts",
+                "4",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
     assert "run of preset 'pendulum': it cannot resume under preset 'paper'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="run of preset 'pendulum': it cannot resume under preset 'paper'"):
         resume(out, TrainConfig(rollouts=4, progress=False))
-    assert main(["train", "--algo", "td3", "--task", "Pendulum-v1", "--init-from", str(out), "--preset", "paper", "--rollouts", "1", "--out", str(tmp_path / "next"), *TINY]) == 2
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "td3",
+                "--task",
+                "Pendulum-v1",
+                "--init-from",
+                str(out),
+                "--preset",
+                "paper",
+                "--rollouts",
+                "1",
+                "--out",
+                str(tmp_path / "next"),
+                *TINY,
+            ]
+        )
+        == 2
+    )
     assert "is a run of preset 'pendulum', whose config a new run starts from" in capsys.readouterr().err
-    assert main(["train", "--algo", "td3", "--task", "Pendulum-v1", "--init-from", str(out), "--rollouts", "1", "--out", str(tmp_path / "next"), *TINY]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "td3",
+                "--task",
+                "Pendulum-v1",
+                "--init-from",
+                str(out),
+                "--rollouts",
+                "1",
+                "--out",
+                str(tmp_path / "next"),
+                *TINY,
+            ]
+        )
+        == 0
+    )
     assert load_checkpoint(tmp_path / "next")["train_config"]["preset"] == "pendulum"
 
 
 def test_a_preset_beneath_the_flags_and_env(tmp_path):
     out = tmp_path / "run"
-    flags = ["--env", "torque_scale=0.02", "--env", "horizon=10", "--noise-sigma", "0.1", "--trajopt-samples", "2", "--n-ddpg", "1"]
-    assert main(["train", "--algo", "guided-ddpg", "--preset", "gentle", *flags, "--rollouts", "1", "--out", str(out), *TINY]) == 0
+    flags = [
+        "--env",
+        "torque_scale=0.02",
+        "--env",
+        "horizon=10",
+        "--noise-sigma",
+        "0.1",
+        "--trajopt-samples",
+        "2",
+        "--n-ddpg",
+        "1",
+    ]
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "guided-ddpg",
+                "--preset",
+                "gentle",
+                *flags,
+                "--rollouts",
+                "1",
+                "--out",
+                str(out),
+                *TINY,
+            ]
+        )
+        == 0
+    )
     state = load_checkpoint(out)
-    expected = configure("guided-ddpg", "gentle", {"noise_sigma": 0.1, "hidden_sizes": (16, 16), "trajopt_samples": 2, "n_ddpg": 1})[0]
+    expected = configure(
+        "guided-ddpg", "gentle", {"noise_sigma": 0.1, "hidden_sizes": (16, 16), "trajopt_samples": 2, "n_ddpg": 1}
+    )[0]
     assert state["config"] == {**expected.to_dict(), "return_upper_bound": 0.0}  # the assembly env's bound, filled in
     assert state["env_options"] == {"torque_scale": 0.02, "horizon": 10}
     assert state["train_config"]["preset"] == "gentle"
@@ -133,7 +271,11 @@ class _Built(Exception):
 @pytest.mark.parametrize(
     ("mode", "preset", "options"),
     [
-        ("cartesian", "demo-cartesian", {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0}),
+        (
+            "cartesian",
+            "demo-cartesian",
+            {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0},
+        ),
         ("torque", "paper", {}),
     ],
 )
@@ -148,7 +290,9 @@ def test_demo_trains_in_its_preset(mode, preset, options, tmp_path, monkeypatch,
         raise _Built
 
     monkeypatch.setattr(gddpg.algorithms, "make_trainer", capture)
-    assert main(["demo", "--live", "off", "--action-mode", mode, "--rollouts", "1", "--out", str(tmp_path / "demo")]) != 0  # stopped there
+    assert (
+        main(["demo", "--live", "off", "--action-mode", mode, "--rollouts", "1", "--out", str(tmp_path / "demo")]) != 0
+    )  # stopped there
     assert built["config"] == GuidedDDPGConfig(**options) and built["train"].preset == preset
     assert built["env_options"] == {"action_mode": mode, "clearance": 1e-4}
     assert f"preset {preset}" in capsys.readouterr().out

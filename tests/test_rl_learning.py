@@ -23,7 +23,9 @@ class _RandomAgent:
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_improves_clearly_over_random_policy_on_pendulum(algo):
     cfg = get_algorithm(algo).config_cls().replace(**{**get_preset("pendulum").config_overrides(algo), **SMALL})
-    tr = make_trainer(algo, "Pendulum-v1", cfg, TrainConfig(rollouts=30, seed=0, eval_every=0, eval_episodes=5, progress=False))
+    tr = make_trainer(
+        algo, "Pendulum-v1", cfg, TrainConfig(rollouts=30, seed=0, eval_every=0, eval_episodes=5, progress=False)
+    )
     rows = tr.train()
     random_return, _ = evaluate_policy(_RandomAgent(1, 0), tr.eval_env, tr.scaling, 5, seed=0)
     assert random_return < -1000  # the known range of a random Pendulum policy (about -1200 to -1500)

@@ -36,7 +36,9 @@ def _same_state(a, b):
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_resume_reproduces_uninterrupted_run_exactly(algo, tmp_path):
-    tc = TrainConfig(rollouts=4, seed=3, eval_every=2, eval_episodes=1, checkpoint_every=2, keep_checkpoints=True, progress=False)
+    tc = TrainConfig(
+        rollouts=4, seed=3, eval_every=2, eval_episodes=1, checkpoint_every=2, keep_checkpoints=True, progress=False
+    )
     full = make_trainer(algo, "Pendulum-v1", _cfg(algo), tc, out_dir=tmp_path / "full")
     full.train()
     ckpt = tmp_path / "full" / "checkpoint_000002.pt"
@@ -56,7 +58,12 @@ def test_same_seed_same_curve_other_seed_differs(tmp_path):
     tc = TrainConfig(rollouts=2, seed=5, eval_every=1, eval_episodes=1, progress=False)
     r1 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
     r2 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).train()
-    r3 = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, seed=6, eval_every=1, eval_episodes=1, progress=False)).train()
+    r3 = make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=2, seed=6, eval_every=1, eval_episodes=1, progress=False),
+    ).train()
     key = lambda rows: [(r["return"], r["critic_loss"], r["actor_loss"], r["eval_return"]) for r in rows]
     assert key(r1) == key(r2)
     assert key(r1) != key(r3)
@@ -64,7 +71,13 @@ def test_same_seed_same_curve_other_seed_differs(tmp_path):
 
 def test_resume_cuts_csv_back_to_checkpoint(tmp_path):
     out = tmp_path / "run"
-    make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out).train()
+    make_trainer(
+        "td3",
+        "Pendulum-v1",
+        _cfg("td3"),
+        TrainConfig(rollouts=2, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False),
+        out_dir=out,
+    ).train()
     # Pretend the run went one rollout past its checkpoint before dying: a stale row 3 (as wide as the header).
     width = len(_rows(out / "progress.csv")[0])
     with open(out / "progress.csv", "a", newline="") as f:
@@ -73,13 +86,25 @@ def test_resume_cuts_csv_back_to_checkpoint(tmp_path):
     tr.train()
     assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1", "2", "3"]
     # A fresh (not resumed) run in the same directory starts a new log.
-    make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False), out_dir=out).train()
+    make_trainer(
+        "td3",
+        "Pendulum-v1",
+        _cfg("td3"),
+        TrainConfig(rollouts=1, eval_every=0, eval_episodes=1, progress=False),
+        out_dir=out,
+    ).train()
     assert [r["rollout"] for r in _rows(out / "progress.csv")] == ["1"]
 
 
 def test_nan_guard_stops_and_keeps_last_good_checkpoint(tmp_path):
     out = tmp_path / "run"
-    tr = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=5, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False), out_dir=out)
+    tr = make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=5, eval_every=0, eval_episodes=1, checkpoint_every=1, progress=False),
+        out_dir=out,
+    )
     original = tr.agent.update
 
     def poisoned(batch):
@@ -100,7 +125,13 @@ def test_nan_guard_stops_and_keeps_last_good_checkpoint(tmp_path):
 
 def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
     out = tmp_path / "run"
-    tr = make_trainer("sac", "Pendulum-v1", _cfg("sac"), TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+    tr = make_trainer(
+        "sac",
+        "Pendulum-v1",
+        _cfg("sac"),
+        TrainConfig(rollouts=3, eval_every=0, eval_episodes=1, checkpoint_every=0, progress=False),
+        out_dir=out,
+    )
     step, calls = tr.env.step, [0]
 
     def interrupting(action):
@@ -123,7 +154,13 @@ def test_keyboard_interrupt_saves_checkpoint_and_resumes(tmp_path):
 
 def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
     out = tmp_path / "run"
-    tr = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False), out_dir=out)
+    tr = make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=3, eval_every=2, eval_episodes=1, checkpoint_every=0, progress=False),
+        out_dir=out,
+    )
 
     def interrupted_evaluation(episodes=None):
         raise KeyboardInterrupt
@@ -142,10 +179,20 @@ def test_interrupt_during_evaluation_drops_the_rollout_and_redoes_it(tmp_path):
 def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
     from gddpg.rl.checkpoint import export_policy
 
-    trainer = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run")
+    trainer = make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=1, eval_every=0, progress=False),
+        None,
+        tmp_path / "run",
+    )
     trainer.train()
     policy = export_policy(tmp_path / "run", tmp_path / "policy.pt")
-    assert "buffer" not in load_checkpoint(policy) and policy.stat().st_size < (tmp_path / "run" / "checkpoint.pt").stat().st_size
+    assert (
+        "buffer" not in load_checkpoint(policy)
+        and policy.stat().st_size < (tmp_path / "run" / "checkpoint.pt").stat().st_size
+    )
     (full, _, _), (slim, _, info) = load_agent(tmp_path / "run"), load_agent(policy)
     obs = torch.randn(8, 3).numpy()
     assert all((full.act(o, deterministic=True) == slim.act(o, deterministic=True)).all() for o in obs)
@@ -162,31 +209,55 @@ def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
     first = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc, None, tmp_path / "first")
     first.train()
     for source in (tmp_path / "first", export_policy(tmp_path / "first", tmp_path / "policy.pt")):
-        nxt = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.05), TrainConfig(rollouts=1, seed=1, eval_every=0, eval_episodes=2, progress=False), None, tmp_path / "next")
+        nxt = make_trainer(
+            "ddpg",
+            "Pendulum-v1",
+            _cfg("ddpg").replace(noise_sigma=0.05),
+            TrainConfig(rollouts=1, seed=1, eval_every=0, eval_episodes=2, progress=False),
+            None,
+            tmp_path / "next",
+        )
         nxt.warm_start(source)
         _same_state(first, nxt)
         assert (nxt.rollout, nxt.env_steps, len(nxt.buffer), nxt.agent.updates) == (0, 0, 0, first.agent.updates)
-        assert nxt.evaluate() == first.evaluate()  # same deterministic policy, same evaluation episodes (the seed sets them)
+        assert (
+            nxt.evaluate() == first.evaluate()
+        )  # same deterministic policy, same evaluation episodes (the seed sets them)
         assert nxt.config.noise_sigma == 0.05 and nxt.init_from == str(source)
     nxt.train()
     assert load_checkpoint(tmp_path / "next")["init_from"] == str(source)
     kept = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc)
     kept.warm_start(tmp_path / "first", keep_replay=True)  # the old run's transitions too
-    assert len(kept.buffer) == first.env_steps and torch.equal(kept.buffer.obs[: len(kept.buffer)], first.buffer.obs[: first.env_steps])
+    assert len(kept.buffer) == first.env_steps and torch.equal(
+        kept.buffer.obs[: len(kept.buffer)], first.buffer.obs[: first.env_steps]
+    )
     with pytest.raises(ValueError, match="holds no replay buffer"):
         make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc).warm_start(tmp_path / "policy.pt", keep_replay=True)
 
 
 def test_warm_start_bad_input_names_what_differs(tmp_path):
-    make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False), None, tmp_path / "run").train()
+    make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=1, eval_every=0, progress=False),
+        None,
+        tmp_path / "run",
+    ).train()
     with pytest.raises(ValueError, match="is a ddpg run; this run's algo is 'td3'"):
-        make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+        make_trainer("td3", "Pendulum-v1", _cfg("td3"), TrainConfig(rollouts=1, progress=False)).warm_start(
+            tmp_path / "run"
+        )
     with pytest.raises(ValueError, match="is a ddpg run; this run's algo is 'td3'"):
         resume(tmp_path / "run", algo="td3")
     with pytest.raises(ValueError, match="hidden_sizes"):
-        make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(hidden_sizes=(16, 16)), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+        make_trainer(
+            "ddpg", "Pendulum-v1", _cfg("ddpg").replace(hidden_sizes=(16, 16)), TrainConfig(rollouts=1, progress=False)
+        ).warm_start(tmp_path / "run")
     with pytest.raises(ValueError, match="observation / action sizes 3 / 1"):
-        make_trainer("ddpg", "MountainCarContinuous-v0", _cfg("ddpg"), TrainConfig(rollouts=1, progress=False)).warm_start(tmp_path / "run")
+        make_trainer(
+            "ddpg", "MountainCarContinuous-v0", _cfg("ddpg"), TrainConfig(rollouts=1, progress=False)
+        ).warm_start(tmp_path / "run")
     trained = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=1, eval_every=0, progress=False))
     trained.train()
     with pytest.raises(ValueError, match="fresh run"):
@@ -195,8 +266,20 @@ def test_warm_start_bad_input_names_what_differs(tmp_path):
 
 def test_a_warm_started_run_fills_its_buffer_with_the_loaded_policy_before_learning(tmp_path):
     """During learning_starts a loaded agent acts itself (here without noise: its deterministic action) and is not updated."""
-    make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), TrainConfig(rollouts=2, eval_every=0, progress=False), None, tmp_path / "run").train()
-    nxt = make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg").replace(noise_sigma=0.0, learning_starts=300), TrainConfig(rollouts=1, eval_every=0, progress=False))
+    make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg"),
+        TrainConfig(rollouts=2, eval_every=0, progress=False),
+        None,
+        tmp_path / "run",
+    ).train()
+    nxt = make_trainer(
+        "ddpg",
+        "Pendulum-v1",
+        _cfg("ddpg").replace(noise_sigma=0.0, learning_starts=300),
+        TrainConfig(rollouts=1, eval_every=0, progress=False),
+    )
     nxt.warm_start(tmp_path / "run")
     updates = nxt.agent.updates
     nxt.train()  # one Pendulum episode: 200 steps, all before learning starts

@@ -8,7 +8,18 @@ import numpy as np
 import pytest
 import torch
 
-from gddpg.rl import DDPG, DDPGConfig, OrnsteinUhlenbeckNoise, ReplayBuffer, SACConfig, Scaling, TD3Config, TrainConfig, Trainer, critic_target
+from gddpg.rl import (
+    DDPG,
+    DDPGConfig,
+    OrnsteinUhlenbeckNoise,
+    ReplayBuffer,
+    SACConfig,
+    Scaling,
+    TD3Config,
+    TrainConfig,
+    Trainer,
+    critic_target,
+)
 from gddpg.rl.networks import SquashedGaussianActor, soft_update_
 
 
@@ -33,7 +44,13 @@ def _nonpositive_reward_batch():
     """8 transitions with rewards <= 0 and some non-terminal (so a bootstrapped target can exceed 0)."""
     buf = ReplayBuffer(3, 2, 16)
     for i in range(16):
-        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -0.01 * i, np.full(3, 0.1 * i), i % 5 == 4)
+        buf.add(
+            np.random.default_rng(i).standard_normal(3),
+            np.full(2, 0.1 * i - 0.8),
+            -0.01 * i,
+            np.full(3, 0.1 * i),
+            i % 5 == 4,
+        )
     return buf.sample(8)
 
 
@@ -43,11 +60,15 @@ def test_ddpg_with_a_return_bound_regresses_on_the_clipped_target():
     torch.manual_seed(0)
     agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), gamma=0.9, return_upper_bound=0.0))
     with torch.no_grad():
-        agent.critic_target.net[-1].bias.fill_(5.0)  # a target critic that overestimates: Q' near 5 where every return is <= 0
+        agent.critic_target.net[-1].bias.fill_(
+            5.0
+        )  # a target critic that overestimates: Q' near 5 where every return is <= 0
     batch = _nonpositive_reward_batch()
     ref = copy.deepcopy(agent)
     with torch.no_grad():
-        y = (batch.rew + 0.9 * (1 - batch.done) * ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs))).clamp(max=0.0)
+        y = (
+            batch.rew + 0.9 * (1 - batch.done) * ref.critic_target(batch.next_obs, ref.actor_target(batch.next_obs))
+        ).clamp(max=0.0)
     assert torch.any(batch.done == 0) and float(y.max()) == 0.0  # the bound binds
     loss = ((y - ref.critic(batch.obs, batch.act)) ** 2).mean()
     out = agent.update(batch)
@@ -92,7 +113,13 @@ def test_trainer_stores_done_only_on_termination(terminate_at, expected_done):
     if "gddpg-test/Tiny-v0" not in gym.registry:
         gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
     cfg = DDPGConfig(hidden_sizes=(8,), batch_size=2, learning_starts=100, buffer_size=100)
-    tr = Trainer(DDPG, "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=1, progress=False), env_options={"terminate_at": terminate_at})
+    tr = Trainer(
+        DDPG,
+        "gddpg-test/Tiny-v0",
+        cfg,
+        TrainConfig(rollouts=1, progress=False),
+        env_options={"terminate_at": terminate_at},
+    )
     row = tr.train()[-1]
     n = len(expected_done)
     assert len(tr.buffer) == n == row["length"]
@@ -124,7 +151,13 @@ def test_ddpg_update_matches_eqs_2_to_5_by_hand():
     agent = DDPG(3, 2, DDPGConfig(hidden_sizes=(16,), tau=0.1, gamma=0.9))
     buf = ReplayBuffer(3, 2, 16)
     for i in range(16):
-        buf.add(np.random.default_rng(i).standard_normal(3), np.full(2, 0.1 * i - 0.8), -float(i), np.full(3, 0.1 * i), i % 5 == 4)
+        buf.add(
+            np.random.default_rng(i).standard_normal(3),
+            np.full(2, 0.1 * i - 0.8),
+            -float(i),
+            np.full(3, 0.1 * i),
+            i % 5 == 4,
+        )
     batch = buf.sample(8)
     # Expected: same steps written out by hand on copies.
 
@@ -140,7 +173,11 @@ def test_ddpg_update_matches_eqs_2_to_5_by_hand():
     pi_loss.backward()
     ref.actor_opt.step()
     with torch.no_grad():
-        for t, s in zip(list(ref.actor_target.parameters()) + list(ref.critic_target.parameters()), list(ref.actor.parameters()) + list(ref.critic.parameters()), strict=True):
+        for t, s in zip(
+            list(ref.actor_target.parameters()) + list(ref.critic_target.parameters()),
+            list(ref.actor.parameters()) + list(ref.critic.parameters()),
+            strict=True,
+        ):
             t.copy_(0.1 * s + 0.9 * t)
     out = agent.update(batch)
     assert math.isclose(out["critic_loss"].item(), loss.item(), rel_tol=1e-6)
@@ -186,7 +223,10 @@ def test_squashed_gaussian_logprob_matches_torch_distributions():
     act, logp = actor(obs)
     h = actor.trunk(obs)
     dist = torch.distributions.TransformedDistribution(
-        torch.distributions.Independent(torch.distributions.Normal(actor.mu(h), actor.log_std(h).clamp(-20, 2).exp()), 1), [torch.distributions.TanhTransform()]
+        torch.distributions.Independent(
+            torch.distributions.Normal(actor.mu(h), actor.log_std(h).clamp(-20, 2).exp()), 1
+        ),
+        [torch.distributions.TanhTransform()],
     )
     ok = act.abs() < 0.999  # away from ±1, where atanh is ill-conditioned
     assert torch.allclose(logp[ok.all(-1)], dist.log_prob(act)[ok.all(-1)], atol=1e-3)
@@ -194,7 +234,10 @@ def test_squashed_gaussian_logprob_matches_torch_distributions():
 
 
 def test_ou_noise_is_mean_reverting_and_reproducible():
-    n1, n2 = OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3), OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3)
+    n1, n2 = (
+        OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3),
+        OrnsteinUhlenbeckNoise(2, sigma=0.2, theta=0.15, seed=3),
+    )
     xs = np.array([n1() for _ in range(20000)])
     assert np.array_equal(xs[:10], np.array([n2() for _ in range(10)]))
     # Stationary std of x <- (1 - θ)x + σ ε is σ / sqrt(1 - (1 - θ)^2) = 0.2 / sqrt(0.2775) ≈ 0.380.
@@ -203,9 +246,16 @@ def test_ou_noise_is_mean_reverting_and_reproducible():
 
 
 def test_scaling_maps_bounds():
-    sc = Scaling(gym.spaces.Box(np.array([-1.0, -8.0, -np.inf]), np.array([1.0, 8.0, np.inf]), dtype=np.float64), gym.spaces.Box(-2.0, 2.0, (1,), np.float32))
+    sc = Scaling(
+        gym.spaces.Box(np.array([-1.0, -8.0, -np.inf]), np.array([1.0, 8.0, np.inf]), dtype=np.float64),
+        gym.spaces.Box(-2.0, 2.0, (1,), np.float32),
+    )
     assert np.allclose(sc.obs([1.0, -8.0, 5.0]), [1.0, -1.0, 5.0])
-    assert np.allclose(sc.action([1.0]), [2.0]) and np.allclose(sc.action([-3.0]), [-2.0]) and np.allclose(sc.action([0.25]), [0.5])
+    assert (
+        np.allclose(sc.action([1.0]), [2.0])
+        and np.allclose(sc.action([-3.0]), [-2.0])
+        and np.allclose(sc.action([0.25]), [0.5])
+    )
 
 
 @pytest.mark.parametrize(
@@ -245,8 +295,24 @@ def test_bad_train_config_and_algo():
 def test_learned_critic_matches_known_values_with_truncation_vs_termination(terminate_at, expected):
     if "gddpg-test/Tiny-v0" not in gym.registry:
         gym.register(id="gddpg-test/Tiny-v0", entry_point=_TinyEnv)
-    cfg = DDPGConfig(hidden_sizes=(32,), gamma=0.5, tau=0.05, batch_size=32, critic_lr=1e-2, learning_starts=0, buffer_size=1000, noise="gaussian", noise_sigma=0.3)
-    tr = Trainer(DDPG, "gddpg-test/Tiny-v0", cfg, TrainConfig(rollouts=150, eval_every=0, eval_episodes=1, progress=False), env_options={"terminate_at": terminate_at})
+    cfg = DDPGConfig(
+        hidden_sizes=(32,),
+        gamma=0.5,
+        tau=0.05,
+        batch_size=32,
+        critic_lr=1e-2,
+        learning_starts=0,
+        buffer_size=1000,
+        noise="gaussian",
+        noise_sigma=0.3,
+    )
+    tr = Trainer(
+        DDPG,
+        "gddpg-test/Tiny-v0",
+        cfg,
+        TrainConfig(rollouts=150, eval_every=0, eval_episodes=1, progress=False),
+        env_options={"terminate_at": terminate_at},
+    )
     tr.train()
     s = torch.tensor([[0.0], [1.0], [2.0], [3.0]])  # the observation is the step count
     with torch.no_grad():
@@ -276,7 +342,9 @@ def test_action_bound_scales_the_tanh_actor_and_clips_its_exploration():
     assert np.abs(acts).max() == pytest.approx(0.05)  # σ = 1 noise is clipped to the range
     agent.set_action_bound([0.1, 0.2, 1.0])
     with torch.no_grad():  # the target copy too (eq. 2's u_θ̂)
-        assert torch.allclose(agent.actor_target(obs), torch.tanh(agent.actor_target.net(obs)) * torch.tensor([0.1, 0.2, 1.0]))
+        assert torch.allclose(
+            agent.actor_target(obs), torch.tanh(agent.actor_target.net(obs)) * torch.tensor([0.1, 0.2, 1.0])
+        )
     with pytest.raises(ValueError, match="action_bound"):
         DDPGConfig(action_bound=0.0).validate()
     with pytest.raises(ValueError, match=r"\(0, 1\]"):
@@ -292,7 +360,9 @@ def test_normalize_critic_action_feeds_the_critic_a_over_b():
     agent = DDPG(5, 3, DDPGConfig(hidden_sizes=(8,), action_bound=0.05, normalize_critic_action=True))
     obs, act = torch.randn(4, 5), (torch.rand(4, 3) * 2 - 1) * 0.05
     plain = QCritic(5, 3, (8,))
-    plain.load_state_dict({k: v for k, v in agent.critic.state_dict().items() if k != "action_scale"})  # a checkpoint without the scale
+    plain.load_state_dict(
+        {k: v for k, v in agent.critic.state_dict().items() if k != "action_scale"}
+    )  # a checkpoint without the scale
     assert torch.equal(plain.action_scale, torch.ones(3))
     with torch.no_grad():
         assert torch.allclose(agent.critic(obs, act), plain(obs, act / 0.05))
@@ -308,7 +378,9 @@ def test_warm_up_actions_stay_in_a_bounded_actors_range():
     from gddpg.algorithms import make_trainer
 
     config = DDPGConfig(hidden_sizes=(8,), batch_size=8, action_bound=0.05, learning_starts=10_000)
-    trainer = make_trainer("ddpg", "lego-2x2", config, TrainConfig(rollouts=2, eval_every=0, progress=False), {"horizon": 20}, None)
+    trainer = make_trainer(
+        "ddpg", "lego-2x2", config, TrainConfig(rollouts=2, eval_every=0, progress=False), {"horizon": 20}, None
+    )
     trainer.train()
     acts = trainer.buffer.act[: trainer.env_steps].abs()
     assert trainer.agent.updates == 0  # every step was warm-up
@@ -344,7 +416,10 @@ def test_the_return_bound_defaults_to_the_envs(algo):
     assembly = make_trainer(algo, "lego-2x2", train=TrainConfig(rollouts=0, progress=False))
     assert assembly.config.return_upper_bound == 0.0 and assembly.agent.config.return_upper_bound == 0.0
     if algo != "guided-ddpg":  # guided-DDPG needs the assembly env's fixed horizon
-        assert make_trainer(algo, "Pendulum-v1", train=TrainConfig(rollouts=0, progress=False)).config.return_upper_bound is None
+        assert (
+            make_trainer(algo, "Pendulum-v1", train=TrainConfig(rollouts=0, progress=False)).config.return_upper_bound
+            is None
+        )
 
 
 def test_the_return_bound_option_reads_numbers_none_and_env():

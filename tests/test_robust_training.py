@@ -16,7 +16,9 @@ def test_a_drawn_clearance_builds_the_same_fixture_as_that_clearance(task):
         fresh = make_env(task, clearance=env.clearance).unwrapped
         g, f = env._fixture_geoms, fresh._fixture_geoms
         for field in ("geom_pos", "geom_size", "geom_quat", "geom_rbound", "geom_aabb"):
-            np.testing.assert_allclose(getattr(env.model, field)[g], getattr(fresh.model, field)[f], atol=1e-12, err_msg=field)
+            np.testing.assert_allclose(
+                getattr(env.model, field)[g], getattr(fresh.model, field)[f], atol=1e-12, err_msg=field
+            )
         assert env.geometry.hole_half_width == pytest.approx(fresh.geometry.hole_half_width)
         drawn.add(round(env.clearance, 9))
     assert len(drawn) == 4 and all(0.0 <= c <= 2e-4 for c in drawn)
@@ -57,7 +59,9 @@ def test_clearance_choices_draw_each_choice_equally_and_build_its_fixture():
     counts = [drawn.count(c) for c in choices]
     assert sum(counts) == 400 and all(70 <= n <= 130 for n in counts)  # 100 each; 3 sigma of a binomial(400, 1/4) is 26
     fresh = make_env("lego-2x2", clearance=drawn[-1]).unwrapped
-    np.testing.assert_allclose(env.model.geom_size[env._fixture_geoms], fresh.model.geom_size[fresh._fixture_geoms], atol=1e-12)
+    np.testing.assert_allclose(
+        env.model.geom_size[env._fixture_geoms], fresh.model.geom_size[fresh._fixture_geoms], atol=1e-12
+    )
 
 
 def _push(env, steps=40):
@@ -74,8 +78,12 @@ def test_the_force_penalty_charges_each_newton_over_the_limit_and_nothing_else()
     assert excess.max() > 100.0  # the push crosses the 150 N limit by a lot
     assert np.all(excess >= 0.0) and np.any(excess == 0.0)  # free in the steps below the limit
     for (_, r_plain, *_), (_, r, *_, info) in zip(plain, charged, strict=True):
-        assert r == pytest.approx(r_plain - 1e-4 * info["force_excess"], abs=1e-12)  # the same physics, the charge on top
-    assert max(info["peak_force"] for *_, info in charged) == pytest.approx(150.0 + excess.max())  # the excess is over 150 N
+        assert r == pytest.approx(
+            r_plain - 1e-4 * info["force_excess"], abs=1e-12
+        )  # the same physics, the charge on top
+    assert max(info["peak_force"] for *_, info in charged) == pytest.approx(
+        150.0 + excess.max()
+    )  # the excess is over 150 N
 
 
 @pytest.mark.parametrize(

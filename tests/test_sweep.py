@@ -20,7 +20,9 @@ from gddpg.experiments.sweep import parse_entry, parse_seeds, plan, run_sweep
 from gddpg.guided import VARIANTS
 
 ENV = {"horizon": 20}
-FAST = dict(env_options=ENV, eval_every=1, eval_episodes=1)  # an evaluation every rollout: row 2 looks the same whether or not it was the last
+FAST = dict(
+    env_options=ENV, eval_every=1, eval_episodes=1
+)  # an evaluation every rollout: row 2 looks the same whether or not it was the last
 
 
 def _rows(run_dir, drop=("wall_time",)):
@@ -36,7 +38,13 @@ def test_the_recorded_blas_core_is_the_kernel_openblas_runs(core):
     if platform.machine() not in ("x86_64", "AMD64") or cpu_numerics()["blas_core"] is None:
         pytest.skip("needs NumPy's own OpenBLAS on x86-64 (the kernel names are x86's)")
     code = "import json; from gddpg.experiments.sweep_manifest import cpu_numerics; print(json.dumps(cpu_numerics()))"
-    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "OPENBLAS_CORETYPE": core}, capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "OPENBLAS_CORETYPE": core},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     got = json.loads(out.stdout)
     assert got["blas_core"] == core and got["cpu"]
 
@@ -63,14 +71,22 @@ def test_seeds_parse_ranges_lists_and_single_ints():
     assert parse_seeds("0,2,5") == [0, 2, 5]
     assert parse_seeds("3") == [3]
     assert parse_seeds("0-1,7") == [0, 1, 7]
-    for bad, msg in (("a", "non-negative integers"), ("-1", "non-negative integers"), ("4-2", "empty"), ("1,1", "twice"), ("", "non-negative")):
+    for bad, msg in (
+        ("a", "non-negative integers"),
+        ("-1", "non-negative integers"),
+        ("4-2", "empty"),
+        ("1,1", "twice"),
+        ("", "non-negative"),
+    ):
         with pytest.raises(ValueError, match=msg):
             parse_seeds(bad)
 
 
 def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_path, capsys):
     out = tmp_path / "sweep"
-    results = run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST), workers=2, command="gddpg sweep test")
+    results = run_sweep(
+        plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST), workers=2, command="gddpg sweep test"
+    )
     assert [(r.spec.label, r.spec.seed, r.status, r.rollouts) for r in results] == [
         ("guided-ddpg:c=10", 0, "done", 2),
         ("ddpg", 0, "done", 2),
@@ -80,19 +96,28 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
     runs = find_runs(out)
     # labels come back from the directory names, which have no ':' (Windows forbids it)
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["ddpg", "guided-ddpg@c=10"]
-    assert runs == {label: [out / dirname / "seed0", out / dirname / "seed1"] for label, dirname in (("guided-ddpg:c=10", "guided-ddpg@c=10"), ("ddpg", "ddpg"))}
+    assert runs == {
+        label: [out / dirname / "seed0", out / dirname / "seed1"]
+        for label, dirname in (("guided-ddpg:c=10", "guided-ddpg@c=10"), ("ddpg", "ddpg"))
+    }
     for d in runs["ddpg"] + runs["guided-ddpg:c=10"]:
         assert {p.name for p in d.iterdir()} == {"progress.csv", "checkpoint.pt", "best.pt"}
         assert [r["rollout"] for r in _rows(d)] == ["1", "2"]
     manifest = json.loads((out / "sweep.json").read_text())
-    assert manifest["command"] == "gddpg sweep test" and manifest["task"] == "lego-2x2" and manifest["env_options"] == ENV
-    assert manifest["algos"] == ["guided-ddpg:c=10", "ddpg"] and manifest["seeds"] == [0, 1] and manifest["rollouts"] == 2
+    assert (
+        manifest["command"] == "gddpg sweep test" and manifest["task"] == "lego-2x2" and manifest["env_options"] == ENV
+    )
+    assert (
+        manifest["algos"] == ["guided-ddpg:c=10", "ddpg"] and manifest["seeds"] == [0, 1] and manifest["rollouts"] == 2
+    )
     assert manifest["eval_every"] == 1 and manifest["cpu_count"] >= 1 and manifest["torch"] and manifest["started"]
     assert set(manifest) >= {"cpu", "blas_core"}
 
     # the same sweep again: nothing to do, nothing touched
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.json"}
-    assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST))] == ["skipped"] * 4
+    assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 2, out, **FAST))] == [
+        "skipped"
+    ] * 4
     assert before == {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "sweep.json"}
 
     # other settings in the same directory are refused
@@ -102,7 +127,9 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
         run_sweep(plan(["ddpg"], [0], "lego-2x2", 1, out, **FAST))
 
     # a larger budget resumes every run; the curve is the one a 3-rollout run gives from scratch
-    assert [r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 3, out, **FAST), workers=2)] == ["done"] * 4
+    assert [
+        r.status for r in run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [0, 1], "lego-2x2", 3, out, **FAST), workers=2)
+    ] == ["done"] * 4
     fresh = tmp_path / "fresh"
     run_sweep(plan(["guided-ddpg:c=10", "ddpg"], [1], "lego-2x2", 3, fresh, **FAST), workers=2)
     for label in ("guided-ddpg@c=10", "ddpg"):
@@ -114,9 +141,26 @@ def test_sweep_writes_the_layout_skips_finished_runs_and_extends_exactly(tmp_pat
 
 def test_a_failing_run_is_reported_and_the_others_finish(tmp_path, capsys):
     out = tmp_path / "sweep"
-    argv = ["sweep", "--algos", "ddpg:batch_size=0,td3", "--seeds", "0", "--rollouts", "2", "--env", "horizon=20", "--eval-episodes", "1", "--out", str(out)]
+    argv = [
+        "sweep",
+        "--algos",
+        "ddpg:batch_size=0,td3",
+        "--seeds",
+        "0",
+        "--rollouts",
+        "2",
+        "--env",
+        "horizon=20",
+        "--eval-episodes",
+        "1",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 2  # a bad override is bad input, found before any run starts
-    assert "--algos entry 'ddpg:batch_size=0': batch_size must be an integer in [1" in capsys.readouterr().err and not out.exists()
+    assert (
+        "--algos entry 'ddpg:batch_size=0': batch_size must be an integer in [1" in capsys.readouterr().err
+        and not out.exists()
+    )
     (out / "ddpg" / "seed0").mkdir(parents=True)
     (out / "ddpg" / "seed0" / "checkpoint.pt").write_text("not a checkpoint")  # a run that fails when it starts
     argv[argv.index("ddpg:batch_size=0,td3")] = "ddpg,td3"
@@ -154,10 +198,20 @@ def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(t
         "1",
     ]
     # started as a script's `cmd &` would be: SIGINT ignored
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
     progress = out / "ddpg" / "seed0" / "progress.csv"
     deadline = time.monotonic() + 120
-    while not (progress.is_file() and len(progress.read_text().splitlines()) > 3) and time.monotonic() < deadline and proc.poll() is None:
+    while (
+        not (progress.is_file() and len(progress.read_text().splitlines()) > 3)
+        and time.monotonic() < deadline
+        and proc.poll() is None
+    ):
         time.sleep(0.2)
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=120)
@@ -193,9 +247,13 @@ def local_ray(monkeypatch):
 
 def test_ray_runs_train_in_workers_and_come_back_into_the_layout(tmp_path, local_ray):
     out = tmp_path / "sweep"
-    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, **FAST), ray_address="local")] == ["done"]
+    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 2, out, **FAST), ray_address="local")] == [
+        "done"
+    ]
     assert local_ray.is_initialized()  # a sweep leaves the Ray it joined running
-    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, out, **FAST), ray_address="local")] == ["done"]  # resumed from the sent checkpoint
+    assert [r.status for r in run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, out, **FAST), ray_address="local")] == [
+        "done"
+    ]  # resumed from the sent checkpoint
     fresh = tmp_path / "fresh"
     run_sweep(plan(["ddpg"], [0], "lego-2x2", 3, fresh, **FAST), workers=1)
     assert {p.name for p in (out / "ddpg" / "seed0").iterdir()} == {"progress.csv", "checkpoint.pt", "best.pt"}

@@ -30,7 +30,9 @@ def chromium() -> str:
         path = shutil.which(name)
         if path:
             return path
-    pytest.fail("chromium is not installed: run `bash tests/ensure_chromium.sh` (make test does it; it needs root and apt-get)")
+    pytest.fail(
+        "chromium is not installed: run `bash tests/ensure_chromium.sh` (make test does it; it needs root and apt-get)"
+    )
 
 
 # headless with software WebGL, and none of Chromium's own network calls (this machine has no internet)
@@ -49,7 +51,15 @@ FLAGS = [
 
 def screenshot(url: str, out, profile) -> np.ndarray:
     """Render ``url`` in headless Chromium (software WebGL) and return the RGB pixels."""
-    args = [chromium(), *FLAGS, f"--screenshot={out}", f"--window-size={WIDTH},{HEIGHT}", "--virtual-time-budget=5000", f"--user-data-dir={profile}", url]
+    args = [
+        chromium(),
+        *FLAGS,
+        f"--screenshot={out}",
+        f"--window-size={WIDTH},{HEIGHT}",
+        "--virtual-time-budget=5000",
+        f"--user-data-dir={profile}",
+        url,
+    ]
     run = subprocess.run(args, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and out.exists(), f"chromium failed ({run.returncode}): {run.stderr[-2000:]}"
     return np.asarray(Image.open(out).convert("RGB"), dtype=np.int32)

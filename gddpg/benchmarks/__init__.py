@@ -27,8 +27,14 @@ BENCHMARKS = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", choices=sorted(BENCHMARKS), help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()).replace("%", "%%"))
-    parser.add_argument("rest", nargs=argparse.REMAINDER, help="options of that benchmark (see `gddpg bench NAME -- --help`)")
+    parser.add_argument(
+        "name",
+        choices=sorted(BENCHMARKS),
+        help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()).replace("%", "%%"),
+    )
+    parser.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="options of that benchmark (see `gddpg bench NAME -- --help`)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -32,9 +32,26 @@ from gddpg.options import int_arg, parse_env_options, parse_options
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
     parser.add_argument("--seed", type=int_arg, default=0)
-    parser.add_argument("--bc-steps", type=int_arg, default=3000, help="Adam steps of the behaviour-cloning-only actor (>= 1; default 3000)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: none, the headline setting; repeatable)")
-    parser.add_argument("--set", action="append", metavar="KEY=VALUE", default=None, help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; repeatable)")
+    parser.add_argument(
+        "--bc-steps",
+        type=int_arg,
+        default=3000,
+        help="Adam steps of the behaviour-cloning-only actor (>= 1; default 3000)",
+    )
+    parser.add_argument(
+        "--env",
+        action="append",
+        metavar="KEY=VALUE",
+        default=None,
+        help="env option (default: none, the headline setting; repeatable)",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        default=None,
+        help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; repeatable)",
+    )
 
 
 def _rollout(trainer, agent, noise: bool) -> dict[str, float]:
@@ -50,7 +67,12 @@ def _rollout(trainer, agent, noise: bool) -> dict[str, float]:
         largest = max(largest, float(np.abs(a).max()))
         obs, _, term, trunc, info = env.step(sc.action(a))
         done = term or trunc
-    return {"peak_speed": info["peak_speed"], "peak_force": info["peak_force"], "max_u": largest, "seated": bool(info.get("success"))}
+    return {
+        "peak_speed": info["peak_speed"],
+        "peak_force": info["peak_force"],
+        "max_u": largest,
+        "seated": bool(info.get("success")),
+    }
 
 
 def _fmt(r: dict[str, float]) -> str:
@@ -67,14 +89,23 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--bc-steps must be an integer >= 1; got {args.bc_steps}")
     env_options = parse_env_options(args.env) if args.env else {}
     config = GuidedDDPGConfig().replace(**parse_options(args.set, "--set"))
-    trainer = make_trainer("guided-ddpg", args.task, config, TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False), env_options, None)
+    trainer = make_trainer(
+        "guided-ddpg",
+        args.task,
+        config,
+        TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False),
+        env_options,
+        None,
+    )
     while trainer.schedule.stage != "ddpg":  # the supervisor's stages of epoch 0
         trainer.run_rollout()
         trainer.rollout += 1
     n = len(trainer.r1)
     obs, act = trainer.r1.obs[:n], trainer.r1.act[:n]
     sup = np.percentile(act.abs().numpy(), [50, 95, 100])
-    print(f"guided-DDPG on {args.task}, env {env_options or 'defaults'}, seed {args.seed}: after the supervisor's {trainer.rollout} rollouts, R_1 {n}, R_2 {len(trainer.buffer)}")
+    print(
+        f"guided-DDPG on {args.task}, env {env_options or 'defaults'}, seed {args.seed}: after the supervisor's {trainer.rollout} rollouts, R_1 {n}, R_2 {len(trainer.buffer)}"
+    )
     print(f"supervisor's actions in R_1, |a| (normalized): median {sup[0]:.4f}, 95 % {sup[1]:.4f}, max {sup[2]:.4f}")
     print(f"the actor's range per joint: {[round(float(b), 4) for b in trainer.agent.actor.bound]}")
     agent = trainer.agent
@@ -99,7 +130,9 @@ def run(args: argparse.Namespace) -> int:
     o, info = env.reset(seed=episode_seed(args.seed, 0, trainer.rollout))
     agent.reset()
     o, done, t, largest = sc.obs(o), False, 0, 0.0
-    print(f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}  (max |u| counts the exploration noise)")
+    print(
+        f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}  (max |u| counts the exploration noise)"
+    )
     while not done:
         a = agent.act(o)
         largest = max(largest, float(np.abs(a).max()))

@@ -42,7 +42,16 @@ class ContactResult:
 
 
 def _env(task: str, clearance: float, **options) -> AssemblyEnv:
-    return AssemblyEnv(task, clearance=clearance, start_radius=0.0, start_height=0.0, substep_diagnostics=True, force_limit=None, speed_limit=None, **options)
+    return AssemblyEnv(
+        task,
+        clearance=clearance,
+        start_radius=0.0,
+        start_height=0.0,
+        substep_diagnostics=True,
+        force_limit=None,
+        speed_limit=None,
+        **options,
+    )
 
 
 def _place(env: AssemblyEnv, pos: np.ndarray, velocity: np.ndarray | None = None) -> None:
@@ -69,7 +78,9 @@ def _wrench_ctrl(env: AssemblyEnv, force: np.ndarray, free: np.ndarray, ref: np.
     return np.clip(tau / m.actuator_gear[:, 0], -1.0, 1.0)
 
 
-def _drive(env: AssemblyEnv, force: np.ndarray, free: np.ndarray, seconds: float, ramp: float = 0.2, approach: float = 0.0) -> ContactResult:
+def _drive(
+    env: AssemblyEnv, force: np.ndarray, free: np.ndarray, seconds: float, ramp: float = 0.2, approach: float = 0.0
+) -> ContactResult:
     """Apply ``force`` along the ``free`` axes for ``seconds`` (ramped over ``ramp`` s).
 
     With ``approach`` > 0 (m/s), the free axes first track that speed toward
@@ -95,7 +106,9 @@ def _drive(env: AssemblyEnv, force: np.ndarray, free: np.ndarray, seconds: float
     return ContactResult(pen, peak, env.insertion_depth(), outside)
 
 
-def press(force: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", direction: float = 0.0) -> ContactResult:
+def press(
+    force: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", direction: float = 0.0
+) -> ContactResult:
     """Press down with ``force`` (N) on the rim, the part ``offset`` (m) off the opening's centre along ``direction`` (rad)."""
     env = _env(task, clearance)
     lateral = offset * np.array([np.cos(direction), np.sin(direction), 0.0])
@@ -110,7 +123,9 @@ def push(force: float, clearance: float, depth: float = 0.003, task: str = "lego
     return _drive(env, np.array([force, 0.0, 0.0]), np.array([True, False, False]), 0.6)
 
 
-def impact(speed: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", press_force: float = FORCE_LIMIT / 2) -> ContactResult:
+def impact(
+    speed: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", press_force: float = FORCE_LIMIT / 2
+) -> ContactResult:
     """Arrive at ``speed`` (m/s) straight down, ``offset`` (m) off-centre (0: on the hole's floor), then press."""
     env = _env(task, clearance)
     floor = -env.geometry.depth if offset == 0.0 else 0.0
@@ -123,10 +138,14 @@ def table(force: float = 0.0, speed: float = 0.0) -> ContactResult:
     env = _env("lego-2x2", 1e-4)
     pos = env.nominal_hole + [0.0, 0.15, -env.nominal_hole[2] + (1e-5 if force else 3e-4)]
     _place(env, pos, np.array([0.0, 0.0, -speed]))
-    return _drive(env, np.array([0.0, 0.0, -(force or FORCE_LIMIT / 2)]), np.array([False, False, True]), 0.4, approach=speed)
+    return _drive(
+        env, np.array([0.0, 0.0, -(force or FORCE_LIMIT / 2)]), np.array([False, False, True]), 0.4, approach=speed
+    )
 
 
-def random_episodes(task: str, episodes: int, seed: int = 0, noise: float | None = None, stop: bool = True) -> tuple[float, float, int]:
+def random_episodes(
+    task: str, episodes: int, seed: int = 0, noise: float | None = None, stop: bool = True
+) -> tuple[float, float, int]:
     """Episodes with the protective stop on (``stop``): (deepest penetration before a stop, in a stopping step, stops).
 
     ``noise`` None: uniform random full joint torques. Otherwise the scripted
@@ -157,8 +176,18 @@ def random_episodes(task: str, episodes: int, seed: int = 0, noise: float | None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--random-episodes", type=int_arg, default=20, help="random full-torque episodes per task with the stop on (default 20)")
-    parser.add_argument("--unstopped-episodes", type=int_arg, default=0, help="the same with the stop off, to show what it prevents (default 0; slow)")
+    parser.add_argument(
+        "--random-episodes",
+        type=int_arg,
+        default=20,
+        help="random full-torque episodes per task with the stop on (default 20)",
+    )
+    parser.add_argument(
+        "--unstopped-episodes",
+        type=int_arg,
+        default=0,
+        help="the same with the stop off, to show what it prevents (default 0; slow)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -169,7 +198,12 @@ def run(args: argparse.Namespace) -> int:
     for off in (1e-3, 3e-3):
         rows.append((f"press {FORCE_LIMIT:g} N on the rim, {off * 1e3:g} mm off", press(FORCE_LIMIT, off)))
     for clearance in (0.0, 1e-6, 1e-4):
-        rows.append((f"push {FORCE_LIMIT:g} N sideways at 3 mm depth, clearance {clearance * 1e6:g} um", push(FORCE_LIMIT, clearance)))
+        rows.append(
+            (
+                f"push {FORCE_LIMIT:g} N sideways at 3 mm depth, clearance {clearance * 1e6:g} um",
+                push(FORCE_LIMIT, clearance),
+            )
+        )
     for off in (3e-3, 0.0):
         where = "the rim, 3 mm off" if off else "the hole's floor"
         rows.append((f"impact {SPEED_LIMIT * 1e3:g} mm/s on {where}", impact(SPEED_LIMIT, off)))
@@ -179,22 +213,32 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'case':58s} {'penetration um':>15s} {'peak force N':>13s} {'below rim outside':>18s}")
     for name, r in rows:
         worst = max(worst, r.max_penetration)
-        print(f"{name:58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}", flush=True)
+        print(
+            f"{name:58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}",
+            flush=True,
+        )
     for speed in (0.1, 0.3, 1.0):  # beyond the speed limit: what the stop protects against
         r = impact(speed, 3e-3)
-        print(f"{f'(beyond the limit) impact {speed * 1e3:g} mm/s on the rim, 3 mm off':58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}")
+        print(
+            f"{f'(beyond the limit) impact {speed * 1e3:g} mm/s on the rim, 3 mm off':58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}"
+        )
     if args.random_episodes:
         from gddpg.sim.tasks import TASKS
 
         for task in TASKS:
             before, at_stop, stops = random_episodes(task, args.random_episodes)
             worst = max(worst, before)
-            print(f"random full torques, {task}: {stops}/{args.random_episodes} stopped; deepest penetration {before * 1e6:.1f} um before a stop, {at_stop * 1e6:.1f} um in the stopping step")
+            print(
+                f"random full torques, {task}: {stops}/{args.random_episodes} stopped; deepest penetration {before * 1e6:.1f} um before a stop, {at_stop * 1e6:.1f} um in the stopping step"
+            )
     if args.unstopped_episodes:
         from gddpg.sim.tasks import TASKS
 
         for task in TASKS:
             deepest, _, _ = random_episodes(task, args.unstopped_episodes, stop=False)
-            print(f"(beyond the limits) random full torques, stop off, {task}: deepest penetration {deepest * 1e3:.2f} mm in {args.unstopped_episodes} episodes", flush=True)
+            print(
+                f"(beyond the limits) random full torques, stop off, {task}: deepest penetration {deepest * 1e3:.2f} mm in {args.unstopped_episodes} episodes",
+                flush=True,
+            )
     print(f"contact_max_penetration_um {worst * 1e6:.1f}")
     return 0

@@ -26,11 +26,26 @@ from gddpg.options import int_arg, parse_env_options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--variant", default="critic-regression", help="a key of gddpg.guided.VARIANTS (default critic-regression: eq. 15 as printed)")
+    parser.add_argument(
+        "--variant",
+        default="critic-regression",
+        help="a key of gddpg.guided.VARIANTS (default critic-regression: eq. 15 as printed)",
+    )
     parser.add_argument("--task", default="lego-2x2")
     parser.add_argument("--seed", type=int_arg, default=0)
-    parser.add_argument("--actor-rollouts", type=int_arg, default=12, help="actor rollouts to follow after the supervisor's stages (>= 1)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", default=None, help="env option (default: the env's defaults, the paper's regime; repeatable)")
+    parser.add_argument(
+        "--actor-rollouts",
+        type=int_arg,
+        default=12,
+        help="actor rollouts to follow after the supervisor's stages (>= 1)",
+    )
+    parser.add_argument(
+        "--env",
+        action="append",
+        metavar="KEY=VALUE",
+        default=None,
+        help="env option (default: the env's defaults, the paper's regime; repeatable)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,7 +62,14 @@ def run(args: argparse.Namespace) -> int:
     if not config.trajopt:
         raise ValueError(f"--variant {args.variant} runs no supervisor: R_1 stays empty")
     env = parse_env_options(args.env) if args.env else {}
-    trainer = make_trainer("guided-ddpg", args.task, config, TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False), env, None)
+    trainer = make_trainer(
+        "guided-ddpg",
+        args.task,
+        config,
+        TrainConfig(rollouts=0, seed=args.seed, eval_every=0, progress=False),
+        env,
+        None,
+    )
     finals = []  # the final distribution's samples, R_1's (one epoch: R_1 holds exactly these)
     insert = trainer.insert_supervision
 
@@ -57,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
 
     trainer.insert_supervision = keep_and_insert
     print(f"{args.variant} on {args.task}, env {env or 'defaults'}, seed {args.seed}")
-    print(f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'MC':>7s} {'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}")
+    print(
+        f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'MC':>7s} {'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}"
+    )
     advantage, followed = 0.0, 0
     while followed < args.actor_rollouts:
         row = trainer.run_rollout()
@@ -77,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
             q_r2 = agent.critic(b.obs, agent.actor(b.obs)).mean().item()
             bc = ((u - act) ** 2).sum(1).mean().item()
         advantage = q_u - q_a
-        print(f"{trainer.rollout:7d} {row['w_to']:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}")
+        print(
+            f"{trainer.rollout:7d} {row['w_to']:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}"
+        )
     print(f"actor_advantage_over_supervisor {advantage:.3f}")
     return 0

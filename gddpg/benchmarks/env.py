@@ -73,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1 or args.repeats < 1:
         raise ValueError("--episodes and --repeats must be >= 1")
     if args.action_mode != "torque":
-        raise ValueError("--action-mode: the overhead ratio is defined for torque mode (cartesian runs a controller between substeps)")
+        raise ValueError(
+            "--action-mode: the overhead ratio is defined for torque mode (cartesian runs a controller between substeps)"
+        )
     env = AssemblyEnv(args.task, action_mode=args.action_mode)
     recorded = _record(env, args.episodes)
     ctrl_steps = sum(len(a) for _, a in recorded)
@@ -83,8 +85,12 @@ def run(args: argparse.Namespace) -> int:
         env_times.append(_time_env(env, recorded))
         raw_times.append(_time_raw(env, recorded))
     t_env, t_raw = statistics.median(env_times), statistics.median(raw_times)
-    print(f"task {args.task}, {args.action_mode} mode: {env.n_substeps} physics steps of {env.timestep * 1e3:g} ms per control step")
+    print(
+        f"task {args.task}, {args.action_mode} mode: {env.n_substeps} physics steps of {env.timestep * 1e3:g} ms per control step"
+    )
     print(f"env:  {ctrl_steps / t_env:10.0f} control steps/s  {phys_steps / t_env:10.0f} physics steps/s")
-    print(f"raw:  {ctrl_steps / t_raw:10.0f} control steps/s  {phys_steps / t_raw:10.0f} physics steps/s (mj_step alone)")
+    print(
+        f"raw:  {ctrl_steps / t_raw:10.0f} control steps/s  {phys_steps / t_raw:10.0f} physics steps/s (mj_step alone)"
+    )
     print(f"overhead_ratio {t_env / t_raw:.3f}")
     return 0

@@ -24,10 +24,18 @@ MODES = ("linear", "actor-residual")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help="a guided-DDPG checkpoint.pt (or run directory) taken at the start of an epoch")
+    parser.add_argument(
+        "checkpoint", help="a guided-DDPG checkpoint.pt (or run directory) taken at the start of an epoch"
+    )
     parser.add_argument("--repeats", type=int, default=5, help="repeats of the supervisor stage per mode (>= 1)")
-    parser.add_argument("--fresh", type=int, default=10, help="fresh rollouts of the final controller for its Monte Carlo value (>= 1)")
-    parser.add_argument("--modes", default=",".join(MODES), help=f"comma-separated supervisor_execution values (default {','.join(MODES)})")
+    parser.add_argument(
+        "--fresh", type=int, default=10, help="fresh rollouts of the final controller for its Monte Carlo value (>= 1)"
+    )
+    parser.add_argument(
+        "--modes",
+        default=",".join(MODES),
+        help=f"comma-separated supervisor_execution values (default {','.join(MODES)})",
+    )
 
 
 def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
@@ -39,7 +47,9 @@ def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
     from gddpg.gps.supervision import monte_carlo_q_values
     from gddpg.guided import GuidedDDPG, GuidedTrainer
 
-    trainer = GuidedTrainer.from_checkpoint(checkpoint, GuidedDDPG, out_dir=tempfile.mkdtemp(prefix="gddpg-bench-epoch-"))  # the run's own directory stays untouched
+    trainer = GuidedTrainer.from_checkpoint(
+        checkpoint, GuidedDDPG, out_dir=tempfile.mkdtemp(prefix="gddpg-bench-epoch-")
+    )  # the run's own directory stays untouched
     s = trainer.schedule
     if s.stage != "trajopt" or s.iteration != 0 or s.done_in_stage != 0:
         raise ValueError(
@@ -63,7 +73,14 @@ def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
         if row["phase"] == "final" and trainer.schedule.stage == "ddpg":
             break
     gamma = trainer.config.gamma
-    F = sample_data(trainer.env, trainer.supervisor_controller(), fresh, np.random.default_rng([repeat, 202]), state_fn=trainer.state_fn, action_bound=trainer.agent.action_range())
+    F = sample_data(
+        trainer.env,
+        trainer.supervisor_controller(),
+        fresh,
+        np.random.default_rng([repeat, 202]),
+        state_fn=trainer.state_fn,
+        action_bound=trainer.agent.action_range(),
+    )
     return {
         "iterations": iterations,
         "skipped": bool(row.get("supervision_error")),

@@ -24,10 +24,17 @@ from gddpg.options import int_arg
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--action-mode", choices=("torque", "cartesian"), default="torque", help="action space (torque: dU=6, the paper's simulation)")
+    parser.add_argument(
+        "--action-mode",
+        choices=("torque", "cartesian"),
+        default="torque",
+        help="action space (torque: dU=6, the paper's simulation)",
+    )
     parser.add_argument("--horizon", type=int_arg, default=100, help="T, control steps per episode (env default 100)")
     parser.add_argument("--samples", type=int_arg, default=5, help="N, rollouts per iteration fed to fit_dynamics")
-    parser.add_argument("--prior-trajectories", type=int_arg, default=20, help="trajectories in the GMM prior's buffer (reference: 20)")
+    parser.add_argument(
+        "--prior-trajectories", type=int_arg, default=20, help="trajectories in the GMM prior's buffer (reference: 20)"
+    )
     parser.add_argument("--repeat", type=int_arg, default=5, help="timed repetitions (median reported)")
     parser.add_argument("--seed", type=int_arg, default=0)
 
@@ -43,7 +50,15 @@ def _median_ms(fn, repeat: int) -> tuple[float, object]:
 
 def run(args: argparse.Namespace) -> int:
     import gddpg
-    from gddpg.gps import AssemblyCost, DynamicsPrior, LinearGaussianPolicy, constrained_update, fit_dynamics, lqr, sample_data
+    from gddpg.gps import (
+        AssemblyCost,
+        DynamicsPrior,
+        LinearGaussianPolicy,
+        constrained_update,
+        fit_dynamics,
+        lqr,
+        sample_data,
+    )
     from gddpg.sim.cost import ACTION_WEIGHT
     from gddpg.sim.layout import STATE_POINT_ERRORS
 
@@ -61,7 +76,9 @@ def run(args: argparse.Namespace) -> int:
     s = sample_data(env, policy, n_total, rng)
     sample_s = time.perf_counter() - t0
     X, U = s.X[-args.samples :], s.U[-args.samples :]
-    print(f"lego-2x2 {args.action_mode}: T={T} dX={dX} dU={dU} N={args.samples}; sampled {n_total} rollouts in {sample_s:.2f} s ({n_total * T / sample_s:.0f} steps/s)")
+    print(
+        f"lego-2x2 {args.action_mode}: T={T} dX={dX} dU={dU} N={args.samples}; sampled {n_total} rollouts in {sample_s:.2f} s ({n_total * T / sample_s:.0f} steps/s)"
+    )
 
     prior = DynamicsPrior(max_trajectories=args.prior_trajectories)
     prior.update(s.X[:-1], s.U[:-1])  # warm: the mixture exists, as in every iteration after the first
@@ -77,10 +94,14 @@ def run(args: argparse.Namespace) -> int:
     bwd_ms, _ = _median_ms(lambda: lqr(dyn, cost, policy, eta=1e-2), args.repeat)
     res = constrained_update(dyn, cost, policy, 0.2 * T)
     dual_ms, _ = _median_ms(lambda: constrained_update(dyn, cost, policy, 0.2 * T), args.repeat)
-    print(f"GMM prior refit ({prior.X.shape[0]} trajectories, {prior.gmm.n_clusters} clusters, D={2 * dX + dU}): {gmm_ms:.1f} ms")
+    print(
+        f"GMM prior refit ({prior.X.shape[0]} trajectories, {prior.gmm.n_clusters} clusters, D={2 * dX + dU}): {gmm_ms:.1f} ms"
+    )
     print(f"fit_dynamics with the GMM prior: {fit_ms:.1f} ms ({fit_ms / T:.3f} ms per step)")
     print(f"cost expansion (AssemblyCost.expand): {expand_ms:.1f} ms")
     print(f"backward pass (lqr with prev_policy): {bwd_ms:.2f} ms ({1e3 * bwd_ms / T:.1f} us per step)")
-    print(f"dual search (constrained_update): {dual_ms:.1f} ms, {res.iterations} iterations, eta {res.eta:.3e}, KL {res.kl:.2f} / target {res.kl_target:.2f}")
+    print(
+        f"dual search (constrained_update): {dual_ms:.1f} ms, {res.iterations} iterations, eta {res.eta:.3e}, KL {res.kl:.2f} / target {res.kl_target:.2f}"
+    )
     print(f"trajectory_update_ms {gmm_ms + fit_ms + expand_ms + dual_ms:.1f}")
     return 0

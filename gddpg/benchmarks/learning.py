@@ -23,7 +23,11 @@ from gddpg.options import int_arg, out_path, parse_env_options
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2")
-    parser.add_argument("--algos", default="guided-ddpg,ddpg", help="comma-separated algorithms or variants (gddpg sweep's --algos entries)")
+    parser.add_argument(
+        "--algos",
+        default="guided-ddpg,ddpg",
+        help="comma-separated algorithms or variants (gddpg sweep's --algos entries)",
+    )
     parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0 .. N-1 per algorithm (>= 1)")
     parser.add_argument("--rollouts", type=int_arg, default=600, help="rollout budget per run (>= 1)")
     parser.add_argument("--threshold", type=float, default=0.9, help="evaluation success rate to reach, in (0, 1]")
@@ -42,12 +46,24 @@ def run(args: argparse.Namespace) -> int:
     from gddpg.experiments.sweep_monitor import format_summary
 
     algos = [a for a in args.algos.split(",") if a]
-    specs = plan(algos, list(range(args.seeds)), args.task, args.rollouts, args.out, parse_env_options(args.env), args.eval_every, args.eval_episodes, checkpoint_every=50)
+    specs = plan(
+        algos,
+        list(range(args.seeds)),
+        args.task,
+        args.rollouts,
+        args.out,
+        parse_env_options(args.env),
+        args.eval_every,
+        args.eval_episodes,
+        checkpoint_every=50,
+    )
     results = run_sweep(specs, workers=args.workers)
     if any(r.status not in ("done", "skipped") for r in results):
         print(format_summary(results))
         return 130 if any(r.status == "interrupted" for r in results) else 1
-    print(f"{args.task}, env {parse_env_options(args.env)}, budget {args.rollouts} rollouts, threshold {args.threshold:.0%} eval success ({args.eval_episodes} episodes every {args.eval_every})")
+    print(
+        f"{args.task}, env {parse_env_options(args.env)}, budget {args.rollouts} rollouts, threshold {args.threshold:.0%} eval success ({args.eval_episodes} episodes every {args.eval_every})"
+    )
     runs = {label: dirs for label, dirs in find_runs(args.out).items() if label in algos}
     summary = summarize(runs, args.threshold, args.rollouts)
     print(table1_markdown(summary, paper=False))  # includes the DDPG / guided-DDPG ratio when both ran

@@ -27,12 +27,23 @@ from gddpg.options import int_arg
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int_arg, default=64, help="minibatch size (default 64, the paper's N_dd)")
-    parser.add_argument("--hidden-sizes", default="400,300", help="hidden widths of actor and critic (default 400,300: DDPG's and SB3 DDPG's default)")
+    parser.add_argument(
+        "--hidden-sizes",
+        default="400,300",
+        help="hidden widths of actor and critic (default 400,300: DDPG's and SB3 DDPG's default)",
+    )
     parser.add_argument("--updates", type=int_arg, default=1000, help="updates per timed repeat (default 1000)")
     parser.add_argument("--repeats", type=int_arg, default=5, help="timed repeats per learner, alternating (default 5)")
     parser.add_argument("--threads", type=int_arg, default=1, help="torch CPU threads for both (default 1)")
-    parser.add_argument("--buffer", type=int_arg, default=100_000, help="transitions in each replay buffer (default 100000)")
-    parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu", help="cpu: this process's CPU time (default; robust to other load), wall: elapsed time")
+    parser.add_argument(
+        "--buffer", type=int_arg, default=100_000, help="transitions in each replay buffer (default 100000)"
+    )
+    parser.add_argument(
+        "--clock",
+        choices=("cpu", "wall"),
+        default="cpu",
+        help="cpu: this process's CPU time (default; robust to other load), wall: elapsed time",
+    )
     parser.add_argument("--obs-dim", type=int_arg, default=30, help="observation size (default 30, lego-2x2)")
     parser.add_argument("--act-dim", type=int_arg, default=6, help="action size (default 6, lego-2x2 torque mode)")
 
@@ -51,7 +62,9 @@ def _data(n: int, obs_dim: int, act_dim: int) -> dict[str, np.ndarray]:
 def _gddpg(args, hidden, data):
     from gddpg.rl import DDPG, DDPGConfig, ReplayBuffer
 
-    cfg = DDPGConfig(hidden_sizes=hidden, batch_size=args.batch_size, buffer_size=args.buffer, actor_lr=1e-3, critic_lr=1e-3)
+    cfg = DDPGConfig(
+        hidden_sizes=hidden, batch_size=args.batch_size, buffer_size=args.buffer, actor_lr=1e-3, critic_lr=1e-3
+    )
     agent = DDPG(args.obs_dim, args.act_dim, cfg)
     buf = ReplayBuffer(args.obs_dim, args.act_dim, args.buffer)
     n = len(data["rew"])
@@ -82,7 +95,16 @@ def _sb3(args, hidden, data):
             return np.zeros(args.obs_dim, np.float32), 0.0, False, False, {}
 
     model = SB3DDPG(
-        "MlpPolicy", _Dummy(), learning_rate=1e-3, buffer_size=args.buffer, batch_size=args.batch_size, tau=0.001, gamma=0.99, policy_kwargs={"net_arch": list(hidden)}, device="cpu", seed=0
+        "MlpPolicy",
+        _Dummy(),
+        learning_rate=1e-3,
+        buffer_size=args.buffer,
+        batch_size=args.batch_size,
+        tau=0.001,
+        gamma=0.99,
+        policy_kwargs={"net_arch": list(hidden)},
+        device="cpu",
+        seed=0,
     )
     model.set_logger(configure(None, [""]))
     rb, n = model.replay_buffer, len(data["rew"])
@@ -105,15 +127,25 @@ def run(args: argparse.Namespace) -> int:
         print("stable-baselines3 is not installed: `pip install stable-baselines3` (benchmark only)")
         return 1
     hidden = tuple(int(h) for h in args.hidden_sizes.split(","))
-    for name, v, lo in (("batch-size", args.batch_size, 1), ("updates", args.updates, 1), ("repeats", args.repeats, 1), ("threads", args.threads, 1), ("buffer", args.buffer, args.batch_size)):
+    for name, v, lo in (
+        ("batch-size", args.batch_size, 1),
+        ("updates", args.updates, 1),
+        ("repeats", args.repeats, 1),
+        ("threads", args.threads, 1),
+        ("buffer", args.buffer, args.batch_size),
+    ):
         if v < lo:
             raise ValueError(f"--{name} must be >= {lo}; got {v}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     data = _data(args.buffer, args.obs_dim, args.act_dim)
     learners = {"gddpg": _gddpg(args, hidden, data), "sb3": _sb3(args, hidden, data)}
-    print(f"DDPG gradient updates/s, CPU, {torch.get_num_threads()} thread(s), torch {torch.__version__}, stable-baselines3 {stable_baselines3.__version__}")
-    print(f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer {args.buffer}, {args.repeats} x {args.updates} updates each, {args.clock} time")
+    print(
+        f"DDPG gradient updates/s, CPU, {torch.get_num_threads()} thread(s), torch {torch.__version__}, stable-baselines3 {stable_baselines3.__version__}"
+    )
+    print(
+        f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer {args.buffer}, {args.repeats} x {args.updates} updates each, {args.clock} time"
+    )
     for step in learners.values():  # warm-up (allocator, first-call overheads)
         step(max(20, args.updates // 10))
     clock = time.process_time if args.clock == "cpu" else time.perf_counter

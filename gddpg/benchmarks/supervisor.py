@@ -40,7 +40,13 @@ END_STEPS = 10  # the window of end_descent: 0.4 s at the env's default 25 Hz co
 DEFAULT_ENV: tuple[str, ...] = ()  # the env's defaults: full joint torques (torque_scale=1.0), the paper's regime
 
 
-def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, tol: float = 5e-4, keys: tuple[str, ...] = ("lateral_error",)) -> list[tuple[str, int, dict[str, float]]]:
+def unseated_ends(
+    finals: list[dict],
+    stages: tuple[float, ...],
+    depth: float,
+    tol: float = 5e-4,
+    keys: tuple[str, ...] = ("lateral_error",),
+) -> list[tuple[str, int, dict[str, float]]]:
     """Where rollouts that did not seat ended: (band, count, {key: median}) for each depth band.
 
     Args:
@@ -65,7 +71,14 @@ def unseated_ends(finals: list[dict], stages: tuple[float, ...], depth: float, t
     d = np.array([f["insertion_depth"] for f in finals], dtype=float)
     values = {k: np.array([f[k] for f in finals], dtype=float) for k in keys}
     band = np.searchsorted(np.array(edges), d, side="right")  # index of the first edge above each depth
-    return [(name, int((band == b).sum()), {k: float(np.median(v[band == b])) if (band == b).any() else float("nan") for k, v in values.items()}) for b, name in enumerate(names)]
+    return [
+        (
+            name,
+            int((band == b).sum()),
+            {k: float(np.median(v[band == b])) if (band == b).any() else float("nan") for k, v in values.items()},
+        )
+        for b, name in enumerate(names)
+    ]
 
 
 def end_descent(states: np.ndarray, steps: int) -> float:
@@ -87,25 +100,54 @@ def end_descent(states: np.ndarray, steps: int) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="lego-2x2", help="gddpg task (default lego-2x2)")
     parser.add_argument(
-        "--env", action="append", metavar="KEY=VALUE", help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of the shipped sweeps is torque_scale=0.01)"
+        "--env",
+        action="append",
+        metavar="KEY=VALUE",
+        help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of the shipped sweeps is torque_scale=0.01)",
     )
     parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0..n-1 (default 3)")
     parser.add_argument("--iterations", type=int_arg, default=30, help="iterations per seed (default 30: 150 rollouts)")
-    parser.add_argument("--samples", type=int_arg, default=5, help="rollouts per iteration N (default 5, guided-DDPG's trajopt_samples)")
-    parser.add_argument("--init-std", type=float, default=0.01, help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the big joints)")
-    parser.add_argument("--init-var", type=float, default=None, help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale times the limits)")
     parser.add_argument(
-        "--l2", type=float, default=None, help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)"
+        "--samples", type=int_arg, default=5, help="rollouts per iteration N (default 5, guided-DDPG's trajopt_samples)"
     )
-    parser.add_argument("--reject-factor", type=float, default=5.0, help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: never, GPS's behaviour)")
+    parser.add_argument(
+        "--init-std",
+        type=float,
+        default=0.01,
+        help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the big joints)",
+    )
+    parser.add_argument(
+        "--init-var",
+        type=float,
+        default=None,
+        help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale times the limits)",
+    )
+    parser.add_argument(
+        "--l2",
+        type=float,
+        default=None,
+        help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)",
+    )
+    parser.add_argument(
+        "--reject-factor",
+        type=float,
+        default=5.0,
+        help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: never, GPS's behaviour)",
+    )
     parser.add_argument(
         "--state",
         default="point-velocities",
         choices=("no-wrench", "point-velocities", "full"),
         help="the supervisor's state (default point-velocities, guided-DDPG's; full keeps the wrench, as the paper)",
     )
-    parser.add_argument("--fixed-start", action="store_true", help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc")
-    parser.add_argument("--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)")
+    parser.add_argument(
+        "--fixed-start",
+        action="store_true",
+        help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc",
+    )
+    parser.add_argument(
+        "--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,7 +178,11 @@ def run(args: argparse.Namespace) -> int:
     cost_model = AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=SUPERVISOR_L2 if args.l2 is None else args.l2)
     print(
         f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples},"
-        + (f" init_var {args.init_var:g} (action units)" if args.init_var is not None else f" init_std {args.init_std:g} of the limits")
+        + (
+            f" init_var {args.init_var:g} (action units)"
+            if args.init_var is not None
+            else f" init_std {args.init_std:g} of the limits"
+        )
         + f", cost l2 {cost_model.l2:g}, reject_factor {args.reject_factor:g}, state {args.state}{', fixed start' if args.fixed_start else ''}"
     )
     reached: list[int | None] = []
@@ -159,7 +205,11 @@ def run(args: argparse.Namespace) -> int:
             # opt.iterate(), with its samples kept: a rejected update does not store them
             samples = sample_data(opt.env, opt.policy, opt.n_samples, opt.rng, opt.reset_seed, opt.state_fn)
             log = opt.update(samples)
-            unseated += [{**f, "descent": end_descent(x, END_STEPS)} for x, f, ok in zip(samples.X, samples.finals, samples.success, strict=True) if not ok]
+            unseated += [
+                {**f, "descent": end_descent(x, END_STEPS)}
+                for x, f, ok in zip(samples.X, samples.finals, samples.success, strict=True)
+                if not ok
+            ]
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
             print(
@@ -177,7 +227,12 @@ def run(args: argparse.Namespace) -> int:
             f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
             f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
-        bands = unseated_ends(unseated, geometry.stages, geometry.depth, keys=("insertion_depth", "lateral_error", "descent", "contact_force"))
+        bands = unseated_ends(
+            unseated,
+            geometry.stages,
+            geometry.depth,
+            keys=("insertion_depth", "lateral_error", "descent", "contact_force"),
+        )
         ends = ", ".join(
             f"{name} {n} (depth {1e3 * m['insertion_depth']:.2f} mm, lateral {1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} steps, contact {m['contact_force']:.1f} N)"
             if n

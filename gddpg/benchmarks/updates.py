@@ -24,16 +24,28 @@ ALGOS = ("ddpg", "guided-ddpg", "td3", "sac")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--algos", default=",".join(ALGOS), help=f"comma-separated, of {', '.join(ALGOS)} (default all)")
+    parser.add_argument(
+        "--algos", default=",".join(ALGOS), help=f"comma-separated, of {', '.join(ALGOS)} (default all)"
+    )
     parser.add_argument("--updates", type=int_arg, default=200, help="updates per timed repeat (default 200)")
-    parser.add_argument("--repeats", type=int_arg, default=5, help="timed repeats per algorithm, alternating (default 5)")
-    parser.add_argument("--threads", type=int_arg, default=1, help="torch CPU threads (default 1, as each sweep run has)")
+    parser.add_argument(
+        "--repeats", type=int_arg, default=5, help="timed repeats per algorithm, alternating (default 5)"
+    )
+    parser.add_argument(
+        "--threads", type=int_arg, default=1, help="torch CPU threads (default 1, as each sweep run has)"
+    )
     parser.add_argument("--obs-dim", type=int_arg, default=30, help="observation size (default 30, lego-2x2)")
     parser.add_argument("--act-dim", type=int_arg, default=6, help="action size (default 6, lego-2x2 torque mode)")
 
 
 def _batch(n: int, obs_dim: int, act_dim: int, g: torch.Generator) -> Batch:
-    return Batch(torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1, -0.05 * torch.rand(n, generator=g), torch.randn(n, obs_dim, generator=g), torch.zeros(n))
+    return Batch(
+        torch.randn(n, obs_dim, generator=g),
+        torch.rand(n, act_dim, generator=g) * 2 - 1,
+        -0.05 * torch.rand(n, generator=g),
+        torch.randn(n, obs_dim, generator=g),
+        torch.zeros(n),
+    )
 
 
 def _learner(name: str, obs_dim: int, act_dim: int):
@@ -47,7 +59,11 @@ def _learner(name: str, obs_dim: int, act_dim: int):
     batch = _batch(c.batch_size, obs_dim, act_dim, g)
     what = f"batch {c.batch_size}, hidden {c.hidden_sizes}"
     if name == "guided-ddpg":
-        sup = (torch.randn(c.supervision_batch, obs_dim, generator=g), torch.rand(c.supervision_batch, act_dim, generator=g) * 2 - 1, -2 * torch.rand(c.supervision_batch, generator=g))
+        sup = (
+            torch.randn(c.supervision_batch, obs_dim, generator=g),
+            torch.rand(c.supervision_batch, act_dim, generator=g) * 2 - 1,
+            -2 * torch.rand(c.supervision_batch, generator=g),
+        )
         return f"{what}, + N_to {c.supervision_batch}", lambda: agent.update(batch, sup, 0.5)
     return what, lambda: agent.update(batch)
 
@@ -57,13 +73,21 @@ def run(args: argparse.Namespace) -> int:
     for a in names:
         if a not in ALGOS:
             raise ValueError(f"--algos: {a!r} is not one of {', '.join(ALGOS)}")
-    for name, v in (("updates", args.updates), ("repeats", args.repeats), ("threads", args.threads), ("obs-dim", args.obs_dim), ("act-dim", args.act_dim)):
+    for name, v in (
+        ("updates", args.updates),
+        ("repeats", args.repeats),
+        ("threads", args.threads),
+        ("obs-dim", args.obs_dim),
+        ("act-dim", args.act_dim),
+    ):
         if v < 1:
             raise ValueError(f"--{name} must be >= 1; got {v}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     learners = {a: _learner(a, args.obs_dim, args.act_dim) for a in names}
-    print(f"ms per gradient update at each default config, CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}, {args.repeats} x {args.updates} updates each")
+    print(
+        f"ms per gradient update at each default config, CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}, {args.repeats} x {args.updates} updates each"
+    )
     for _, step in learners.values():  # warm-up: allocator, first-call overheads
         for _ in range(20):
             step()

@@ -31,17 +31,27 @@ from gddpg.sim.scripted import ScriptedInsertion, record_episode, run_episode
 DEMO_ROLLOUTS = 400  # the budget's cap: training stops before it at consistent success
 CONSISTENT = 2  # evaluations in a row (10 episodes each, every 20 rollouts) at >= 0.9 that end the demo's training
 EVAL_EVERY = 20
-DEMO_PRESET = "demo-cartesian"  # its env options and guided-DDPG's options for cartesian velocities (docs/settings/demo.md)
+DEMO_PRESET = (
+    "demo-cartesian"  # its env options and guided-DDPG's options for cartesian velocities (docs/settings/demo.md)
+)
 DEMO_ACTION_MODE = get_preset(DEMO_PRESET).env_options["action_mode"]
 DEMO_VARIANT = "guided-ddpg"  # both guidances, gddpg's defaults; the Fig. 5 results page compares the variants
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=out_path, default=Path("runs/demo"), help="output folder")
-    parser.add_argument("--scripted", action="store_true", help="run the scripted insertion (physics yardstick) instead of training")
+    parser.add_argument(
+        "--scripted", action="store_true", help="run the scripted insertion (physics yardstick) instead of training"
+    )
     parser.add_argument("--algo", default="guided-ddpg", help="algorithm to train (default guided-ddpg)")
-    parser.add_argument("--variant", default=DEMO_VARIANT, help=f"guided-DDPG supervision variant, one of gddpg.guided.VARIANTS (default {DEMO_VARIANT})")
-    parser.add_argument("--rollouts", type=int_arg, default=DEMO_ROLLOUTS, help=f"most training rollouts (default {DEMO_ROLLOUTS})")
+    parser.add_argument(
+        "--variant",
+        default=DEMO_VARIANT,
+        help=f"guided-DDPG supervision variant, one of gddpg.guided.VARIANTS (default {DEMO_VARIANT})",
+    )
+    parser.add_argument(
+        "--rollouts", type=int_arg, default=DEMO_ROLLOUTS, help=f"most training rollouts (default {DEMO_ROLLOUTS})"
+    )
     parser.add_argument(
         "--until-consistent",
         action=argparse.BooleanOptionalAction,
@@ -49,9 +59,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"stop training once {CONSISTENT} evaluations in a row reach 0.9 success (default on; off: train all --rollouts)",
     )
     parser.add_argument("--seed", type=int_arg, default=0)
-    parser.add_argument("--episodes", type=int_arg, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)")
+    parser.add_argument(
+        "--episodes", type=int_arg, default=5, help="scripted episodes, or evaluation episodes x4 when training (>= 1)"
+    )
     parser.add_argument("--clearance", type=float, default=1e-4, help="m, in [0, 0.002]")
-    parser.add_argument("--action-mode", default=None, choices=["torque", "cartesian"], help=f"default: torque for --scripted, {DEMO_ACTION_MODE} for training")
+    parser.add_argument(
+        "--action-mode",
+        default=None,
+        choices=["torque", "cartesian"],
+        help=f"default: torque for --scripted, {DEMO_ACTION_MODE} for training",
+    )
     parser.add_argument(
         "--live",
         choices=["on", "off"],
@@ -59,7 +76,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="live meshcat view of one episode (the replay HTML is written either way); default on when meshcat can be imported; on without meshcat is an error",
     )
     parser.add_argument("--live-speed", type=float, default=1.0, help="live view speed, x real time, in [0.01, 100]")
-    parser.add_argument("--live-hold", type=float, default=0.0, help="seconds to keep the live view up after the episode, >= 0")
+    parser.add_argument(
+        "--live-hold", type=float, default=0.0, help="seconds to keep the live view up after the episode, >= 0"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,10 +106,20 @@ def run_training(args: argparse.Namespace) -> int:
     mode = args.action_mode or DEMO_ACTION_MODE
     env_options = {"action_mode": mode, "clearance": args.clearance}
     preset = DEMO_PRESET if mode == DEMO_ACTION_MODE else DEFAULT_PRESET  # torque mode: the defaults, set for torques
-    train = TrainConfig(rollouts=args.rollouts, seed=args.seed, eval_every=EVAL_EVERY, eval_episodes=10, checkpoint_every=50, progress=False, preset=preset)
+    train = TrainConfig(
+        rollouts=args.rollouts,
+        seed=args.seed,
+        eval_every=EVAL_EVERY,
+        eval_episodes=10,
+        checkpoint_every=50,
+        progress=False,
+        preset=preset,
+    )
     run_dir = args.out / f"{args.algo}_{mode}"
     until = f"until {CONSISTENT} evaluations in a row reach 0.9, at most " if args.until_consistent else ""
-    print(f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm, preset {preset}) {until}{args.rollouts} rollouts -> {run_dir}")
+    print(
+        f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm, preset {preset}) {until}{args.rollouts} rollouts -> {run_dir}"
+    )
     overrides: dict = {}
     if args.algo == "guided-ddpg":
         from gddpg.guided import VARIANTS
@@ -103,13 +132,19 @@ def run_training(args: argparse.Namespace) -> int:
     trainer = make_trainer(args.algo, "lego-2x2", config, train, env_options, run_dir)
     train_until_consistent(trainer, args.rollouts, args.until_consistent)
     mean_return, success = trainer.evaluate(4 * args.episodes)
-    print(f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}")
+    print(
+        f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}"
+    )
     agent, scaling, replay_index = trainer.agent, trainer.scaling, 0
     if trainer.best is not None and (run_dir / "best.pt").exists():
         agent, scaling, info = load_agent(run_dir / "best.pt")
         finals: list[dict] = []
-        best_return, best_success = evaluate_policy(agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed, final_infos=finals)
-        print(f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f}")
+        best_return, best_success = evaluate_policy(
+            agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed, final_infos=finals
+        )
+        print(
+            f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f}"
+        )
         # show a seated episode when there is one: the first evaluation episode this policy seats
         replay_index = next((i for i, f in enumerate(finals) if f.get("success")), 0)
     label = f"{args.algo} ({args.variant})" if args.algo == "guided-ddpg" else args.algo
@@ -133,29 +168,39 @@ def train_until_consistent(trainer, rollouts: int, until_consistent: bool) -> No
     streak = 0
     with tqdm(total=rollouts, initial=trainer.rollout, desc="demo training", unit="rollout") as bar:
         while trainer.rollout < rollouts:
-            trainer.train_config = dataclasses.replace(trainer.train_config, rollouts=min(rollouts, trainer.rollout + EVAL_EVERY))
+            trainer.train_config = dataclasses.replace(
+                trainer.train_config, rollouts=min(rollouts, trainer.rollout + EVAL_EVERY)
+            )
             rows = trainer.train()  # ends on an evaluation (every EVAL_EVERY rollouts, and at the end)
             bar.update(len(rows))
             success = rows[-1]["eval_success"] if rows else 0.0
             bar.set_postfix({"eval": f"{success:.1f}"})
             streak = streak + 1 if success >= 0.9 else 0
             if until_consistent and streak >= CONSISTENT:
-                bar.write(f"consistent success at rollout {trainer.rollout}: {CONSISTENT} evaluations in a row at >= 0.9")
+                bar.write(
+                    f"consistent success at rollout {trainer.rollout}: {CONSISTENT} evaluations in a row at >= 0.9"
+                )
                 return
 
 
 def run_scripted(args: argparse.Namespace) -> int:
     """The scripted insertion report (see the module docstring)."""
     args.action_mode = args.action_mode or "torque"
-    env = AssemblyEnv("lego-2x2", clearance=args.clearance, action_mode=args.action_mode, horizon=250, substep_diagnostics=True)
+    env = AssemblyEnv(
+        "lego-2x2", clearance=args.clearance, action_mode=args.action_mode, horizon=250, substep_diagnostics=True
+    )
     policy = ScriptedInsertion(env)
-    print(f"scripted insertion: lego-2x2, clearance {args.clearance * 1e3:g} mm, {args.action_mode} mode, {args.episodes} episodes")
+    print(
+        f"scripted insertion: lego-2x2, clearance {args.clearance * 1e3:g} mm, {args.action_mode} mode, {args.episodes} episodes"
+    )
     print(f"{'seed':>4} {'seated':>6} {'depth mm':>9} {'peak force N':>12} {'max penetration um':>18}")
     seated = 0
     for seed in range(args.episodes):
         r = run_episode(env, policy, seed=seed)
         seated += r.success
-        print(f"{seed:>4} {('yes' if r.success else 'no'):>6} {r.insertion_depth * 1e3:9.3f} {r.peak_force:12.2f} {r.max_penetration * 1e6:18.2f}")
+        print(
+            f"{seed:>4} {('yes' if r.success else 'no'):>6} {r.insertion_depth * 1e3:9.3f} {r.peak_force:12.2f} {r.max_penetration * 1e6:18.2f}"
+        )
     print(f"seated {seated}/{args.episodes}")
 
     trace = record_episode(env, policy, seed=0)
@@ -201,7 +246,9 @@ def _live_and_replay(env: AssemblyEnv, policy, args: argparse.Namespace, seed: i
     live = LiveView(env, enabled=on, realtime=on, speed=args.live_speed, record=True)
     try:
         if live.url:
-            print(f"live view: {live.url}  (open it in a browser; the insertion plays at {args.live_speed:g}x real time)")
+            print(
+                f"live view: {live.url}  (open it in a browser; the insertion plays at {args.live_speed:g}x real time)"
+            )
         obs, info = live.reset(seed=seed)
         if hasattr(policy, "reset"):
             policy.reset()

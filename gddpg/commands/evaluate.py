@@ -13,18 +13,39 @@ from __future__ import annotations
 
 import argparse
 
-from gddpg.experiments.evaluation import BASELINES, check_episodes, checkpoint_env, evaluate_baseline, evaluate_checkpoint
+from gddpg.experiments.evaluation import (
+    BASELINES,
+    check_episodes,
+    checkpoint_env,
+    evaluate_baseline,
+    evaluate_checkpoint,
+)
 from gddpg.options import int_arg
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("checkpoint", help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)")
+    parser.add_argument(
+        "checkpoint",
+        help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)",
+    )
     parser.add_argument("--task", default=None, help="task name or Gymnasium id (default: the checkpoint's)")
     parser.add_argument("--episodes", type=int_arg, default=10, help="episodes (default 10)")
     parser.add_argument("--seed", type=int_arg, default=0, help="seed of the episodes' resets (default 0)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
-    parser.add_argument("--clearance", type=float, default=None, help="assembly tasks: clearance in m, [0, 0.002] (default: the checkpoint's)")
-    parser.add_argument("--hole-offset", type=float, default=None, help="assembly tasks: radius of the unknown hole offset in m (default: the checkpoint's)")
+    parser.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)"
+    )
+    parser.add_argument(
+        "--clearance",
+        type=float,
+        default=None,
+        help="assembly tasks: clearance in m, [0, 0.002] (default: the checkpoint's)",
+    )
+    parser.add_argument(
+        "--hole-offset",
+        type=float,
+        default=None,
+        help="assembly tasks: radius of the unknown hole offset in m (default: the checkpoint's)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,24 +58,35 @@ def run(args: argparse.Namespace) -> int:
         from gddpg.sim.env import make_task_env
 
         task, options = args.task or "lego-2x2", parse_env_options(args.env)
-        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
+        options.update(
+            {k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None}
+        )
         env = make_task_env(task, options)
         result = evaluate_baseline(str(args.checkpoint), env, args.episodes, args.seed)
         print(f"{args.checkpoint} baseline on {task}, {args.episodes} episodes")
     else:
         agent, scaling, info = load_agent(args.checkpoint)
         task = args.task or info["task"]
-        options = {**info["env_options"], **parse_env_options(args.env)}  # another --task keeps the checkpoint's other options
-        options.update({k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None})
+        options = {
+            **info["env_options"],
+            **parse_env_options(args.env),
+        }  # another --task keeps the checkpoint's other options
+        options.update(
+            {k: v for k, v in (("clearance", args.clearance), ("hole_offset", args.hole_offset)) if v is not None}
+        )
         env = checkpoint_env(task, options, scaling)
         result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
-        print(f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes")
+        print(
+            f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes"
+        )
     print(f"env options {', '.join(f'{k}={v}' for k, v in sorted(options.items())) or '(defaults)'}")
     print(f"mean_return {result.mean_return:.6g}")
     print(f"success_rate {'n/a' if result.success_rate is None else f'{result.success_rate:.3f}'}")
     if result.mean_depth_mm is not None:
         print(f"mean_insertion_depth_mm {result.mean_depth_mm:.3f}")
     if result.median_peak_force is not None:
-        print(f"mean_time_to_seat_s {'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}")
+        print(
+            f"mean_time_to_seat_s {'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}"
+        )
         print(f"median_peak_force_n {result.median_peak_force:.1f}")
     return 0

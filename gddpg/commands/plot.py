@@ -29,15 +29,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     Args:
         parser: the ``gddpg plot`` parser.
     """
-    parser.add_argument("runs_dir", type=Path, metavar="RUNS", help="a sweep's output (RUNS/<label>/seed<k>/progress.csv), or a run set: a runs.json naming each label's seed directories")
     parser.add_argument(
-        "--figure", required=True, choices=FIGURES, help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold"
+        "runs_dir",
+        type=Path,
+        metavar="RUNS",
+        help="a sweep's output (RUNS/<label>/seed<k>/progress.csv), or a run set: a runs.json naming each label's seed directories",
     )
-    parser.add_argument("--out", type=out_path, default=None, help="output file (default <figure>.png or table1.md in RUNS, or beside a run set file)")
-    parser.add_argument("--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)")
-    parser.add_argument("--threshold", type=float, default=None, help="value to reach (default 0.9 for a success column; required otherwise for table1)")
     parser.add_argument(
-        "--budget", type=int_arg, default=None, help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)"
+        "--figure",
+        required=True,
+        choices=FIGURES,
+        help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold",
+    )
+    parser.add_argument(
+        "--out",
+        type=out_path,
+        default=None,
+        help="output file (default <figure>.png or table1.md in RUNS, or beside a run set file)",
+    )
+    parser.add_argument(
+        "--metric", default="eval_success", help="progress.csv column to plot / measure (default eval_success)"
+    )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=None,
+        help="value to reach (default 0.9 for a success column; required otherwise for table1)",
+    )
+    parser.add_argument(
+        "--budget",
+        type=int_arg,
+        default=None,
+        help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)",
     )
 
 
@@ -64,19 +87,29 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--budget must be an integer >= 1 (rollouts per run); got {args.budget}")
     runs, sweep = load_runs(args.runs_dir)
     if not runs:
-        raise ValueError(f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them), or a run set (runs.json)")
+        raise ValueError(
+            f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them), or a run set (runs.json)"
+        )
     home = args.runs_dir if args.runs_dir.is_dir() else args.runs_dir.parent  # where outputs go by default
     lacking = [str(d) for dirs in runs.values() for d in dirs if args.metric not in _columns(d)]
     if lacking:
         columns = sorted({c for dirs in runs.values() for d in dirs for c in _columns(d)})
-        raise ValueError(f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}")
+        raise ValueError(
+            f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}"
+        )
     threshold = args.threshold if args.threshold is not None else (0.9 if "success" in args.metric else None)
 
     # figures and Table I alike stop at the budget: a run extended past it (train --resume) is cut there
-    budget = args.budget or sweep.get("rollouts") or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
+    budget = (
+        args.budget
+        or sweep.get("rollouts")
+        or max(int(rows[-1]["rollout"]) for dirs in runs.values() for rows in map(read_rows, dirs) if rows)
+    )
     if args.figure == "table1":
         if threshold is None:
-            raise ValueError(f"--threshold is needed to measure {args.metric!r} (the 0.9 default is for success columns)")
+            raise ValueError(
+                f"--threshold is needed to measure {args.metric!r} (the 0.9 default is for success columns)"
+            )
         text = table1_markdown(summarize(runs, threshold, int(budget), args.metric))
         out = args.out or home / "table1.md"
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -94,7 +127,15 @@ def run(args: argparse.Namespace) -> int:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
-        plot_figure(runs, args.figure, metric=args.metric, threshold=threshold, ax=ax, task=sweep_setting(sweep), budget=int(budget))
+        plot_figure(
+            runs,
+            args.figure,
+            metric=args.metric,
+            threshold=threshold,
+            ax=ax,
+            task=sweep_setting(sweep),
+            budget=int(budget),
+        )
         fig.tight_layout()
         out = args.out or home / f"{args.figure}.png"
         out.parent.mkdir(parents=True, exist_ok=True)

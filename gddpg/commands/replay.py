@@ -18,14 +18,20 @@ def require_meshcat(what: str) -> None:
     try:
         import meshcat  # noqa: F401
     except ImportError as e:
-        raise ValueError(f"{what} needs the meshcat package, which cannot be imported here ({e}); install it with: pip install 'gddpg[viz]' (or pip install meshcat)") from None
+        raise ValueError(
+            f"{what} needs the meshcat package, which cannot be imported here ({e}); install it with: pip install 'gddpg[viz]' (or pip install meshcat)"
+        ) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("checkpoint", help="a checkpoint file or a run directory holding checkpoint.pt")
-    parser.add_argument("--out", type=out_path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)")
+    parser.add_argument(
+        "--out", type=out_path, default=None, help="HTML file to write (default: replay.html beside the checkpoint)"
+    )
     parser.add_argument("--seed", type=int_arg, default=0, help="reset seed of the episode (default 0)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)")
+    parser.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option, overriding the checkpoint's (repeatable)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,7 +49,12 @@ def run(args: argparse.Namespace) -> int:
     if not hasattr(env.unwrapped, "is_seated"):
         raise ValueError(f"replay needs a gddpg assembly task; the checkpoint's task is {info['task']!r}")
     out = args.out or checkpoint_file(args.checkpoint).parent / "replay.html"
-    recording = record_replay(env, policy_fn(agent, scaling), seed=args.seed, title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}")
+    recording = record_replay(
+        env,
+        policy_fn(agent, scaling),
+        seed=args.seed,
+        title=f"{info['algo']} after {info['counters']['rollout']} rollouts on {info['task']}",
+    )
     path = recording.save_html(out)
     final = env.unwrapped
     print(f"seated {final.is_seated()}, final depth {final.insertion_depth() * 1e3:.3f} mm")

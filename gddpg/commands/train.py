@@ -45,7 +45,9 @@ def _converter(tp: Any):
     """An argparse ``type`` for a config field of type ``tp`` (:func:`gddpg.options.parse_field`)."""
     convert = functools.partial(parse_field, tp)
     args = get_args(tp)
-    name = lambda t: "tuple of integers (like 400x300)" if getattr(t, "__name__", "") == "tuple" else getattr(t, "__name__", "value")
+    name = lambda t: (
+        "tuple of integers (like 400x300)" if getattr(t, "__name__", "") == "tuple" else getattr(t, "__name__", "value")
+    )
     if type(None) in args:  # an optional field: "float (or none)"
         inner = next(a for a in args if a is not type(None))
         convert.__name__ = f"{name(inner)} (or none)"
@@ -66,17 +68,30 @@ def config_fields() -> dict[str, tuple[Any, list[str]]]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     algos = sorted(ALGORITHMS)
     parser.add_argument("--algo", required=True, choices=algos, help="algorithm")
-    parser.add_argument("--task", default="lego-2x2", help="gddpg task name or any Gymnasium id, e.g. Pendulum-v1 (default lego-2x2)")
-    parser.add_argument("--out", required=True, type=out_arg, help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)")
-    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)")
+    parser.add_argument(
+        "--task", default="lego-2x2", help="gddpg task name or any Gymnasium id, e.g. Pendulum-v1 (default lego-2x2)"
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=out_arg,
+        help="run directory: progress.csv and checkpoint.pt go here (one process at a time: a second one exits 2)",
+    )
+    parser.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option passed to gddpg.make_env (repeatable)"
+    )
     parser.add_argument(
         "--preset",
         choices=list(PRESETS),
         default=None,
-        help=f"named setting, its env options and config overrides beneath --env and the flags (default {DEFAULT_PRESET}): {describe()}".replace("%", "%%"),
+        help=f"named setting, its env options and config overrides beneath --env and the flags (default {DEFAULT_PRESET}): {describe()}".replace(
+            "%", "%%"
+        ),
     )
     parser.add_argument(
-        "--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records"
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records",
     )
     parser.add_argument(
         "--repair-log",
@@ -90,8 +105,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "its config is the checkpoint's with the flags given here applied, its env what --task and --env say over its preset's env options; "
         "replay buffer and counters start empty",
     )
-    parser.add_argument("--keep-replay", action="store_true", help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own")
-    parser.add_argument("--overwrite", action="store_true", help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error")
+    parser.add_argument(
+        "--keep-replay",
+        action="store_true",
+        help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error",
+    )
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
         if f.name == "preset":  # its own flag above, with the choices
@@ -101,14 +124,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=f"default {f.default}")
         else:
             g.add_argument(flag, type=int_arg, default=None, help=f"default {f.default}")
-    g = parser.add_argument_group("algorithm hyperparameters (default: the chosen algorithm's config; see gddpg.rl.*Config docstrings)")
+    g = parser.add_argument_group(
+        "algorithm hyperparameters (default: the chosen algorithm's config; see gddpg.rl.*Config docstrings)"
+    )
     for name, (tp, owners) in config_fields().items():
         flag = "--" + name.replace("_", "-")
         defaults = ", ".join(f"{a} {_show(getattr(ALGORITHMS[a].config_cls(), name))}" for a in owners)
         if tp is bool:
-            g.add_argument(flag, dest=f"cfg_{name}", action=argparse.BooleanOptionalAction, default=None, help=f"default: {defaults}")
+            g.add_argument(
+                flag,
+                dest=f"cfg_{name}",
+                action=argparse.BooleanOptionalAction,
+                default=None,
+                help=f"default: {defaults}",
+            )
         else:
-            g.add_argument(flag, dest=f"cfg_{name}", metavar=name.upper(), type=_converter(tp), default=None, help=f"default: {defaults}")
+            g.add_argument(
+                flag,
+                dest=f"cfg_{name}",
+                metavar=name.upper(),
+                type=_converter(tp),
+                default=None,
+                help=f"default: {defaults}",
+            )
 
 
 def _show(v: Any) -> str:
@@ -117,10 +155,16 @@ def _show(v: Any) -> str:
 
 def build(args: argparse.Namespace):
     """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options): :func:`gddpg.algorithms.start_or_resume`'s."""
-    tc_changes = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
+    tc_changes = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(TrainConfig)
+        if getattr(args, f.name, None) is not None
+    }
     cfg_changes = {k[4:]: v for k, v in vars(args).items() if k.startswith("cfg_") and v is not None}
     if tc_changes.get("rollouts", 1) < 1:
-        raise ValueError(f"--rollouts must be an integer >= 1 (the number of training episodes); got {tc_changes['rollouts']}")
+        raise ValueError(
+            f"--rollouts must be an integer >= 1 (the number of training episodes); got {tc_changes['rollouts']}"
+        )
     overwrite = getattr(args, "overwrite", False)
     _check_out_path(args.out)
     if getattr(args, "repair_log", False) and not args.resume:
@@ -130,13 +174,19 @@ def build(args: argparse.Namespace):
         raise ValueError("--keep-replay loads the replay buffer of --init-from's checkpoint: give --init-from too")
     if args.resume:
         if init_from:
-            raise ValueError("--resume continues the run in --out from its own checkpoint; --init-from starts a new run from another's: give one of them")
+            raise ValueError(
+                "--resume continues the run in --out from its own checkpoint; --init-from starts a new run from another's: give one of them"
+            )
         if overwrite:
             raise ValueError("--resume continues the run in --out and --overwrite deletes it: give one of them")
         if not (Path(args.out) / "checkpoint.pt").is_file():
-            raise ValueError(f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there without --resume")
+            raise ValueError(
+                f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there without --resume"
+            )
         if cfg_changes:
-            raise ValueError(f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}")
+            raise ValueError(
+                f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}"
+            )
     else:
         _check_fresh_out(Path(args.out), overwrite)
         foreign = sorted(set(cfg_changes) - {f.name for f in dataclasses.fields(get_algorithm(args.algo).config_cls)})
@@ -154,7 +204,10 @@ def build(args: argparse.Namespace):
         repair_log=getattr(args, "repair_log", False),
     )
     if trainer.log_repaired is not None:
-        print(f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy", file=sys.stderr)
+        print(
+            f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy",
+            file=sys.stderr,
+        )
     if args.resume and trainer.finished():
         _nothing_to_train(trainer, "rollouts" in tc_changes)
     return trainer
@@ -184,9 +237,15 @@ def _check_out_path(out: str) -> None:
 
 def _check_fresh_out(out: Path, overwrite: bool) -> None:
     """ValueError if ``out`` already holds a run (naming it and the ways on); with ``overwrite``, delete that run's files."""
-    found = sorted({*(f for f in RUN_FILES if (out / f).exists()), *(p.name for p in out.glob("checkpoint_*.pt"))}) if out.is_dir() else []
+    found = (
+        sorted({*(f for f in RUN_FILES if (out / f).exists()), *(p.name for p in out.glob("checkpoint_*.pt"))})
+        if out.is_dir()
+        else []
+    )
     if (out / "sweep.json").exists():
-        raise ValueError(f"--out {str(out)!r} holds a sweep (sweep.json): its runs are in {out}/<entry>/seed<k>/; give one of those with --resume, or a new --out directory")
+        raise ValueError(
+            f"--out {str(out)!r} holds a sweep (sweep.json): its runs are in {out}/<entry>/seed<k>/; give one of those with --resume, or a new --out directory"
+        )
     if not found:
         return
     if overwrite:
@@ -201,7 +260,9 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
         resume = f"--algo {state['algo']} --resume"
     except ValueError:
         what, resume = f"a run ({', '.join(found)})", "--resume"
-    raise ValueError(f"--out {str(out)!r} already holds {what}; continue it with {resume}, or give a new --out directory; --overwrite deletes it and starts anew")
+    raise ValueError(
+        f"--out {str(out)!r} already holds {what}; continue it with {resume}, or give a new --out directory; --overwrite deletes it and starts anew"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -247,7 +308,9 @@ def _train(trainer) -> int:
     if last is not None:
         ev = f", eval return {last['eval_return']:.4g}" if last.get("eval_return") is not None else ""
         sr = f", eval success {last['eval_success']:.2f}" if last.get("eval_success") is not None else ""
-        print(f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}")
+        print(
+            f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}"
+        )
     return 0
 
 

@@ -66,7 +66,9 @@ def unfinished(name: str, message: str = "") -> ExerciseNotDone:
 
     number = HINTS[name].number if name in HINTS else "?"
     what = f" ({message})" if message else ""
-    return ExerciseNotDone(f"finish exercise {number} first: '{name}' is still the stub{what}; course.hint('{name}') gives a hint")
+    return ExerciseNotDone(
+        f"finish exercise {number} first: '{name}' is still the stub{what}; course.hint('{name}') gives a hint"
+    )
 
 
 def attempt(fn: Callable, name: str) -> Callable:
@@ -94,7 +96,9 @@ def attempt(fn: Callable, name: str) -> Callable:
     from gddpg.course import solutions
 
     ref = getattr(solutions, name)
-    print(f"GDDPG_SOLUTIONS=1: checking the reference solution of '{name}' instead of your {getattr(fn, '__name__', 'function')}")
+    print(
+        f"GDDPG_SOLUTIONS=1: checking the reference solution of '{name}' instead of your {getattr(fn, '__name__', 'function')}"
+    )
     return ref
 
 
@@ -136,7 +140,11 @@ def hint(name: str, level: int = 1) -> None:
     entry = HINTS[name]
     if not isinstance(level, int) or not 1 <= level <= len(entry.levels):
         raise ValueError(f"hint: level must be an integer in [1, {len(entry.levels)}]; got {level!r}")
-    more = f"  (more: course.hint({name!r}, {level + 1}))" if level < len(entry.levels) else f"  (the solution: course.reveal({name!r}))"
+    more = (
+        f"  (more: course.hint({name!r}, {level + 1}))"
+        if level < len(entry.levels)
+        else f"  (the solution: course.reveal({name!r}))"
+    )
     print(f"exercise {entry.number} ({name}), hint {level}/{len(entry.levels)}: {entry.levels[level - 1]}{more}")
 
 
@@ -168,7 +176,9 @@ def stamp_figure(fig: Any) -> None:
     """Write the fast-mode warning across the middle of a matplotlib figure (once), translucent, clear of the axis labels."""
     if getattr(fig, "_gddpg_fast_stamp", False):
         return
-    fig.text(0.5, 0.5, FAST_STAMP, ha="center", va="center", rotation=12, fontsize=13, color="crimson", alpha=0.35, zorder=10)
+    fig.text(
+        0.5, 0.5, FAST_STAMP, ha="center", va="center", rotation=12, fontsize=13, color="crimson", alpha=0.35, zorder=10
+    )
     fig._gddpg_fast_stamp = True
 
 
@@ -206,7 +216,9 @@ def setup(threads: int = 1) -> bool:
         figure.__doc__ = original.__doc__
         plt.figure = figure  # plt.subplots, plt.plot and gddpg.experiments.plots all create figures through it
         _STAMPING["on"] = True
-    print("FAST mode: budgets shrunk, every figure below is stamped 'not a result'" if fast else "full mode: full budgets")
+    print(
+        "FAST mode: budgets shrunk, every figure below is stamped 'not a result'" if fast else "full mode: full budgets"
+    )
     return fast
 
 

@@ -18,7 +18,11 @@ import os
 import re
 from pathlib import Path
 
-MATHJAX_CANDIDATES = ("/usr/share/javascript/mathjax/MathJax.js", "/usr/share/mathjax/MathJax.js", "/usr/share/nodejs/mathjax/MathJax.js")
+MATHJAX_CANDIDATES = (
+    "/usr/share/javascript/mathjax/MathJax.js",
+    "/usr/share/mathjax/MathJax.js",
+    "/usr/share/nodejs/mathjax/MathJax.js",
+)
 
 
 def local_mathjax() -> Path | None:
@@ -36,7 +40,9 @@ def execute(notebook: str | Path, timeout: int = 600):
 
     notebook = Path(notebook)
     nb = nbformat.read(notebook, as_version=4)
-    NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}).execute()
+    NotebookClient(
+        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(notebook.parent)}}
+    ).execute()
     return nb
 
 
@@ -50,7 +56,9 @@ def export_html(nb, out: str | Path, mathjax: Path | None = None) -> Path:
 
     mathjax = mathjax or local_mathjax()
     if mathjax is None:
-        raise RuntimeError("no local MathJax found: apt-get install libjs-mathjax, or set GDDPG_MATHJAX to a MathJax 2 MathJax.js")
+        raise RuntimeError(
+            "no local MathJax found: apt-get install libjs-mathjax, or set GDDPG_MATHJAX to a MathJax 2 MathJax.js"
+        )
     if not isinstance(nb, nbformat.NotebookNode):
         nb = nbformat.read(str(nb), as_version=4)
     nb = copy.deepcopy(nb)

@@ -145,7 +145,9 @@ def guided_epoch(trainer: Any):
 
 def action_bound(actions: np.ndarray, action_bound: float, k: float) -> np.ndarray:
     """The bounded actor's range per joint from R_1's first samples ``actions`` (N, dU): k max_i |a_ij|, capped at ``action_bound``."""
-    largest = np.abs(np.asarray(actions, float)).max(axis=0)  # per joint, the magnitude (a joint may be pushed one way only)
+    largest = np.abs(np.asarray(actions, float)).max(
+        axis=0
+    )  # per joint, the magnitude (a joint may be pushed one way only)
     b = np.minimum(action_bound, k * largest)
     return b.clip(1e-6, None)  # no joint without range
 

@@ -14,7 +14,13 @@ from gddpg.course import repo_root
 TINY_GUIDED = dict(n_ddpg=2, trajopt_samples=2, n_trajopt=1, hidden_sizes=(64, 64), batch_size=32)
 TINY_OTHER = dict(hidden_sizes=(64, 64), batch_size=32, learning_starts=40)
 # the shipped Table I measurement, used where a shipped sweep has no sweep.json
-FULL_SETTINGS = {"env_options": {"torque_scale": 0.01}, "seeds": [0, 1, 2], "rollouts": 600, "eval_every": 20, "eval_episodes": 10}
+FULL_SETTINGS = {
+    "env_options": {"torque_scale": 0.01},
+    "seeds": [0, 1, 2],
+    "rollouts": 600,
+    "eval_every": 20,
+    "eval_episodes": 10,
+}
 FAST_SETTINGS = {"env_options": {"horizon": 20}, "seeds": [0], "rollouts": 8, "eval_every": 2, "eval_episodes": 1}
 
 
@@ -46,10 +52,18 @@ class Sweep:
     def describe(self) -> str:
         lines = []
         if not self.recorded and self.out.is_relative_to(repo_root()):
-            lines.append(f"{self.task}: shipped sweep {self.shown}" if self.out.is_dir() else f"{self.task}: {self.shown} is missing (set RERUN = True to train it)")
+            lines.append(
+                f"{self.task}: shipped sweep {self.shown}"
+                if self.out.is_dir()
+                else f"{self.task}: {self.shown} is missing (set RERUN = True to train it)"
+            )
         if self.recorded:
-            lines.append(f"{self.task}: shipped sweep {self.shown}, machine {self.recorded.get('platform')}, {self.recorded.get('cpu_count')} CPUs")
-            lines += [f"  recorded command: {cmd}" for cmd in self.recorded.get("commands", [self.recorded.get("command")])]
+            lines.append(
+                f"{self.task}: shipped sweep {self.shown}, machine {self.recorded.get('platform')}, {self.recorded.get('cpu_count')} CPUs"
+            )
+            lines += [
+                f"  recorded command: {cmd}" for cmd in self.recorded.get("commands", [self.recorded.get("command")])
+            ]
         lines.append(f"  {self.task}, from a shell: {self.command}")
         return "\n".join(lines)
 
@@ -68,13 +82,17 @@ def sweep(task: str, labels: list[str], fast: bool, tmp: Path | None = None) -> 
     manifest = out / "sweep.json"
     recorded = json.loads(manifest.read_text()) if manifest.is_file() else {}
     settings = {"task": task, **FULL_SETTINGS}
-    settings.update({k: recorded[k] for k in settings if k in recorded})  # a rerun must match the shipped sweep to resume it
+    settings.update(
+        {k: recorded[k] for k in settings if k in recorded}
+    )  # a rerun must match the shipped sweep to resume it
     return Sweep(task, labels, out, settings, recorded)
 
 
 def shrink(spec: Any) -> Any:
     """A run spec with the tiny fast-mode config, under its unchanged label."""
-    return dataclasses.replace(spec, overrides={**spec.overrides, **(TINY_GUIDED if spec.algo == "guided-ddpg" else TINY_OTHER)})
+    return dataclasses.replace(
+        spec, overrides={**spec.overrides, **(TINY_GUIDED if spec.algo == "guided-ddpg" else TINY_OTHER)}
+    )
 
 
 def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
@@ -85,7 +103,17 @@ def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
     specs = []
     for sw in sweeps:
         s = sw.settings
-        specs += plan(sw.labels, s["seeds"], sw.task, s["rollouts"], sw.out, s["env_options"], s["eval_every"], s["eval_episodes"], checkpoint_every=0 if tiny else 25)
+        specs += plan(
+            sw.labels,
+            s["seeds"],
+            sw.task,
+            s["rollouts"],
+            sw.out,
+            s["env_options"],
+            s["eval_every"],
+            s["eval_episodes"],
+            checkpoint_every=0 if tiny else 25,
+        )
     specs = [shrink(sp) for sp in specs] if tiny else specs
     results = run_sweep(specs, workers=2 if tiny else None, report_every=1e9 if tiny else 300, command=command)
     if not all(r.status in ("done", "skipped") for r in results):

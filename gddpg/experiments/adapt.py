@@ -44,7 +44,9 @@ class AdaptRow:
     success_rate: float | None
     mean_depth_mm: float | None
     mean_return: float
-    final_infos: list[dict] = field(default_factory=list, repr=False)  # each episode's last info (e.g. its ``hole_offset``)
+    final_infos: list[dict] = field(
+        default_factory=list, repr=False
+    )  # each episode's last info (e.g. its ``hole_offset``)
     mean_time_to_seat_s: float | None = None  # over the episodes that seated
     median_peak_force: float | None = None  # median of the episodes' peak wrist force, N
 
@@ -71,13 +73,22 @@ def fixed_condition(options: dict[str, Any], **changes: Any) -> dict[str, Any]:
     return {**{k: v for k, v in options.items() if k not in ("clearance_range", "clearance_choices")}, **changes}
 
 
-def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clearances: Sequence[float], shapes: Sequence[str], grid: bool = False) -> list[tuple[str, str, str, dict[str, Any]]]:
+def _cases(
+    info: dict[str, Any],
+    scaling: Any,
+    offsets_mm: Sequence[float],
+    clearances: Sequence[float],
+    shapes: Sequence[str],
+    grid: bool = False,
+) -> list[tuple[str, str, str, dict[str, Any]]]:
     """(study, condition, task, env options) of every row, each checked by building its env (errors name the option)."""
     from gddpg.sim.tasks import TASKS
 
     task, base = info["task"], dict(info["env_options"])
     if task not in TASKS:
-        raise ValueError(f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}")
+        raise ValueError(
+            f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}"
+        )
     env = _env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
     if env.clearance_range is not None:
         trained_clearance = f"clearance {_um(env.clearance_range[0])} to {_um(env.clearance_range[1])}"
@@ -88,9 +99,14 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     ref = f"{task} (training: {trained_clearance}, offset radius {1e3 * env.hole_offset:g} mm)"
     env.close()
     for name, values in (("offsets", offsets_mm), ("clearances", clearances)):
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):  # before the labels format them
+        if not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values
+        ):  # before the labels format them
             raise ValueError(f"{name} must be numbers; got {list(values)!r}")
-    offsets = [("offset", f"offset radius {float(mm):g} mm", task, {**base, "hole_offset": float(mm) / 1000}) for mm in offsets_mm]
+    offsets = [
+        ("offset", f"offset radius {float(mm):g} mm", task, {**base, "hole_offset": float(mm) / 1000})
+        for mm in offsets_mm
+    ]
     for shape in shapes:
         if shape not in TASKS:
             raise ValueError(f"shapes must be gddpg tasks ({', '.join(TASKS)}); got {shape!r}")
@@ -98,10 +114,29 @@ def _cases(info: dict[str, Any], scaling: Any, offsets_mm: Sequence[float], clea
     shaped = [("shape", shape, shape, fixed_condition(base, hole_offset=0.0)) for shape in shapes]
     clears = [("clearance", f"clearance {_um(c)}", task, fixed_condition(base, clearance=c)) for c in clearances]
     # every offset at every clearance: the figure's lines
-    pairs = [("grid", f"offset radius {float(mm):g} mm, clearance {_um(c)}", task, fixed_condition(base, hole_offset=float(mm) / 1000, clearance=c)) for c in clearances for mm in offsets_mm]
+    pairs = [
+        (
+            "grid",
+            f"offset radius {float(mm):g} mm, clearance {_um(c)}",
+            task,
+            fixed_condition(base, hole_offset=float(mm) / 1000, clearance=c),
+        )
+        for c in clearances
+        for mm in offsets_mm
+    ]
     cases = [("reference", ref, task, base), *(pairs if grid else offsets), *shaped, *([] if grid else clears)]
-    option = {"offset": "offsets", "grid": "offsets/clearances", "shape": "shapes", "clearance": "clearances", "reference": "checkpoint"}
-    for study, condition, t, opts in [*offsets, *clears, *cases]:  # each offset and clearance alone first: the error names which
+    option = {
+        "offset": "offsets",
+        "grid": "offsets/clearances",
+        "shape": "shapes",
+        "clearance": "clearances",
+        "reference": "checkpoint",
+    }
+    for study, condition, t, opts in [
+        *offsets,
+        *clears,
+        *cases,
+    ]:  # each offset and clearance alone first: the error names which
         try:
             _env(t, opts, scaling).close()
         except (ValueError, TypeError) as e:  # the env's own message, prefixed by the option it came from
@@ -158,11 +193,31 @@ def adaptability_table(
     else:
         agent, scaling, info = checkpoint if isinstance(checkpoint, tuple) else load_agent(checkpoint)
     rows = []
-    for study, condition, t, opts in tqdm(_cases(info, scaling, offsets_mm, clearances, shapes, grid), desc="adapt", unit="case", disable=not progress):
+    for study, condition, t, opts in tqdm(
+        _cases(info, scaling, offsets_mm, clearances, shapes, grid), desc="adapt", unit="case", disable=not progress
+    ):
         env = _env(t, opts, scaling)
-        r = evaluate_baseline(baseline, env, episodes, seed) if baseline else evaluate_checkpoint(agent, scaling, env, episodes, seed)
+        r = (
+            evaluate_baseline(baseline, env, episodes, seed)
+            if baseline
+            else evaluate_checkpoint(agent, scaling, env, episodes, seed)
+        )
         env.close()
-        rows.append(AdaptRow(study, condition, t, opts, episodes, r.success_rate, r.mean_depth_mm, r.mean_return, r.final_infos, r.mean_time_to_seat_s, r.median_peak_force))
+        rows.append(
+            AdaptRow(
+                study,
+                condition,
+                t,
+                opts,
+                episodes,
+                r.success_rate,
+                r.mean_depth_mm,
+                r.mean_return,
+                r.final_infos,
+                r.mean_time_to_seat_s,
+                r.median_peak_force,
+            )
+        )
     return rows
 
 
@@ -189,7 +244,9 @@ def format_markdown(rows: Sequence[AdaptRow], title: str | None = None) -> str:
         def fmt(v: float | None, spec: str) -> str:
             return "n/a" if v is None else format(v, spec)
 
-        lines.append(f"| {r.condition} | {fmt(r.success_rate, '.3f')} | {fmt(r.mean_time_to_seat_s, '.2f')} | {fmt(r.median_peak_force, '.1f')} | {fmt(r.mean_depth_mm, '.3f')} | {r.episodes} |")
+        lines.append(
+            f"| {r.condition} | {fmt(r.success_rate, '.3f')} | {fmt(r.mean_time_to_seat_s, '.2f')} | {fmt(r.median_peak_force, '.1f')} | {fmt(r.mean_depth_mm, '.3f')} | {r.episodes} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -204,7 +261,12 @@ def plot_grid(rows: Sequence[AdaptRow], title: str | None = None, ax=None):
         _, ax = plt.subplots(figsize=(6, 4))
     for c in dict.fromkeys(r.env_options["clearance"] for r in grid):
         line = [r for r in grid if r.env_options["clearance"] == c]
-        ax.plot([1e3 * r.env_options["hole_offset"] for r in line], [r.success_rate for r in line], marker="o", label=f"clearance {_um(c)}")
+        ax.plot(
+            [1e3 * r.env_options["hole_offset"] for r in line],
+            [r.success_rate for r in line],
+            marker="o",
+            label=f"clearance {_um(c)}",
+        )
     ax.set_xlabel("offset radius of the unknown hole, mm")
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.03, 1.03)

@@ -24,7 +24,16 @@ from pathlib import Path
 PAPER_TABLE1: dict[str, tuple[int, float]] = {"guided-DDPG": (1500, 37.3), "DDPG": (7000, 83.0)}
 
 # the order labels are listed in (the paper's algorithms first, then the Fig. 5 variants, then the baselines)
-KNOWN_ORDER = ["guided-ddpg", "ddpg", "no-critic-guidance", "no-actor-guidance", "ddpg-supervision-in-replay", "ddpg-schedule", "td3", "sac"]
+KNOWN_ORDER = [
+    "guided-ddpg",
+    "ddpg",
+    "no-critic-guidance",
+    "no-actor-guidance",
+    "ddpg-supervision-in-replay",
+    "ddpg-schedule",
+    "td3",
+    "sac",
+]
 
 
 def read_rows(run_dir: str | Path) -> list[dict[str, str]]:
@@ -112,7 +121,11 @@ def load_runs(path: str | Path) -> tuple[dict[str, list[Path]], dict]:
     if root.is_dir() and not (root / RUN_SET_FILE).is_file():
         found: dict[str, list[Path]] = {}
         for label_dir in root.iterdir():
-            seeds = sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key) if label_dir.is_dir() else []
+            seeds = (
+                sorted((d for d in label_dir.glob("seed*") if (d / "progress.csv").is_file()), key=_seed_key)
+                if label_dir.is_dir()
+                else []
+            )
             if seeds:
                 found[dirname_label(label_dir.name)] = seeds
         sweep_json = root / "sweep.json"
@@ -126,24 +139,36 @@ def load_runs(path: str | Path) -> tuple[dict[str, list[Path]], dict]:
     except json.JSONDecodeError as e:
         raise ValueError(f"run set {str(file)!r} is not valid JSON ({e})") from e
     runs = spec.get("runs") if isinstance(spec, dict) else None
-    if not isinstance(runs, dict) or not runs or not all(isinstance(v, list) and v and all(isinstance(d, str) for d in v) for v in runs.values()):
-        raise ValueError(f'run set {str(file)!r} needs "runs": {{label: [run directory, ...]}}, each label with at least one directory (relative to the file)')
+    if (
+        not isinstance(runs, dict)
+        or not runs
+        or not all(isinstance(v, list) and v and all(isinstance(d, str) for d in v) for v in runs.values())
+    ):
+        raise ValueError(
+            f'run set {str(file)!r} needs "runs": {{label: [run directory, ...]}}, each label with at least one directory (relative to the file)'
+        )
     out: dict[str, list[Path]] = {}
     for label, dirs in runs.items():
         out[label] = [Path(os.path.normpath(file.parent / d)) for d in dirs]
         lacking = [d for d, full in zip(dirs, out[label]) if not (full / "progress.csv").is_file()]
         if lacking:
-            raise ValueError(f"run set {str(file)!r}: {label!r} names {', '.join(map(repr, lacking))}, which hold no progress.csv (paths are relative to {str(file.parent)!r})")
+            raise ValueError(
+                f"run set {str(file)!r}: {label!r} names {', '.join(map(repr, lacking))}, which hold no progress.csv (paths are relative to {str(file.parent)!r})"
+            )
     settings = {k: v for k, v in spec.items() if k != "runs"}
     return dict(sorted(out.items(), key=lambda kv: _label_key(kv[0]))), settings
 
 
 def _evaluations(rows: list[dict[str, str]], metric: str) -> list[tuple[int, float, float]]:
     """(rollout, wall time s, value) of every row where ``metric`` is filled in."""
-    return [(int(r["rollout"]), float(r["wall_time"]), float(r[metric])) for r in rows if r.get(metric) not in (None, "")]
+    return [
+        (int(r["rollout"]), float(r["wall_time"]), float(r[metric])) for r in rows if r.get(metric) not in (None, "")
+    ]
 
 
-def first_reaching(rows: list[dict[str, str]], threshold: float, metric: str = "eval_success") -> tuple[int | None, float | None]:
+def first_reaching(
+    rows: list[dict[str, str]], threshold: float, metric: str = "eval_success"
+) -> tuple[int | None, float | None]:
     """(rollout, wall time in s) of the first evaluation with ``metric`` >= threshold, or (None, None).
 
     Args:
@@ -157,7 +182,9 @@ def first_reaching(rows: list[dict[str, str]], threshold: float, metric: str = "
     return None, None
 
 
-def consistent_reaching(rows: list[dict[str, str]], threshold: float, metric: str = "eval_success") -> tuple[int | None, float | None]:
+def consistent_reaching(
+    rows: list[dict[str, str]], threshold: float, metric: str = "eval_success"
+) -> tuple[int | None, float | None]:
     """(rollout, wall time in s) of the first evaluation from which every later one of the run stays >= threshold.
 
     (None, None) when the run's last evaluation is below the threshold (or it has none):
@@ -323,7 +350,9 @@ def _spread(seeds: list[SeedStats], attr: str, ran: str) -> Spread:
     return Spread(values, [v if v is not None else getattr(s, ran) for v, s in zip(values, seeds)])
 
 
-def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success") -> dict[str, LabelSummary]:
+def summarize(
+    runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success"
+) -> dict[str, LabelSummary]:
     """Per label: each seed's rollouts and minutes to the threshold and to consistent success, with median and range over seeds.
 
     An unreached seed counts as beyond the rollouts it ran (the budget, or
@@ -350,9 +379,29 @@ def summarize(runs: dict[str, list[Path]], threshold: float, budget: int, metric
             minutes = float(rows[-1]["wall_time"]) / 60 if rows else 0.0
             safety = limit_crossings(rows, r1)
             crossings, force = (None, None) if safety is None else (safety[0], safety[2])
-            seeds.append(SeedStats(Path(d), last_rollout, minutes, max(evals, default=math.nan), r1, None if w1 is None else w1 / 60, r2, None if w2 is None else w2 / 60, crossings, force))
+            seeds.append(
+                SeedStats(
+                    Path(d),
+                    last_rollout,
+                    minutes,
+                    max(evals, default=math.nan),
+                    r1,
+                    None if w1 is None else w1 / 60,
+                    r2,
+                    None if w2 is None else w2 / 60,
+                    crossings,
+                    force,
+                )
+            )
         safe = all(s.crossings_to_threshold is not None for s in seeds) and bool(seeds)
-        crossings_spread = Spread([s.crossings_to_threshold if s.rollouts_to_threshold is not None else None for s in seeds], [s.crossings_to_threshold for s in seeds]) if safe else None
+        crossings_spread = (
+            Spread(
+                [s.crossings_to_threshold if s.rollouts_to_threshold is not None else None for s in seeds],
+                [s.crossings_to_threshold for s in seeds],
+            )
+            if safe
+            else None
+        )
 
         out[label] = LabelSummary(
             label,
@@ -417,9 +466,23 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
         raise ValueError("table1_markdown: no runs to summarize")
     first = next(iter(summary.values()))
     # logs from before the safety columns (peak_force, protective_stop) have none to show
-    safety_columns = any(s.crossings_to_threshold is not None or s.median_peak_force is not None for s in summary.values())
-    header = ["algorithm", "seeds", "rollouts to threshold", "minutes to threshold", "rollouts to consistent success", "minutes to consistent success", "reached"]
-    header += ["rollouts over a safety limit before threshold", "median peak force per rollout before threshold (N)"] if safety_columns else []
+    safety_columns = any(
+        s.crossings_to_threshold is not None or s.median_peak_force is not None for s in summary.values()
+    )
+    header = [
+        "algorithm",
+        "seeds",
+        "rollouts to threshold",
+        "minutes to threshold",
+        "rollouts to consistent success",
+        "minutes to consistent success",
+        "reached",
+    ]
+    header += (
+        ["rollouts over a safety limit before threshold", "median peak force per rollout before threshold (N)"]
+        if safety_columns
+        else []
+    )
     lines = [
         f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] over seeds, > x: not reached within the run, a lower bound)",
         "",
@@ -428,9 +491,20 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
     ]
     for s in summary.values():
         reached = f"{s.reached}/{len(s.seeds)}" + (f" ({s.incomplete} shorter than the budget)" if s.incomplete else "")
-        cells = [s.label, str(len(s.seeds)), str(s.rollouts_to_threshold), str(s.minutes_to_threshold), str(s.rollouts_to_consistent), str(s.minutes_to_consistent), reached]
+        cells = [
+            s.label,
+            str(len(s.seeds)),
+            str(s.rollouts_to_threshold),
+            str(s.minutes_to_threshold),
+            str(s.rollouts_to_consistent),
+            str(s.minutes_to_consistent),
+            reached,
+        ]
         if safety_columns:
-            cells += ["n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold), "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}"]
+            cells += [
+                "n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold),
+                "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}",
+            ]
         lines.append("| " + " | ".join(cells) + " |")
     ratio = ratio_line(summary)
     if ratio:
@@ -439,6 +513,12 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
     if safety:
         lines += ["", safety]
     if paper:
-        lines += ["", "Paper's Table I (Fan, Luo, Tomizuka, ICRA 2019; Lego 2x2, 90 % success, GTX 1070 desktop), for reference:", "", "| algorithm (paper) | rollouts | minutes |", "|---|---|---|"]
+        lines += [
+            "",
+            "Paper's Table I (Fan, Luo, Tomizuka, ICRA 2019; Lego 2x2, 90 % success, GTX 1070 desktop), for reference:",
+            "",
+            "| algorithm (paper) | rollouts | minutes |",
+            "|---|---|---|",
+        ]
         lines += [f"| {name} | {rollouts} | {minutes:g} |" for name, (rollouts, minutes) in PAPER_TABLE1.items()]
     return "\n".join(lines) + "\n"

@@ -59,9 +59,14 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     from gddpg.sim.env import make_task_env
 
     env = make_task_env(task, options)
-    if Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim or env.action_space.shape[0] != scaling.act_dim:
+    if (
+        Scaling(env.observation_space, env.action_space).obs_dim != scaling.obs_dim
+        or env.action_space.shape[0] != scaling.act_dim
+    ):
         env.close()
-        raise ValueError(f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})")
+        raise ValueError(
+            f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})"
+        )
     return env
 
 

@@ -44,7 +44,14 @@ def load_progress(run_dir) -> dict[str, np.ndarray]:
     return out
 
 
-def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", threshold: float | None = 0.9, ax=None, names: dict[str, str] | None = None, budget: int | None = None):
+def plot_learning_curves(
+    runs: dict[str, list],
+    metric: str = "eval_success",
+    threshold: float | None = 0.9,
+    ax=None,
+    names: dict[str, str] | None = None,
+    budget: int | None = None,
+):
     """Mean and min-max spread over seeds of ``metric`` against rollouts, one line per label.
 
     Where a label's seeds ran different lengths, each rollout's mean and
@@ -73,10 +80,17 @@ def plot_learning_curves(runs: dict[str, list], metric: str = "eval_success", th
                 curves.append((p["rollout"][keep], p[metric][keep]))
         if not curves:
             continue
-        grid = curves[0][0] if len({len(c[0]) for c in curves}) == 1 else np.unique(np.concatenate([c[0] for c in curves]))
+        grid = (
+            curves[0][0] if len({len(c[0]) for c in curves}) == 1 else np.unique(np.concatenate([c[0] for c in curves]))
+        )
         # a seed counts only over the rollouts it ran: past a shorter run's end the mean and band are the others'
         ys = np.array([np.where((grid >= x[0]) & (grid <= x[-1]), np.interp(grid, x, y), np.nan) for x, y in curves])
-        (line,) = ax.plot(grid, np.nanmean(ys, axis=0), ls=styles[k % len(styles)], label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
+        (line,) = ax.plot(
+            grid,
+            np.nanmean(ys, axis=0),
+            ls=styles[k % len(styles)],
+            label=f"{(names or {}).get(label, label)} ({len(curves)} seed{'s' if len(curves) > 1 else ''})",
+        )
         ax.fill_between(grid, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), color=line.get_color(), alpha=0.2)
     if threshold is not None:
         ax.axhline(threshold, color="k", ls="--", lw=1.0, alpha=0.5, label=f"success threshold {threshold:g}")
@@ -102,7 +116,12 @@ class FigureSpec:
 
 
 # SAC at the paper's "tuned reward scale as 10" (Comparison of Different Algorithms) is shown where a sweep ran it beside the default scale
-_ALGOS = (("guided-DDPG", ("guided-ddpg",)), ("DDPG", ("ddpg",)), ("TD3", ("td3",)), ("SAC", ("sac:reward_scale=10", "sac")))
+_ALGOS = (
+    ("guided-DDPG", ("guided-ddpg",)),
+    ("DDPG", ("ddpg",)),
+    ("TD3", ("td3",)),
+    ("SAC", ("sac:reward_scale=10", "sac")),
+)
 
 FIGURES: dict[str, FigureSpec] = {
     "fig5": FigureSpec(
@@ -120,7 +139,15 @@ FIGURES: dict[str, FigureSpec] = {
         ),
     ),
     # c = 1 is guided-DDPG's default, so a plain guided-ddpg run is the c = 1 curve
-    "fig6a": FigureSpec("Fig. 6a: supervision weight c", "lego", (("c = 1", ("guided-ddpg:c=1", "guided-ddpg")), ("c = 10", ("guided-ddpg:c=10",)), ("c = 100", ("guided-ddpg:c=100",)))),
+    "fig6a": FigureSpec(
+        "Fig. 6a: supervision weight c",
+        "lego",
+        (
+            ("c = 1", ("guided-ddpg:c=1", "guided-ddpg")),
+            ("c = 10", ("guided-ddpg:c=10",)),
+            ("c = 100", ("guided-ddpg:c=100",)),
+        ),
+    ),
     "fig6b": FigureSpec("Fig. 6b: algorithms on Lego", "lego", _ALGOS),
     "fig6c": FigureSpec("Fig. 6c: algorithms on the U-shape joint", "ujoint", _ALGOS),
 }
@@ -157,7 +184,9 @@ def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], di
     names: dict[str, str] = {}
     missing: list[str] = []
     for name, accepted in FIGURES[figure].curves:
-        label = next((by_canon[c] for c in map(canonical_label, accepted) if c in by_canon and by_canon[c] not in chosen), None)
+        label = next(
+            (by_canon[c] for c in map(canonical_label, accepted) if c in by_canon and by_canon[c] not in chosen), None
+        )
         if label is None:
             missing.append(f"{name} ({' or '.join(accepted)})")
         else:
@@ -165,7 +194,15 @@ def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], di
     return chosen, names, missing
 
 
-def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success", threshold: float | None = 0.9, ax=None, task: str | None = None, budget: int | None = None):
+def plot_figure(
+    runs: dict[str, list],
+    figure: str,
+    metric: str = "eval_success",
+    threshold: float | None = 0.9,
+    ax=None,
+    task: str | None = None,
+    budget: int | None = None,
+):
     """One of the paper's learning-curve figures (Fig. 5, 6a, 6b, 6c) from sweep runs: mean and min-max band over seeds against rollouts.
 
     Labels of the figure that are missing from ``runs`` are skipped with a warning; other labels in ``runs`` are ignored.
@@ -185,7 +222,9 @@ def plot_figure(runs: dict[str, list], figure: str, metric: str = "eval_success"
     chosen, names, missing = figure_runs(runs, figure)
     spec = FIGURES[figure]
     if not chosen:
-        raise ValueError(f"{figure} shows {', '.join(' or '.join(a) for _, a in spec.curves)}; none of them is among the runs found ({', '.join(runs) or 'none'})")
+        raise ValueError(
+            f"{figure} shows {', '.join(' or '.join(a) for _, a in spec.curves)}; none of them is among the runs found ({', '.join(runs) or 'none'})"
+        )
     if missing:
         warnings.warn(f"{figure}: no runs for {', '.join(missing)}; skipped", stacklevel=2)
     if task is not None and spec.task not in task.lower():

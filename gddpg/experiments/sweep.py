@@ -95,7 +95,9 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
     Raises ValueError naming the allowed algorithms, variants or config fields.
     """
     if not LABEL.fullmatch(entry):
-        raise ValueError(f"--algos entry {entry!r}: only letters, digits and . _ = : - are allowed (it names a directory)")
+        raise ValueError(
+            f"--algos entry {entry!r}: only letters, digits and . _ = : - are allowed (it names a directory)"
+        )
     name, *items = entry.split(":")
     try:
         algo, overrides = resolve(name)
@@ -107,11 +109,15 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
         if not sep or not key:
             raise ValueError(f"--algos entry {entry!r}: override {item!r} must be key=value")
         if key not in types:
-            raise ValueError(f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are {', '.join(sorted(types))}")
+            raise ValueError(
+                f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are {', '.join(sorted(types))}"
+            )
         try:
             overrides[key] = parse_field(types[key], text)
         except ValueError as e:
-            raise ValueError(f"--algos entry {entry!r}: {key} must be a {_type_name(types[key])}; got {text!r} ({e})") from None
+            raise ValueError(
+                f"--algos entry {entry!r}: {key} must be a {_type_name(types[key])}; got {text!r} ({e})"
+            ) from None
     try:  # the checks `gddpg train` makes of the same values, before any run starts
         get_algorithm(algo).config_cls().replace(**overrides)
     except ValueError as e:
@@ -121,7 +127,9 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
 
 def _type_name(tp: Any) -> str:
     text = getattr(tp, "__name__", None) or str(tp)
-    return "tuple of integers (like 64x64)" if text == "tuple" else text.replace("typing.", "").replace("NoneType", "none")
+    return (
+        "tuple of integers (like 64x64)" if text == "tuple" else text.replace("typing.", "").replace("NoneType", "none")
+    )
 
 
 def seed_ranges(text: str) -> list[range]:
@@ -155,7 +163,9 @@ def check_grid(n_entries: int, n_seeds: int, max_runs: int = MAX_RUNS) -> int:
     """
     n = n_entries * n_seeds
     if n > max_runs:
-        raise ValueError(f"the grid would start {n} runs ({n_entries} --algos entries x {n_seeds} seeds), more than --max-runs {max_runs}: give fewer seeds or entries, or a larger --max-runs")
+        raise ValueError(
+            f"the grid would start {n} runs ({n_entries} --algos entries x {n_seeds} seeds), more than --max-runs {max_runs}: give fewer seeds or entries, or a larger --max-runs"
+        )
     return n
 
 
@@ -231,7 +241,16 @@ def plan(
     specs = []
     for seed in seeds:  # seed-major: a sweep cut short has every algorithm on its first seeds
         for entry, algo, overrides in parsed:
-            train = TrainConfig(rollouts=rollouts, seed=seed, eval_every=eval_every, eval_episodes=eval_episodes, checkpoint_every=checkpoint_every, progress=False, threads=1, preset=preset)
+            train = TrainConfig(
+                rollouts=rollouts,
+                seed=seed,
+                eval_every=eval_every,
+                eval_episodes=eval_episodes,
+                checkpoint_every=checkpoint_every,
+                progress=False,
+                threads=1,
+                preset=preset,
+            )
             train.validate()
             specs.append(RunSpec(entry, algo, overrides, task, env_options, train, Path(out)))
     return specs
@@ -246,12 +265,20 @@ def check_sweep_out(out: str | os.PathLike) -> Path:
         raise ValueError(f"--out must be a directory (new, or a sweep's); {str(out)!r} is a file")
     found = [f for f in RUN_FILES if (out / f).exists()]
     if found and not (out / "sweep.json").exists():
-        raise ValueError(f"--out {str(out)!r} holds a run of `gddpg train` ({', '.join(found)}), not a sweep: give a new directory (a sweep writes OUT/<entry>/seed<k>/ and OUT/sweep.json)")
+        raise ValueError(
+            f"--out {str(out)!r} holds a run of `gddpg train` ({', '.join(found)}), not a sweep: give a new directory (a sweep writes OUT/<entry>/seed<k>/ and OUT/sweep.json)"
+        )
     return out
 
 
 # ----- the sweep ---------------------------------------------------------------
-def run_sweep(specs: list[RunSpec], workers: int | None = None, ray_address: str | None = None, report_every: float = 60.0, command: str | None = None) -> list[RunResult]:
+def run_sweep(
+    specs: list[RunSpec],
+    workers: int | None = None,
+    ray_address: str | None = None,
+    report_every: float = 60.0,
+    command: str | None = None,
+) -> list[RunResult]:
     """Train every run of ``specs`` not yet complete, in parallel; returns one result per spec, in order.
 
     Args:
@@ -278,7 +305,9 @@ def run_sweep(specs: list[RunSpec], workers: int | None = None, ray_address: str
         return _run_sweep(specs, workers, ray_address, report_every, command)
 
 
-def _run_sweep(specs: list[RunSpec], workers: int | None, ray_address: str | None, report_every: float, command: str | None) -> list[RunResult]:
+def _run_sweep(
+    specs: list[RunSpec], workers: int | None, ray_address: str | None, report_every: float, command: str | None
+) -> list[RunResult]:
     for out in dict.fromkeys(s.out for s in specs):
         write_manifest([s for s in specs if s.out == out], command)
     results = [RunResult(s, "not started") for s in specs]
@@ -307,4 +336,15 @@ def _run_sweep(specs: list[RunSpec], workers: int | None, ray_address: str | Non
     return results
 
 
-__all__ = ["MAX_RUNS", "RunResult", "RunSpec", "check_grid", "check_sweep_out", "parse_entry", "parse_seeds", "plan", "run_sweep", "seed_ranges"]
+__all__ = [
+    "MAX_RUNS",
+    "RunResult",
+    "RunSpec",
+    "check_grid",
+    "check_sweep_out",
+    "parse_entry",
+    "parse_seeds",
+    "plan",
+    "run_sweep",
+    "seed_ranges",
+]

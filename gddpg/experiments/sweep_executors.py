@@ -30,7 +30,9 @@ def train_run(spec: RunSpec, directory: Path) -> None:
     from gddpg.algorithms import start_or_resume
     from gddpg.rundir import hold
 
-    with hold(directory, "run directory"):  # one writer: a `gddpg train --resume` there meanwhile is refused, and refuses this
+    with hold(
+        directory, "run directory"
+    ):  # one writer: a `gddpg train --resume` there meanwhile is refused, and refuses this
         start_or_resume(spec.algo, spec.task, spec.overrides, spec.train, spec.env_options, directory).train()
 
 
@@ -46,7 +48,9 @@ def attempt(spec: RunSpec, directory: Path) -> tuple[str, str | None]:
         return "done", None
     except KeyboardInterrupt:  # the Trainer has saved a checkpoint
         return "interrupted", None
-    except ValueError as e:  # what the run found wrong with its directory (a damaged log, another writer): its message says it
+    except (
+        ValueError
+    ) as e:  # what the run found wrong with its directory (a damaged log, another writer): its message says it
         return "failed", str(e)
     except Exception as e:
         traceback.print_exc()
@@ -82,7 +86,13 @@ def _one_blas_thread() -> Iterator[None]:
             os.environ.pop(n, None)
 
 
-def run_local(specs: list[RunSpec], todo: list[int], workers: int, finish: Callable[[int, str, str | None], None], tick: Callable[[], None]) -> None:
+def run_local(
+    specs: list[RunSpec],
+    todo: list[int],
+    workers: int,
+    finish: Callable[[int, str, str | None], None],
+    tick: Callable[[], None],
+) -> None:
     """The runs on at most ``workers`` spawned processes (torch is not fork-safe), each reused run after run.
 
     Args:
@@ -158,7 +168,13 @@ def _ray_task(spec: RunSpec, files: dict[str, bytes]) -> tuple[str, str | None, 
         return status, error, {n: (d / n).read_bytes() for n in RUN_FILES if (d / n).exists()}
 
 
-def run_ray(specs: list[RunSpec], todo: list[int], address: str, finish: Callable[[int, str, str | None], None], tick: Callable[[], None]) -> None:
+def run_ray(
+    specs: list[RunSpec],
+    todo: list[int],
+    address: str,
+    finish: Callable[[int, str, str | None], None],
+    tick: Callable[[], None],
+) -> None:
     """One Ray task (one CPU) per run. Progress shows as runs come back: the files live on the workers until then.
 
     Args:
@@ -176,7 +192,9 @@ def run_ray(specs: list[RunSpec], todo: list[int], address: str, finish: Callabl
     refs = {}
     for i in todo:  # an interrupted run resumes from the checkpoint the driver holds
         d = specs[i].run_dir
-        files = {n: (d / n).read_bytes() for n in RUN_FILES if (d / n).exists()} if (d / "checkpoint.pt").exists() else {}
+        files = (
+            {n: (d / n).read_bytes() for n in RUN_FILES if (d / n).exists()} if (d / "checkpoint.pt").exists() else {}
+        )
         refs[task.remote(specs[i], files)] = i
     try:
         while refs:

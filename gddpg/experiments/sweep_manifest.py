@@ -56,10 +56,16 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
         old.setdefault("preset", DEFAULT_PRESET)  # a sweep.json without one ran on the defaults
         differ = [k for k in ("task", "preset", "env_options", "eval_every", "eval_episodes") if old.get(k) != new[k]]
         if differ or new["rollouts"] < old["rollouts"]:
-            what = ", ".join(f"{k} {old.get(k)!r}" for k in differ + (["rollouts"] if new["rollouts"] < old["rollouts"] else []))
-            raise ValueError(f"{path} records another sweep ({what}); use another --out, or the same settings (a larger --rollouts extends the runs)")
+            what = ", ".join(
+                f"{k} {old.get(k)!r}" for k in differ + (["rollouts"] if new["rollouts"] < old["rollouts"] else [])
+            )
+            raise ValueError(
+                f"{path} records another sweep ({what}); use another --out, or the same settings (a larger --rollouts extends the runs)"
+            )
         new["algos"] = list(dict.fromkeys(old["algos"] + new["algos"]))
-        new["commands"] = list(dict.fromkeys(old.get("commands", [old["command"]]) + [new["command"]]))  # every invocation that added to it
+        new["commands"] = list(
+            dict.fromkeys(old.get("commands", [old["command"]]) + [new["command"]])
+        )  # every invocation that added to it
         new["started"] = old.get("started", new["started"])
         new["seeds"] = sorted(set(old["seeds"]) | set(new["seeds"]))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -79,12 +85,24 @@ def cpu_numerics() -> dict[str, str | None]:
 
     cpu = platform.processor() or None
     with contextlib.suppress(OSError):
-        cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")), cpu)
+        cpu = next(
+            (
+                line.split(":", 1)[1].strip()
+                for line in Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")
+            ),
+            cpu,
+        )
     core = None
     libs = glob.glob(os.path.join(os.path.dirname(np.__file__) + ".libs", "*openblas*"))  # a NumPy wheel's own OpenBLAS
     if libs:
         lib = ctypes.CDLL(libs[0])
-        names = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_", "openblas_get_corename")
+        names = (
+            "scipy_openblas_get_corename64_",
+            "scipy_openblas_get_corename",
+            "openblas_get_corename64_",
+            "openblas_get_corename",
+        )
         getter = next((getattr(lib, n) for n in names if hasattr(lib, n)), None)
         if getter is not None:
             getter.restype = ctypes.c_char_p

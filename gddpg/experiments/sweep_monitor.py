@@ -85,7 +85,21 @@ class Monitor:
 
         self.specs, self.report_every, self.last = specs, report_every, time.monotonic()
         self.done: dict[int, RunResult] = {}
-        self.bars = [tqdm(total=s.train.rollouts, desc=f"{s.label} s{s.seed}", position=i, unit="rollout", leave=True, file=sys.stdout) for i, s in enumerate(specs)] if sys.stdout.isatty() else None
+        self.bars = (
+            [
+                tqdm(
+                    total=s.train.rollouts,
+                    desc=f"{s.label} s{s.seed}",
+                    position=i,
+                    unit="rollout",
+                    leave=True,
+                    file=sys.stdout,
+                )
+                for i, s in enumerate(specs)
+            ]
+            if sys.stdout.isatty()
+            else None
+        )
 
     def tick(self) -> None:
         report = self.bars is None and time.monotonic() - self.last >= self.report_every
@@ -98,13 +112,20 @@ class Monitor:
                 self.bars[i].n = n
                 self.bars[i].set_postfix_str(ev)  # refreshes
             else:
-                print(f"[{time.strftime('%H:%M:%S')}] {s.label} s{s.seed}: {n}/{s.train.rollouts} rollouts, {ev}", flush=True)
+                print(
+                    f"[{time.strftime('%H:%M:%S')}] {s.label} s{s.seed}: {n}/{s.train.rollouts} rollouts, {ev}",
+                    flush=True,
+                )
         if report:
             self.last = time.monotonic()
 
     def finish(self, i: int, r: RunResult) -> None:
         self.done[i] = r
-        shown = f"{r.status}, {r.rollouts} rollouts" + (f", eval success {r.last_eval:.2f}" if r.last_eval is not None else "") + (f": {r.error}" if r.error else "")
+        shown = (
+            f"{r.status}, {r.rollouts} rollouts"
+            + (f", eval success {r.last_eval:.2f}" if r.last_eval is not None else "")
+            + (f": {r.error}" if r.error else "")
+        )
         if self.bars:
             self.bars[i].n = r.rollouts
             self.bars[i].set_postfix_str(shown)
@@ -124,7 +145,9 @@ def format_summary(results: list[RunResult]) -> str:
     """
     w = max([len(r.spec.label) for r in results] + [3])
     show = lambda v: "-" if v is None else f"{v:.2f}"
-    lines = [f"{'run':{w}s} {'seed':>4s} {'status':11s} {'rollouts':>8s} {'best eval':>9s} {'last eval':>9s} {'wall min':>8s}"]
+    lines = [
+        f"{'run':{w}s} {'seed':>4s} {'status':11s} {'rollouts':>8s} {'best eval':>9s} {'last eval':>9s} {'wall min':>8s}"
+    ]
     for r in results:
         line = f"{r.spec.label:{w}s} {r.spec.seed:4d} {r.status:11s} {r.rollouts:8d} {show(r.best_eval):>9s} {show(r.last_eval):>9s} {r.wall_time / 60:8.1f}"
         lines.append(line + (f"  {r.error}" if r.error else ""))

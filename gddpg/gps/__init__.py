@@ -23,7 +23,19 @@ from gddpg.gps.cost import AssemblyCost, QuadraticCost, smooth_cost
 from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
 from gddpg.gps.gaussian import NIWPrior
 from gddpg.gps.gmm import GaussianMixture
-from gddpg.gps.lqr import ConstrainedUpdate, LQRInfo, Marginals, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, forward, improvement, kl_divergence, lqr
+from gddpg.gps.lqr import (
+    ConstrainedUpdate,
+    LQRInfo,
+    Marginals,
+    QuuNotPositiveDefinite,
+    TrustRegion,
+    constrained_update,
+    expected_cost,
+    forward,
+    improvement,
+    kl_divergence,
+    lqr,
+)
 from gddpg.gps.policy import ActorController, LinearGaussianPolicy, ResidualActorController, linearize_policy
 from gddpg.gps.supervision import monte_carlo_q_values, quadratic_q_values, reward_q_function, supervision_q_values
 from gddpg.gps.trajopt import IterationLog, Samples, TrajectoryOptimizer, sample_data

@@ -33,7 +33,9 @@ from gddpg.validation import check_array, check_positive
 SMOOTHING = 1e-8  # m^2: smooth_cost's default alpha; the norm is smoothed below about 0.1 mm
 
 
-def smooth_cost(point_errors: np.ndarray, action: np.ndarray, action_weight: float, alpha: float = SMOOTHING) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def smooth_cost(
+    point_errors: np.ndarray, action: np.ndarray, action_weight: float, alpha: float = SMOOTHING
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The paper's cost with each norm smoothed, sum_p sqrt(||d_p||^2 + alpha) + action_weight sqrt(||u||^2 + alpha), and its derivatives.
 
     Args:
@@ -97,7 +99,9 @@ class QuadraticCost:
             raise ValueError(f"C_final must have shape (dX, dX) with 0 < dX < dX+dU = {dZ}; got {self.C_final.shape}")
         self.c_final = check_array("c_final", self.c_final, 1, (dX,))
         self.const_final = float(self.const_final)
-        self.action_const = np.zeros(T) if self.action_const is None else check_array("action_const", self.action_const, 1, (T,))
+        self.action_const = (
+            np.zeros(T) if self.action_const is None else check_array("action_const", self.action_const, 1, (T,))
+        )
 
     @property
     def T(self) -> int:
@@ -118,7 +122,13 @@ class QuadraticCost:
         dX, dU = Q.shape[0], R.shape[0]
         C = np.zeros((dX + dU, dX + dU))
         C[:dX, :dX], C[dX:, dX:] = Q, R
-        return cls(np.repeat(C[None], T, axis=0), np.zeros((T, dX + dU)), np.zeros(T), np.zeros((dX, dX)) if Q_final is None else Q_final, np.zeros(dX))
+        return cls(
+            np.repeat(C[None], T, axis=0),
+            np.zeros((T, dX + dU)),
+            np.zeros(T),
+            np.zeros((dX, dX)) if Q_final is None else Q_final,
+            np.zeros(dX),
+        )
 
     def evaluate(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Per-step costs of trajectories X (N, T+1, dX), U (N, T, dU): shape (N, T+1), the last column the final cost."""
@@ -273,4 +283,6 @@ def stationary_tail(cost: QuadraticCost, gamma: float) -> QuadraticCost:
     quantity the critic's time-limit bootstrap assumes.
     """
     k = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(cost.T)
-    return dataclasses.replace(cost, C_final=cost.C_final * k, c_final=cost.c_final * k, const_final=cost.const_final * k)
+    return dataclasses.replace(
+        cost, C_final=cost.C_final * k, c_final=cost.c_final * k, const_final=cost.const_final * k
+    )

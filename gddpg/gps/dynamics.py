@@ -62,7 +62,14 @@ class LinearGaussianDynamics:
 
     @classmethod
     def time_invariant(
-        cls, A: np.ndarray, B: np.ndarray, T: int, c: np.ndarray | None = None, cov: np.ndarray | None = None, x0_mean: np.ndarray | None = None, x0_cov: np.ndarray | None = None
+        cls,
+        A: np.ndarray,
+        B: np.ndarray,
+        T: int,
+        c: np.ndarray | None = None,
+        cov: np.ndarray | None = None,
+        x0_mean: np.ndarray | None = None,
+        x0_cov: np.ndarray | None = None,
     ) -> LinearGaussianDynamics:
         """x_{t+1} = A x_t + B u_t + c + noise(cov) repeated over T steps (zeros where omitted)."""
         A, B = np.asarray(A, float), np.asarray(B, float)
@@ -70,7 +77,9 @@ class LinearGaussianDynamics:
         F = np.repeat(np.hstack([A, B])[None], T, axis=0)
         f = np.repeat((np.zeros(dX) if c is None else np.asarray(c, float))[None], T, axis=0)
         S = np.repeat((np.zeros((dX, dX)) if cov is None else np.asarray(cov, float))[None], T, axis=0)
-        return cls(F, f, S, np.zeros(dX) if x0_mean is None else x0_mean, np.zeros((dX, dX)) if x0_cov is None else x0_cov)
+        return cls(
+            F, f, S, np.zeros(dX) if x0_mean is None else x0_mean, np.zeros((dX, dX)) if x0_cov is None else x0_cov
+        )
 
     def sample(self, policy, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Roll ``policy`` (a :class:`~gddpg.gps.policy.LinearGaussianPolicy`) through these dynamics.
@@ -80,7 +89,12 @@ class LinearGaussianDynamics:
         """
         T, dX, dU = self.T, self.dX, self.dU
         X, U = np.empty((n, T + 1, dX)), np.empty((n, T, dU))
-        X[:, 0] = rng.multivariate_normal(self.x0_mean, self.x0_cov, size=n, method="cholesky" if np.all(np.linalg.eigvalsh(self.x0_cov) > 0) else "eigh")
+        X[:, 0] = rng.multivariate_normal(
+            self.x0_mean,
+            self.x0_cov,
+            size=n,
+            method="cholesky" if np.all(np.linalg.eigvalsh(self.x0_cov) > 0) else "eigh",
+        )
         for t in range(T):
             U[:, t] = policy.act_batch(t, X[:, t], rng)
             mean = np.concatenate([X[:, t], U[:, t]], axis=1) @ self.F[t].T + self.f[t]
@@ -105,7 +119,15 @@ class DynamicsPrior:
         regularization: added to cluster covariances (reference: 1e-6).
     """
 
-    def __init__(self, max_trajectories: int = 20, max_clusters: int = 50, min_samples_per_cluster: int = 20, strength: float = 1.0, max_iterations: int = 100, regularization: float = 1e-6):
+    def __init__(
+        self,
+        max_trajectories: int = 20,
+        max_clusters: int = 50,
+        min_samples_per_cluster: int = 20,
+        strength: float = 1.0,
+        max_iterations: int = 100,
+        regularization: float = 1e-6,
+    ):
         self.max_trajectories = check_int("max_trajectories", max_trajectories, 1)
         self.max_clusters = check_int("max_clusters", max_clusters, 1)
         self.min_samples_per_cluster = check_int("min_samples_per_cluster", min_samples_per_cluster, 1)
@@ -124,7 +146,9 @@ class DynamicsPrior:
         X = check_array("X", X, 3)
         U = check_array("U", U, 3, (X.shape[0], X.shape[1] - 1, None))
         if self.X is not None and (self.X.shape[1:] != X.shape[1:] or self.U.shape[2] != U.shape[2]):
-            raise ValueError(f"X, U must match the prior's earlier samples: (*, {self.X.shape[1]}, {self.X.shape[2]}) and (*, {self.U.shape[1]}, {self.U.shape[2]}); got {X.shape}, {U.shape}")
+            raise ValueError(
+                f"X, U must match the prior's earlier samples: (*, {self.X.shape[1]}, {self.X.shape[2]}) and (*, {self.U.shape[1]}, {self.U.shape[2]}); got {X.shape}, {U.shape}"
+            )
         self.X = X if self.X is None else np.concatenate([self.X, X])[-self.max_trajectories :]
         self.U = U if self.U is None else np.concatenate([self.U, U])[-self.max_trajectories :]
         pts = self.points(self.X, self.U).reshape(-1, 2 * X.shape[2] + U.shape[2])
@@ -142,7 +166,13 @@ class DynamicsPrior:
         return self.gmm.moments(points, self.strength)
 
 
-def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: DynamicsPrior | None = None, regularization: float = 1e-6, x0_var_floor: float = 1e-6) -> LinearGaussianDynamics:
+def fit_dynamics(
+    X: np.ndarray,
+    U: np.ndarray,
+    prior: DynamicsPrior | None = None,
+    regularization: float = 1e-6,
+    x0_var_floor: float = 1e-6,
+) -> LinearGaussianDynamics:
     """Fit linear-Gaussian dynamics to sample trajectories (paper Alg. 1 line 7).
 
     Per time step t, the joint Gaussian of y = [x_t, u_t, x_{t+1}] over the N
@@ -184,7 +214,9 @@ def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: DynamicsPrior | None = Non
         if prior.dim is None:
             raise ValueError("prior has no data: call prior.update(X, U) before fit_dynamics")
         if prior.dim != pts.shape[2]:
-            raise ValueError(f"prior was fitted on points of dimension {prior.dim}; these have {pts.shape[2]} (2 dX + dU)")
+            raise ValueError(
+                f"prior was fitted on points of dimension {prior.dim}; these have {pts.shape[2]} (2 dX + dU)"
+            )
     n_in = dX + dU
     F, f, cov = np.empty((T, dX, n_in)), np.empty((T, dX)), np.empty((T, dX, dX))
     for t in range(T):
@@ -192,4 +224,6 @@ def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: DynamicsPrior | None = Non
         mu, sigma = fit_joint_gaussian(pts[:, t], niw)
         F[t], f[t], cov[t] = condition(mu, sigma, n_in, regularization)
     x0 = X[:, 0]
-    return LinearGaussianDynamics(F=F, f=f, cov=cov, x0_mean=x0.mean(axis=0), x0_cov=np.diag(np.maximum(x0.var(axis=0), x0_var_floor)))
+    return LinearGaussianDynamics(
+        F=F, f=f, cov=cov, x0_mean=x0.mean(axis=0), x0_cov=np.diag(np.maximum(x0.var(axis=0), x0_var_floor))
+    )

@@ -58,7 +58,9 @@ def fit_joint_gaussian(points: np.ndarray, prior: NIWPrior | None = None) -> tup
     return mu, symmetrize(sigma)
 
 
-def condition(mu: np.ndarray, sigma: np.ndarray, n_in: int, regularization: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def condition(
+    mu: np.ndarray, sigma: np.ndarray, n_in: int, regularization: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Linear-Gaussian conditional of the last D - n_in coordinates given the first n_in.
 
     Args:

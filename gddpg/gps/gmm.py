@@ -35,7 +35,9 @@ class GaussianMixture:
         warm_start: start EM from the previous fit when the cluster count is unchanged.
     """
 
-    def __init__(self, max_iterations: int = 100, regularization: float = 1e-6, tolerance: float = 1e-5, warm_start: bool = True):
+    def __init__(
+        self, max_iterations: int = 100, regularization: float = 1e-6, tolerance: float = 1e-5, warm_start: bool = True
+    ):
         self.max_iterations = check_int("max_iterations", max_iterations, 1)
         self.regularization = check_positive("regularization", regularization, 0.0, inclusive_lo=True)
         self.tolerance = check_positive("tolerance", tolerance, 0.0, inclusive_lo=True)
@@ -60,9 +62,13 @@ class GaussianMixture:
         dim = data.shape[1]
         K = self.n_clusters
         # L_k^-1 (x - mu_k) for all k in one matrix product: (K D, D) @ (D, N)
-        z = (self._inv_chol.reshape(K * dim, dim) @ data.T).reshape(K, dim, -1) - (self._inv_chol @ self.means[:, :, None])
+        z = (self._inv_chol.reshape(K * dim, dim) @ data.T).reshape(K, dim, -1) - (
+            self._inv_chol @ self.means[:, :, None]
+        )
         maha = np.sum(z * z, axis=1)  # (K, N)
-        return (-0.5 * maha - self._half_logdet[:, None] - 0.5 * dim * np.log(2 * np.pi) + np.log(self.weights)[:, None]).T
+        return (
+            -0.5 * maha - self._half_logdet[:, None] - 0.5 * dim * np.log(2 * np.pi) + np.log(self.weights)[:, None]
+        ).T
 
     def _m_step(self, data: np.ndarray, resp: np.ndarray) -> None:
         nk = resp.sum(axis=0) + 1e-12
@@ -72,8 +78,12 @@ class GaussianMixture:
         # E[x x^T] per cluster minus the mean's outer product, batched over clusters
         K = nk.size
         # sum_n r_nk x_n x_n^T for all k in one matrix product: (K D, N) @ (N, D)
-        second = ((resp[:, :, None] * data[:, None, :]).reshape(data.shape[0], K * dim).T @ data).reshape(K, dim, dim) / nk[:, None, None]
-        self.covs = symmetrize(second - self.means[:, :, None] * self.means[:, None, :]) + self.regularization * np.eye(dim)
+        second = ((resp[:, :, None] * data[:, None, :]).reshape(data.shape[0], K * dim).T @ data).reshape(
+            K, dim, dim
+        ) / nk[:, None, None]
+        self.covs = symmetrize(second - self.means[:, :, None] * self.means[:, None, :]) + self.regularization * np.eye(
+            dim
+        )
         self._factor()
 
     def fit(self, data: np.ndarray, n_clusters: int) -> float:
@@ -86,7 +96,12 @@ class GaussianMixture:
         data = np.asarray(data, dtype=np.float64)
         n_clusters = check_int("n_clusters", n_clusters, 1, max(1, data.shape[0]))
         self.n_points = data.shape[0]
-        if not (self.warm_start and self.n_clusters == n_clusters and self.means is not None and self.means.shape[1] == data.shape[1]):
+        if not (
+            self.warm_start
+            and self.n_clusters == n_clusters
+            and self.means is not None
+            and self.means.shape[1] == data.shape[1]
+        ):
             centred = data - data.mean(axis=0)
             _, vecs = np.linalg.eigh(centred.T @ centred)
             order = np.argsort(centred @ vecs[:, -1])

@@ -75,7 +75,9 @@ class Marginals:
     x_final_cov: np.ndarray
 
 
-def _check_compatible(dynamics: LinearGaussianDynamics, cost: QuadraticCost | None = None, *policies: LinearGaussianPolicy | None) -> None:
+def _check_compatible(
+    dynamics: LinearGaussianDynamics, cost: QuadraticCost | None = None, *policies: LinearGaussianPolicy | None
+) -> None:
     T, dX, dU = dynamics.T, dynamics.dX, dynamics.dU
     if cost is not None and (cost.T, cost.dX, cost.dU) != (T, dX, dU):
         raise ValueError(f"cost has (T, dX, dU) = {(cost.T, cost.dX, cost.dU)}; the dynamics has {(T, dX, dU)}")
@@ -84,7 +86,9 @@ def _check_compatible(dynamics: LinearGaussianDynamics, cost: QuadraticCost | No
             raise ValueError(f"policy has (T, dX, dU) = {(p.T, p.dX, p.dU)}; the dynamics has {(T, dX, dU)}")
 
 
-def _augmented_step(C: np.ndarray, c: np.ndarray, prev: LinearGaussianPolicy | None, t: int, eta: float, dX: int) -> tuple[np.ndarray, np.ndarray]:
+def _augmented_step(
+    C: np.ndarray, c: np.ndarray, prev: LinearGaussianPolicy | None, t: int, eta: float, dX: int
+) -> tuple[np.ndarray, np.ndarray]:
     """C~_t = C_t / eta + [[K^T P K, -K^T P], [-P K, P]], c~_t = c_t / eta + [K^T P k; -P k] (P = prev cov^-1)."""
     Ct, ct = C / eta, c / eta
     if prev is None:
@@ -133,7 +137,11 @@ def _backward(dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev: Linea
 
 
 def lqr(
-    dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev_policy: LinearGaussianPolicy | None = None, eta: float | None = None, eta_bound: float = ETA_MAX
+    dynamics: LinearGaussianDynamics,
+    cost: QuadraticCost,
+    prev_policy: LinearGaussianPolicy | None = None,
+    eta: float | None = None,
+    eta_bound: float = ETA_MAX,
 ) -> tuple[LinearGaussianPolicy, LQRInfo]:
     """The LQG backward pass (paper eq. (14) at fixed eta; cbfinn/gps ``traj_opt_lqr_python.py``, ``backward``).
 
@@ -166,7 +174,9 @@ def lqr(
             raise QuuNotPositiveDefinite(
                 f"Q_uu is not positive definite at t={t_fail} (smallest eigenvalue {min_eig:.3e}) in plain LQG: the cost's action Hessian must be positive definite (or pass prev_policy so eta can be raised)"
             )
-        log.debug("Q_uu not PD at t=%d (min eig %.3e) with eta=%.3e: raising eta by %.1e", t_fail, min_eig, eta_used, delta)
+        log.debug(
+            "Q_uu not PD at t=%d (min eig %.3e) with eta=%.3e: raising eta by %.1e", t_fail, min_eig, eta_used, delta
+        )
         eta_used = eta0 + delta
         delta *= 2.0
         if eta_used >= eta_bound:
@@ -199,7 +209,12 @@ def forward(policy: LinearGaussianPolicy, dynamics: LinearGaussianDynamics) -> M
     return Marginals(mu, sigma, mx, Sx)
 
 
-def kl_divergence(policy: LinearGaussianPolicy, prev_policy: LinearGaussianPolicy, dynamics: LinearGaussianDynamics, per_step: bool = False) -> float | np.ndarray:
+def kl_divergence(
+    policy: LinearGaussianPolicy,
+    prev_policy: LinearGaussianPolicy,
+    dynamics: LinearGaussianDynamics,
+    per_step: bool = False,
+) -> float | np.ndarray:
     """Trajectory KL D_KL(p || p_hat) of eq. (13), p = (policy, dynamics), p_hat = (prev_policy, dynamics).
 
     Both share the dynamics and the initial state, so the trajectory KL is
@@ -224,7 +239,9 @@ def kl_divergence(policy: LinearGaussianPolicy, prev_policy: LinearGaussianPolic
         mx, Sx = marg.mu[t, :dX], marg.sigma[t, :dX, :dX]
         dm = dK @ mx + dk
         logdet = 2 * np.sum(np.log(np.diag(prev_policy.chol[t]))) - 2 * np.sum(np.log(np.diag(policy.chol[t])))
-        kl[t] = 0.5 * (np.trace(P_hat @ policy.cov[t]) - dU + logdet + dm @ P_hat @ dm + np.trace(dK.T @ P_hat @ dK @ Sx))
+        kl[t] = 0.5 * (
+            np.trace(P_hat @ policy.cov[t]) - dU + logdet + dm @ P_hat @ dm + np.trace(dK.T @ P_hat @ dK @ Sx)
+        )
     kl = np.maximum(kl, 0.0)
     return kl if per_step else float(kl.sum())
 
@@ -237,9 +254,19 @@ def expected_cost(policy: LinearGaussianPolicy, dynamics: LinearGaussianDynamics
     """
     _check_compatible(dynamics, cost, policy)
     m = forward(policy, dynamics)
-    total = np.sum(cost.const) + 0.5 * np.einsum("tij,tji->", m.sigma, cost.C) + 0.5 * np.einsum("ti,tij,tj->", m.mu, cost.C, m.mu) + np.einsum("ti,ti->", m.mu, cost.c)
+    total = (
+        np.sum(cost.const)
+        + 0.5 * np.einsum("tij,tji->", m.sigma, cost.C)
+        + 0.5 * np.einsum("ti,tij,tj->", m.mu, cost.C, m.mu)
+        + np.einsum("ti,ti->", m.mu, cost.c)
+    )
     xm = m.x_final_mean
-    total += cost.const_final + 0.5 * np.trace(m.x_final_cov @ cost.C_final) + 0.5 * xm @ cost.C_final @ xm + xm @ cost.c_final
+    total += (
+        cost.const_final
+        + 0.5 * np.trace(m.x_final_cov @ cost.C_final)
+        + 0.5 * xm @ cost.C_final @ xm
+        + xm @ cost.c_final
+    )
     return float(total)
 
 
@@ -334,11 +361,34 @@ def constrained_update(
             min_eta = eta
             eta = min(np.sqrt(min_eta * max_eta), 10.0 * min_eta)
         if max_eta <= min_eta * (1.0 + 1e-9):
-            log.warning("constrained_update: the eta bracket collapsed at eta=%.4e with KL=%.4e, target=%.4e (the KL is not continuous in eta here: check the dynamics fit)", eta, kl, kl_target)
+            log.warning(
+                "constrained_update: the eta bracket collapsed at eta=%.4e with KL=%.4e, target=%.4e (the KL is not continuous in eta here: check the dynamics fit)",
+                eta,
+                kl,
+                kl_target,
+            )
             break
     if not converged:
-        log.warning("constrained_update did not meet the KL target after %d iterations: eta=%.4e KL=%.4e target=%.4e (bracket [%.2e, %.2e])", it, eta, kl, kl_target, min_eta, max_eta)
-    return ConstrainedUpdate(policy=policy, eta=eta, kl=kl, kl_target=kl_target, converged=converged, constraint_active=active, iterations=it, history=history, info=info)
+        log.warning(
+            "constrained_update did not meet the KL target after %d iterations: eta=%.4e KL=%.4e target=%.4e (bracket [%.2e, %.2e])",
+            it,
+            eta,
+            kl,
+            kl_target,
+            min_eta,
+            max_eta,
+        )
+    return ConstrainedUpdate(
+        policy=policy,
+        eta=eta,
+        kl=kl,
+        kl_target=kl_target,
+        converged=converged,
+        constraint_active=active,
+        iterations=it,
+        history=history,
+        info=info,
+    )
 
 
 @dataclass

@@ -60,7 +60,9 @@ class LinearGaussianPolicy:
         return self.K.shape[2]
 
     @classmethod
-    def constant(cls, T: int, dX: int, dU: int, variance: float | np.ndarray, mean: np.ndarray | None = None) -> LinearGaussianPolicy:
+    def constant(
+        cls, T: int, dX: int, dU: int, variance: float | np.ndarray, mean: np.ndarray | None = None
+    ) -> LinearGaussianPolicy:
         """Open-loop N(mean, variance I) (or N(mean, diag(variance))) at every step: the usual initial controller."""
         var = np.broadcast_to(np.asarray(variance, float), (dU,))
         if np.any(var <= 0):
@@ -86,7 +88,9 @@ class LinearGaussianPolicy:
         for t in range(self.T):
             r = U[:, t] - self.mean(t, X[:, t])
             z = np.linalg.solve(self.chol[t], r.T)
-            out += -0.5 * np.sum(z * z, axis=0) - np.sum(np.log(np.diag(self.chol[t]))) - 0.5 * self.dU * np.log(2 * np.pi)
+            out += (
+                -0.5 * np.sum(z * z, axis=0) - np.sum(np.log(np.diag(self.chol[t]))) - 0.5 * self.dU * np.log(2 * np.pi)
+            )
         return out
 
 
@@ -126,9 +130,17 @@ class ResidualActorController:
         noise_cov: (dU, dU) exploration covariance (the actor's, as :class:`ActorController`).
     """
 
-    def __init__(self, actor: Callable[[np.ndarray], np.ndarray], policy: LinearGaussianPolicy, reference: LinearGaussianPolicy, noise_cov: np.ndarray):
+    def __init__(
+        self,
+        actor: Callable[[np.ndarray], np.ndarray],
+        policy: LinearGaussianPolicy,
+        reference: LinearGaussianPolicy,
+        noise_cov: np.ndarray,
+    ):
         if (policy.T, policy.dU, policy.dX) != (reference.T, reference.dU, reference.dX):
-            raise ValueError(f"policy and reference must have the same (T, dU, dX); got {(policy.T, policy.dU, policy.dX)} and {(reference.T, reference.dU, reference.dX)}")
+            raise ValueError(
+                f"policy and reference must have the same (T, dU, dX); got {(policy.T, policy.dU, policy.dX)} and {(reference.T, reference.dU, reference.dX)}"
+            )
         self.actor = actor
         self.dK, self.dk = policy.K - reference.K, policy.k - reference.k
         self.chol = np.linalg.cholesky(np.asarray(noise_cov, float))

@@ -58,7 +58,12 @@ MISMATCH_WARNING = 0.5  # warn when the quadratic Q at t=0 strays this far (rela
 log = logging.getLogger(__name__)
 
 
-def reward_q_function(dynamics: LinearGaussianDynamics, cost: QuadraticCost, policy: LinearGaussianPolicy | None = None, discount: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def reward_q_function(
+    dynamics: LinearGaussianDynamics,
+    cost: QuadraticCost,
+    policy: LinearGaussianPolicy | None = None,
+    discount: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Quadratic Q^to_t(z) = -G_t(z) in the critic's reward scale (see the module docstring).
 
     Args:
@@ -113,7 +118,14 @@ def reward_q_function(dynamics: LinearGaussianDynamics, cost: QuadraticCost, pol
     return H, g, c0
 
 
-def quadratic_q_values(X: np.ndarray, U: np.ndarray, dynamics: LinearGaussianDynamics, cost: QuadraticCost, policy: LinearGaussianPolicy | None = None, discount: float = 1.0) -> np.ndarray:
+def quadratic_q_values(
+    X: np.ndarray,
+    U: np.ndarray,
+    dynamics: LinearGaussianDynamics,
+    cost: QuadraticCost,
+    policy: LinearGaussianPolicy | None = None,
+    discount: float = 1.0,
+) -> np.ndarray:
     """Q^to_t(x_t, u_t) of :func:`reward_q_function` at samples X (N, T+1 or T, dX), U (N, T, dU); shape (N, T)."""
     X = check_array("X", X, 3)
     U = check_array("U", U, 3, (X.shape[0], dynamics.T, dynamics.dU))
@@ -178,13 +190,18 @@ def supervision_q_values(
     if method == "monte_carlo":
         return monte_carlo_q_values(samples.R, discount, stationary_tail)
     if dynamics is None or cost is None:
-        raise ValueError("method='quadratic' needs dynamics= (fit_dynamics on the samples) and cost= (expanded at the samples)")
+        raise ValueError(
+            "method='quadratic' needs dynamics= (fit_dynamics on the samples) and cost= (expanded at the samples)"
+        )
     q = quadratic_q_values(samples.X, samples.U, dynamics, cost, policy, discount)
     mc0 = float(monte_carlo_q_values(samples.R, discount, stationary_tail)[:, 0].mean())
     q0 = float(q[:, 0].mean())
     if abs(q0 - mc0) > MISMATCH_WARNING * max(abs(mc0), 1e-12):
         log.warning(
-            "quadratic Q at t=0 (mean %.4g) differs from the Monte Carlo return (mean %.4g) by more than %.0f%%: the fitted dynamics does not explain its samples", q0, mc0, 100 * MISMATCH_WARNING
+            "quadratic Q at t=0 (mean %.4g) differs from the Monte Carlo return (mean %.4g) by more than %.0f%%: the fitted dynamics does not explain its samples",
+            q0,
+            mc0,
+            100 * MISMATCH_WARNING,
         )
     return q
 
@@ -204,12 +221,21 @@ def closed_loop_growth(dynamics: LinearGaussianDynamics, policy: LinearGaussianP
         policy: the controller (gains K_t).
     """
     dX = dynamics.dX
-    radii = [float(np.max(np.abs(np.linalg.eigvals(dynamics.F[t][:, :dX] + dynamics.F[t][:, dX:] @ policy.K[t])))) for t in range(dynamics.T)]
+    radii = [
+        float(np.max(np.abs(np.linalg.eigvals(dynamics.F[t][:, :dX] + dynamics.F[t][:, dX:] @ policy.K[t]))))
+        for t in range(dynamics.T)
+    ]
     t = int(np.argmax(radii))
     return radii[t], t
 
 
-def implausible_supervision(q: np.ndarray, rewards: np.ndarray, gamma: float, dynamics: LinearGaussianDynamics | None = None, policy: LinearGaussianPolicy | None = None) -> str | None:
+def implausible_supervision(
+    q: np.ndarray,
+    rewards: np.ndarray,
+    gamma: float,
+    dynamics: LinearGaussianDynamics | None = None,
+    policy: LinearGaussianPolicy | None = None,
+) -> str | None:
     """Why the supervision values ``q`` (N, T) cannot be used, or None when they can.
 
     Rejected: a non-finite value, or one more than :data:`ABSURD_Q_FACTOR`
@@ -234,7 +260,9 @@ def implausible_supervision(q: np.ndarray, rewards: np.ndarray, gamma: float, dy
         return None
     worst = float(q[finite][np.argmax(np.abs(q[finite]))]) if finite.any() else float("nan")
     what = (
-        f"{int((~finite).sum())} non-finite Q^to values" if not finite.all() else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value {bound / ABSURD_Q_FACTOR:.3g}"
+        f"{int((~finite).sum())} non-finite Q^to values"
+        if not finite.all()
+        else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value {bound / ABSURD_Q_FACTOR:.3g}"
     )
     why = ""
     if dynamics is not None and policy is not None:

@@ -23,7 +23,14 @@ import numpy as np
 
 from gddpg.gps.cost import AssemblyCost, QuadraticCost, stationary_tail
 from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
-from gddpg.gps.lqr import ConstrainedUpdate, QuuNotPositiveDefinite, TrustRegion, constrained_update, expected_cost, improvement
+from gddpg.gps.lqr import (
+    ConstrainedUpdate,
+    QuuNotPositiveDefinite,
+    TrustRegion,
+    constrained_update,
+    expected_cost,
+    improvement,
+)
 from gddpg.gps.policy import LinearGaussianPolicy
 from gddpg.gps.supervision import implausible_supervision, supervision_q_values
 from gddpg.validation import check_fractions, check_int, check_positive
@@ -120,11 +127,22 @@ def sample_data(
             done = terminated or truncated
             t += 1
         if terminated:
-            raise ValueError("the env terminated before its horizon: trajectory optimization needs fixed-length episodes (make the env with terminate_on_success=False)")
-        X.append(xs), U.append(us), OBS.append(os_), R.append(rs), S.append(bool(info.get("success", False))), finals.append(info)
+            raise ValueError(
+                "the env terminated before its horizon: trajectory optimization needs fixed-length episodes (make the env with terminate_on_success=False)"
+            )
+        (
+            X.append(xs),
+            U.append(us),
+            OBS.append(os_),
+            R.append(rs),
+            S.append(bool(info.get("success", False))),
+            finals.append(info),
+        )
     lengths = {len(u) for u in U}
     if len(lengths) != 1:
-        raise ValueError(f"rollouts have different lengths {sorted(lengths)}: trajectory optimization needs fixed-length episodes")
+        raise ValueError(
+            f"rollouts have different lengths {sorted(lengths)}: trajectory optimization needs fixed-length episodes"
+        )
     return Samples(np.array(X), np.array(U), np.array(OBS), np.array(R, dtype=float), np.array(S), finals)
 
 
@@ -157,7 +175,11 @@ class IterationLog:
     error: str | None = None
 
     def __str__(self) -> str:
-        pred = "" if self.predicted_improvement is None else f" predicted {self.predicted_improvement:+.4f} actual {self.actual_improvement:+.4f}"
+        pred = (
+            ""
+            if self.predicted_improvement is None
+            else f" predicted {self.predicted_improvement:+.4f} actual {self.actual_improvement:+.4f}"
+        )
         return (
             f"iter {self.iteration:2d}: cost {self.sample_cost:.4f} success {self.success_rate:.2f} laplace {self.laplace_cost:.4f}{pred}"
             f" step_mult {self.step_mult:.3f} KL {self.kl:.3f}/{self.kl_target:.3f} eta {self.eta:.3e}{'' if self.converged else ' (not converged)'}"
@@ -243,10 +265,18 @@ class TrajectoryOptimizer:
         """:attr:`init_std` per action dimension, (dU,); ValueError unless every entry is a finite number > 0."""
         std = np.asarray(self.init_std, dtype=np.float64)
         if std.shape not in ((), (self.dU,)) or not np.all(np.isfinite(std) & (std > 0)):
-            raise ValueError(f"init_std must be one std or {self.dU} (one per action dimension), each > 0; got {self.init_std!r}")
+            raise ValueError(
+                f"init_std must be one std or {self.dU} (one per action dimension), each > 0; got {self.init_std!r}"
+            )
         return np.broadcast_to(std, (self.dU,))
 
-    def update(self, samples: Samples, reference: LinearGaussianPolicy | None = None, adapt: bool = True, model: tuple[LinearGaussianDynamics, QuadraticCost] | None = None) -> IterationLog:
+    def update(
+        self,
+        samples: Samples,
+        reference: LinearGaussianPolicy | None = None,
+        adapt: bool = True,
+        model: tuple[LinearGaussianDynamics, QuadraticCost] | None = None,
+    ) -> IterationLog:
         """Fit, adapt and update from ``samples`` (Alg. 1 lines 7-9).
 
         Args:
@@ -279,9 +309,19 @@ class TrajectoryOptimizer:
         except QuuNotPositiveDefinite as e:
             # diagnosable, not fatal: keep the controller, shrink the trust region to its minimum
             error = str(e)
-            log.warning("trajectory update failed, keeping the sampled controller and shrinking the trust region: %s", error)
+            log.warning(
+                "trajectory update failed, keeping the sampled controller and shrinking the trust region: %s", error
+            )
             self.trust_region.step_mult = self.trust_region.min_mult
-            res = ConstrainedUpdate(policy=sampled, eta=self.eta, kl=0.0, kl_target=kl_target, converged=False, constraint_active=True, iterations=0)
+            res = ConstrainedUpdate(
+                policy=sampled,
+                eta=self.eta,
+                kl=0.0,
+                kl_target=kl_target,
+                converged=False,
+                constraint_active=True,
+                iterations=0,
+            )
         entry = IterationLog(
             iteration=len(self.history),
             sample_cost=float(-samples.returns.mean()),
@@ -306,9 +346,16 @@ class TrajectoryOptimizer:
 
     def rejects(self, samples: Samples, adapt: bool = True) -> bool:
         """Whether :meth:`update` rejects ``samples`` of :attr:`policy`: they cost more than ``reject_factor`` times the samples of the update before (see :meth:`_reject`)."""
-        return self.reject_factor is not None and adapt and self._prev is not None and float(-samples.returns.mean()) > self.reject_factor * self._prev_sample_cost
+        return (
+            self.reject_factor is not None
+            and adapt
+            and self._prev is not None
+            and float(-samples.returns.mean()) > self.reject_factor * self._prev_sample_cost
+        )
 
-    def fit(self, samples: Samples, cost_model: AssemblyCost | None = None) -> tuple[LinearGaussianDynamics, QuadraticCost]:
+    def fit(
+        self, samples: Samples, cost_model: AssemblyCost | None = None
+    ) -> tuple[LinearGaussianDynamics, QuadraticCost]:
         """Alg. 1 line 7: the GMM prior takes ``samples``, the dynamics is fitted to them, the cost expanded around them.
 
         Args:
@@ -317,9 +364,13 @@ class TrajectoryOptimizer:
         """
         if self.prior is not None:
             self.prior.update(samples.X, samples.U)
-        return fit_dynamics(samples.X, samples.U, self.prior), (self.cost_model if cost_model is None else cost_model).expand(samples.X, samples.U)
+        return fit_dynamics(samples.X, samples.U, self.prior), (
+            self.cost_model if cost_model is None else cost_model
+        ).expand(samples.X, samples.U)
 
-    def q_targets(self, samples: Samples, method: str = "quadratic", gamma: float = 0.99) -> tuple[np.ndarray, str | None]:
+    def q_targets(
+        self, samples: Samples, method: str = "quadratic", gamma: float = 0.99
+    ) -> tuple[np.ndarray, str | None]:
         """Q^to of eq. (15) for every (s_t, a_t) of ``samples`` of the current controller (Alg. 1 line 11), and why they cannot be used (None: they can).
 
         ``"quadratic"``: the model is :meth:`fit` to the samples, on the
@@ -337,14 +388,30 @@ class TrajectoryOptimizer:
         """
         dynamics = cost = None
         if method == "quadratic":
-            paper_cost = dataclasses.replace(self.cost_model, l2=0.0) if isinstance(self.cost_model, AssemblyCost) else self.cost_model
+            paper_cost = (
+                dataclasses.replace(self.cost_model, l2=0.0)
+                if isinstance(self.cost_model, AssemblyCost)
+                else self.cost_model
+            )
             dynamics, cost = self.fit(samples, paper_cost)
             cost = stationary_tail(cost, gamma)
         q = supervision_q_values(samples, method, dynamics, cost, self.policy, discount=gamma, stationary_tail=True)
         return q, implausible_supervision(q, samples.R, gamma, dynamics, self.policy)
 
     # the state a checkpoint keeps: everything the optimizer changes as it runs (its settings are the constructor's)
-    STATE = ("policy", "trust_region", "prior", "eta", "history", "samples", "dynamics", "cost", "sampled_policy", "_prev", "_prev_sample_cost")
+    STATE = (
+        "policy",
+        "trust_region",
+        "prior",
+        "eta",
+        "history",
+        "samples",
+        "dynamics",
+        "cost",
+        "sampled_policy",
+        "_prev",
+        "_prev_sample_cost",
+    )
 
     def state_dict(self) -> dict[str, Any]:
         """What :meth:`load_state_dict` needs to continue exactly: the controller, trust region, prior, dual, history, last fit and the noise generator."""
@@ -380,7 +447,20 @@ class TrajectoryOptimizer:
             self.policy, kl, converged = prev_policy, 0.0, False
             error += f"; that update failed too, previous controller restored: {e}"
         log.warning("trajectory optimizer: %s", error)
-        entry = IterationLog(len(self.history), sample_cost, float(samples.success.mean()), float("nan"), None, None, tr.step_mult, kl_target, kl, self.eta, converged, error)
+        entry = IterationLog(
+            len(self.history),
+            sample_cost,
+            float(samples.success.mean()),
+            float("nan"),
+            None,
+            None,
+            tr.step_mult,
+            kl_target,
+            kl,
+            self.eta,
+            converged,
+            error,
+        )
         self.history.append(entry)
         return entry
 

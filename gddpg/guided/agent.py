@@ -40,7 +40,9 @@ class GuidedDDPG(DDPG):
     def __init__(self, obs_dim: int, act_dim: int, config: GuidedDDPGConfig | None = None, seed: int = 0):
         super().__init__(obs_dim, act_dim, GuidedDDPGConfig() if config is None else config, seed)
 
-    def update(self, batch: Batch, supervision: Supervision | None = None, w_to: float = 0.0) -> dict[str, torch.Tensor]:
+    def update(
+        self, batch: Batch, supervision: Supervision | None = None, w_to: float = 0.0
+    ) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 19-21: critic by eq. (15), actor by eq. (16), targets by eq. (5).
 
         Args:
@@ -66,7 +68,9 @@ class GuidedDDPG(DDPG):
         self.critic_opt.step()
 
         q = self.critic_target if c.actor_uses_target_critic else self.critic
-        actor_loss = actor_ascent_loss(q(batch.obs, self.actor(batch.obs)))  # eqs. (3)-(4): gradient through Q only into θ
+        actor_loss = actor_ascent_loss(
+            q(batch.obs, self.actor(batch.obs))
+        )  # eqs. (3)-(4): gradient through Q only into θ
         if guided and c.actor_guidance:  # + eq. (16): w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
             obs, act, _ = supervision
             scale = 1.0 / self.actor.bound if c.actor_guidance_units == "range" else 1.0  # a / b: the actor's own units
@@ -78,7 +82,12 @@ class GuidedDDPG(DDPG):
 
         soft_update_(self._targets, self._online, c.tau)  # eq. (5)
         self.updates += 1
-        return {"critic_loss": critic_loss.detach(), "actor_loss": actor_loss.detach(), "q_target": y.mean(), **{k: v.detach() for k, v in out.items()}}
+        return {
+            "critic_loss": critic_loss.detach(),
+            "actor_loss": actor_loss.detach(),
+            "q_target": y.mean(),
+            **{k: v.detach() for k, v in out.items()},
+        }
 
 
 __all__ = ["GuidedDDPG", "Supervision"]

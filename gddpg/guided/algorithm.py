@@ -97,7 +97,20 @@ class GuidedTrainer(Trainer):
     resumes it exactly.
     """
 
-    EXTRA_COLUMNS = ("phase", "epoch", "w_to", "trajopt_cost", "trajopt_success", "eta", "kl", "kl_target", "step_mult", "supervision_error", "q_to", "q_mc")
+    EXTRA_COLUMNS = (
+        "phase",
+        "epoch",
+        "w_to",
+        "trajopt_cost",
+        "trajopt_success",
+        "eta",
+        "kl",
+        "kl_target",
+        "step_mult",
+        "supervision_error",
+        "q_to",
+        "q_mc",
+    )
 
     def __init__(self, *args: Any, **kwargs: Any):
         super().__init__(*args, **kwargs)
@@ -146,15 +159,23 @@ class GuidedTrainer(Trainer):
         """
         c, s = self.config, self.schedule
         while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt (s.iteration = i - 1)
-            p_prev = self.actor_controller() if s.iteration == 0 else self.supervisor_controller()  # line 4: p_prev <- u_theta; later p_prev <- p
-            S, row = yield from self.collect_samples(p_prev)  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
+            p_prev = (
+                self.actor_controller() if s.iteration == 0 else self.supervisor_controller()
+            )  # line 4: p_prev <- u_theta; later p_prev <- p
+            S, row = yield from self.collect_samples(
+                p_prev
+            )  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
             model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
-            p_hat = self.linearize_actor(S) if s.iteration == 0 else None  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
+            p_hat = (
+                self.linearize_actor(S) if s.iteration == 0 else None
+            )  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
             row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
             s.next_iteration(c.n_trajopt)
             yield row
         if s.stage == "final":
-            S, row = yield from self.collect_samples(self.supervisor_controller())  # line 11: S <- sample_data(p), into R_2
+            S, row = yield from self.collect_samples(
+                self.supervisor_controller()
+            )  # line 11: S <- sample_data(p), into R_2
             row.update(self.insert_supervision(S))  # line 11: R_1 <- R_1 u (s, a, Q^to)
             s.start_actor()
             yield row
@@ -165,7 +186,9 @@ class GuidedTrainer(Trainer):
             yield row
 
     # ----- the steps of Alg. 1 -----------------------------------------------------
-    def collect_samples(self, controller: Controller) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
+    def collect_samples(
+        self, controller: Controller
+    ) -> Generator[dict[str, Any], None, tuple[Samples, dict[str, Any]]]:
         """Line 6, S <- sample_data(p_prev): N rollouts of ``controller``, each into R_2 and a CSV row.
 
         Yields the rows of all but the last rollout; returns the N samples
@@ -189,15 +212,34 @@ class GuidedTrainer(Trainer):
         sc, s = self.scaling, self.schedule
         # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
         # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
-        bound = self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
-        S = sample_data(self.env, controller, 1, self.gps_rng, reset_seed=episode_seed(self.train_config.seed, 0, self.rollout), state_fn=self.state_fn, action_bound=bound)
+        bound = (
+            self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
+        )
+        S = sample_data(
+            self.env,
+            controller,
+            1,
+            self.gps_rng,
+            reset_seed=episode_seed(self.train_config.seed, 0, self.rollout),
+            state_fn=self.state_fn,
+            action_bound=bound,
+        )
         T = S.U.shape[1]
         for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
             self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)
         self.env_steps += T
         self.supervisor_steps += T
-        row: dict[str, Any] = {"rollout": self.rollout + 1, "env_steps": self.env_steps, "updates": self.agent.updates, "length": T, "success": bool(S.success[0]), "return": float(S.R[0].sum())}
-        row.update(episode_stats(S.finals[0]))  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
+        row: dict[str, Any] = {
+            "rollout": self.rollout + 1,
+            "env_steps": self.env_steps,
+            "updates": self.agent.updates,
+            "length": T,
+            "success": bool(S.success[0]),
+            "return": float(S.R[0].sum()),
+        }
+        row.update(
+            episode_stats(S.finals[0])
+        )  # peak force and speed, and a protective-stop crossing, as for the actor's rollouts
         row.update(phase=s.phase, epoch=s.epoch)
         s.done_in_stage += 1
         return S, row
@@ -213,7 +255,9 @@ class GuidedTrainer(Trainer):
     def supervisor_controller(self) -> Controller:
         """What a rollout of p executes (lines 6 and 11): p itself, or with ``supervisor_execution="actor-residual"`` the actor plus p - p_hat."""
         if self.config.supervisor_execution == "actor-residual" and self.p_hat is not None:
-            return ResidualActorController(policy_fn(self.agent, self.scaling), self.gps.policy, self.p_hat, self.noise_cov)
+            return ResidualActorController(
+                policy_fn(self.agent, self.scaling), self.gps.policy, self.p_hat, self.noise_cov
+            )
         return self.gps.policy
 
     def linearize_actor(self, S: Samples) -> LinearGaussianPolicy:
@@ -225,7 +269,9 @@ class GuidedTrainer(Trainer):
             S: the actor's samples of line 6.
         """
         with torch.no_grad():
-            mean = self.agent.actor(torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)).numpy()
+            mean = self.agent.actor(
+                torch.as_tensor(self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), dtype=torch.float32)
+            ).numpy()
         actions = np.clip(mean.astype(float), -1.0, 1.0).reshape(S.U.shape)
         self.p_hat = linearize_policy(S.X[:, :-1], actions, self.noise_cov)
         return self.p_hat
@@ -240,13 +286,22 @@ class GuidedTrainer(Trainer):
             return None
         return self.gps.fit(S)
 
-    def update_trajectory(self, S: Samples, p_hat: LinearGaussianPolicy | None, model: tuple[LinearGaussianDynamics, QuadraticCost] | None) -> dict[str, Any]:
+    def update_trajectory(
+        self, S: Samples, p_hat: LinearGaussianPolicy | None, model: tuple[LinearGaussianDynamics, QuadraticCost] | None
+    ) -> dict[str, Any]:
         """Line 9: p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p), under the fitted ``model``.
 
         The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose samples are the actor's).
         """
         entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0, model=model)
-        return {"trajopt_cost": entry.sample_cost, "trajopt_success": entry.success_rate, "eta": entry.eta, "kl": entry.kl, "kl_target": entry.kl_target, "step_mult": entry.step_mult}
+        return {
+            "trajopt_cost": entry.sample_cost,
+            "trajopt_success": entry.success_rate,
+            "eta": entry.eta,
+            "kl": entry.kl,
+            "kl_target": entry.kl_target,
+            "step_mult": entry.step_mult,
+        }
 
     def insert_supervision(self, S: Samples) -> dict[str, Any]:
         """Line 11: R_1 <- R_1 u (s_i, a_i, Q_i^to) of the final trajectory distribution p (Q^to from :meth:`TrajectoryOptimizer.q_targets`)."""
@@ -254,7 +309,12 @@ class GuidedTrainer(Trainer):
         q, error = self.gps.q_targets(S, c.q_method, c.gamma)
         # Q^to at t = 0 beside the samples' own discounted return (the same stationary tail): how far the model's value is from what ran
         mc = monte_carlo_q_values(S.R, c.gamma, stationary_tail=c.gamma < 1.0)
-        row = {"trajopt_cost": float(-S.returns.mean()), "trajopt_success": float(S.success.mean()), "q_to": float(np.mean(q[:, 0])), "q_mc": float(mc[:, 0].mean())}
+        row = {
+            "trajopt_cost": float(-S.returns.mean()),
+            "trajopt_success": float(S.success.mean()),
+            "q_to": float(np.mean(q[:, 0])),
+            "q_mc": float(mc[:, 0].mean()),
+        }
         if error is not None:
             # a failure of this epoch's supervision, not of the run: R_1 keeps its earlier targets
             message = f"epoch {self.schedule.epoch}: supervision skipped, R_1 not updated: {error}"
@@ -262,9 +322,16 @@ class GuidedTrainer(Trainer):
             row["supervision_error"] = message
             return row
         obs, act = self.scaling.obs(S.obs[:, :-1].reshape(-1, S.obs.shape[2])), S.U.reshape(-1, S.U.shape[2])
-        if c.supervisor_action_bound > 0 and not self.actor_range_set():  # R_1's first samples set the actor's range (before its first update)
-            self.agent.set_action_bound(np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, None))
-            log.info("guided-DDPG: the actor's range per joint, from R_1: %s", [round(float(b), 4) for b in self.agent.actor.bound])
+        if (
+            c.supervisor_action_bound > 0 and not self.actor_range_set()
+        ):  # R_1's first samples set the actor's range (before its first update)
+            self.agent.set_action_bound(
+                np.minimum(c.action_bound, c.supervisor_action_bound * np.abs(act).max(axis=0)).clip(1e-6, None)
+            )
+            log.info(
+                "guided-DDPG: the actor's range per joint, from R_1: %s",
+                [round(float(b), 4) for b in self.agent.actor.bound],
+            )
         self.r1.add(obs, act, q.reshape(-1))
         return row
 
@@ -320,12 +387,17 @@ class GuidedTrainer(Trainer):
         self.gps_rng.bit_generator.state = g["gps_rng"]
         self.pending = list(g["pending"])
         self.supervisor_steps = int(g["supervisor_steps"])
-        self.p_hat = g.get("p_hat")  # None in checkpoints that predate it (they run supervisor_execution="linear", which needs none)
+        self.p_hat = g.get(
+            "p_hat"
+        )  # None in checkpoints that predate it (they run supervisor_execution="linear", which needs none)
         self._rows = self.algorithm()  # Alg. 1 goes on from the loaded schedule
 
 
 def _concat(samples: list[Samples]) -> Samples:
-    return Samples(*(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")), [f for s in samples for f in s.finals])
+    return Samples(
+        *(np.concatenate([getattr(s, k) for s in samples]) for k in ("X", "U", "obs", "R", "success")),
+        [f for s in samples for f in s.finals],
+    )
 
 
 __all__ = ["GuidedDDPG", "GuidedTrainer", "Schedule"]

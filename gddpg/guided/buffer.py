@@ -28,7 +28,9 @@ class SupervisionBuffer(RingBuffer):
         q = np.asarray(q, dtype=float)
         bad = ~np.isfinite(q) | (np.abs(q) > np.finfo(np.float32).max)
         if bad.any():
-            raise ValueError(f"supervision values must be finite float32 numbers; {int(bad.sum())} of {q.size} are not (e.g. {q[bad][0]:.3g})")
+            raise ValueError(
+                f"supervision values must be finite float32 numbers; {int(bad.sum())} of {q.size} are not (e.g. {q[bad][0]:.3g})"
+            )
         self.add_rows(obs=obs, act=act, q=q)
 
     def sample(self, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

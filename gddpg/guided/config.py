@@ -104,7 +104,9 @@ class GuidedDDPGConfig(DDPGConfig):
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
 
-    learning_starts: int = 0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
+    learning_starts: int = (
+        0  # actor env steps of uniform random actions first; Alg. 1 has none (R_2 starts with the supervisor's samples)
+    )
     noise_sigma: float = 0.01
     epochs: int = 100
     n_ddpg: int = 21

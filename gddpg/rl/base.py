@@ -35,7 +35,9 @@ class Agent:
     other tensors (for example SAC's log α) go in ``self.extra_tensors``.
     """
 
-    name: ClassVar[str] = "agent"  # the algorithm's name: checkpoints record it, gddpg.algorithms lists the agent under it
+    name: ClassVar[str] = (
+        "agent"  # the algorithm's name: checkpoints record it, gddpg.algorithms lists the agent under it
+    )
     config_cls: ClassVar[type[AgentConfig]] = AgentConfig
     loss_names: ClassVar[tuple[str, ...]] = ()
 
@@ -154,17 +156,25 @@ class LeanAdam(torch.optim.Adam):
             )
         return None
 
-    step.hooked = True  # keeps Optimizer from wrapping step in its profiler scope and step-hook loop (about 25 µs a call)
+    step.hooked = (
+        True  # keeps Optimizer from wrapping step in its profiler scope and step-hook loop (about 25 µs a call)
+    )
 
     def _lists(self, params: list[torch.Tensor]) -> tuple | None:
         """(exp_avg, exp_avg_sq, step lists, the step vector) of ``params``, kept between steps; None before Adam's state exists."""
         kept = getattr(self, "_kept", None)  # absent on an unpickled copy (Optimizer pickles only its state)
-        if kept is not None and len(kept[0]) == len(params) and all(a is b for a, b in zip(kept[0], params, strict=True)):
+        if (
+            kept is not None
+            and len(kept[0]) == len(params)
+            and all(a is b for a, b in zip(kept[0], params, strict=True))
+        ):
             return kept[1]
         states = [self.state[p] for p in params]
         if any("step" not in s for s in states):
             return None
-        counter = torch.stack([s["step"].reshape(()) for s in states]).to(torch.float32)  # the same counts, now one vector
+        counter = torch.stack([s["step"].reshape(()) for s in states]).to(
+            torch.float32
+        )  # the same counts, now one vector
         steps = list(counter.unbind())
         for s, v in zip(states, steps, strict=True):
             s["step"] = v

@@ -84,7 +84,12 @@ class RingBuffer:
     def state_dict(self) -> dict[str, Any]:
         """The filled part only (a checkpoint of a small run stays small)."""
         n = self.size
-        return {"capacity": self.capacity, "pos": self.pos, "size": n, **{k: getattr(self, k)[:n].clone() for k in self.fields}}
+        return {
+            "capacity": self.capacity,
+            "pos": self.pos,
+            "size": n,
+            **{k: getattr(self, k)[:n].clone() for k in self.fields},
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state.get("capacity", self.capacity) != self.capacity:
@@ -108,10 +113,22 @@ class ReplayBuffer(RingBuffer):
     """
 
     def __init__(self, obs_dim: int, act_dim: int, capacity: int):
-        super().__init__({"obs": (obs_dim,), "act": (act_dim,), "rew": (), "next_obs": (obs_dim,), "done": ()}, capacity, "buffer_size")
+        super().__init__(
+            {"obs": (obs_dim,), "act": (act_dim,), "rew": (), "next_obs": (obs_dim,), "done": ()},
+            capacity,
+            "buffer_size",
+        )
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
 
-    def add(self, obs: np.ndarray, act: np.ndarray, rew: float, next_obs: np.ndarray, terminated: bool, truncated: bool = False) -> None:
+    def add(
+        self,
+        obs: np.ndarray,
+        act: np.ndarray,
+        rew: float,
+        next_obs: np.ndarray,
+        terminated: bool,
+        truncated: bool = False,
+    ) -> None:
         """Store one transition.
 
         Args:

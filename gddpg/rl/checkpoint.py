@@ -21,7 +21,20 @@ import torch
 
 CHECKPOINT_FORMAT = 1
 # the sections of a checkpoint that loading an agent reads; the rest (replay buffer, generators, a trainer's own) only resumes training
-POLICY_SECTIONS = ("format", "algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters", "interrupted", "init_from")
+POLICY_SECTIONS = (
+    "format",
+    "algo",
+    "task",
+    "env_options",
+    "config",
+    "train_config",
+    "obs_dim",
+    "act_dim",
+    "agent",
+    "counters",
+    "interrupted",
+    "init_from",
+)
 
 
 class _Sink:
@@ -80,7 +93,9 @@ def checkpoint_file(path: str | os.PathLike) -> Path:
     if p.is_dir():
         p = p / "checkpoint.pt"
     if not p.is_file():
-        raise ValueError(f"checkpoint must be a checkpoint file or a run directory holding checkpoint.pt; got {str(path)!r}")
+        raise ValueError(
+            f"checkpoint must be a checkpoint file or a run directory holding checkpoint.pt; got {str(path)!r}"
+        )
     return p
 
 
@@ -88,7 +103,9 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """Read a checkpoint written by :meth:`gddpg.rl.trainer.Trainer.save` (a file or a run directory). Only load files you trust."""
     file = checkpoint_file(path)
     if file.stat().st_size == 0:
-        raise ValueError(f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote")
+        raise ValueError(
+            f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
+        )
     try:
         if zipfile.is_zipfile(file):  # torch's format: every record carries a CRC32, which torch.load does not check
             with zipfile.ZipFile(file) as z:
@@ -103,9 +120,15 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         ) from e
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"checkpoint {str(file)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
-    missing = [k for k in ("algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters") if k not in state]
+    missing = [
+        k
+        for k in ("algo", "task", "env_options", "config", "train_config", "obs_dim", "act_dim", "agent", "counters")
+        if k not in state
+    ]
     if missing:
-        raise ValueError(f"checkpoint {str(file)!r} lacks {', '.join(missing)}: it is damaged or not written by `gddpg train`")
+        raise ValueError(
+            f"checkpoint {str(file)!r} lacks {', '.join(missing)}: it is damaged or not written by `gddpg train`"
+        )
     return state
 
 
@@ -118,7 +141,9 @@ def check_algorithm(state: dict[str, Any], algo: str, path: str | os.PathLike) -
         path: where ``state`` was read from (the message names it).
     """
     if state["algo"] != algo:
-        raise ValueError(f"checkpoint {str(path)!r} is a {state['algo']} run; this run's algo is {algo!r} (they must match)")
+        raise ValueError(
+            f"checkpoint {str(path)!r} is a {state['algo']} run; this run's algo is {algo!r} (they must match)"
+        )
 
 
 def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:

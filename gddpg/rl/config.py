@@ -47,8 +47,14 @@ class AgentConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first field outside its allowed range."""
-        if not isinstance(self.hidden_sizes, tuple) or not self.hidden_sizes or not all(isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 65536 for h in self.hidden_sizes):
-            raise ValueError(f"hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got {self.hidden_sizes!r}")
+        if (
+            not isinstance(self.hidden_sizes, tuple)
+            or not self.hidden_sizes
+            or not all(isinstance(h, int) and not isinstance(h, bool) and 1 <= h <= 65536 for h in self.hidden_sizes)
+        ):
+            raise ValueError(
+                f"hidden_sizes must be a non-empty tuple of integers in [1, 65536]; got {self.hidden_sizes!r}"
+            )
         check_number("gamma", self.gamma, 0.0, 1.0)
         check_number("tau", self.tau, 0.0, 1.0, lo_open=True)
         check_number("batch_size", self.batch_size, 1, 1 << 20, integer=True)
@@ -63,7 +69,9 @@ class AgentConfig:
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - names)
         if unknown:
-            raise ValueError(f"{type(self).__name__} has no option {', '.join(unknown)}; options are {', '.join(sorted(names))}")
+            raise ValueError(
+                f"{type(self).__name__} has no option {', '.join(unknown)}; options are {', '.join(sorted(names))}"
+            )
         new = dataclasses.replace(self, **changes)
         new.validate()
         return new
@@ -145,7 +153,9 @@ def with_env_bounds(config: Any, env: Any) -> Any:
     """
     if getattr(config, "return_upper_bound", None) != RETURN_BOUND_FROM_ENV:
         return config
-    return dataclasses.replace(config, return_upper_bound=getattr(getattr(env, "unwrapped", env), "return_upper_bound", None))
+    return dataclasses.replace(
+        config, return_upper_bound=getattr(getattr(env, "unwrapped", env), "return_upper_bound", None)
+    )
 
 
 def field_types(cls: type) -> dict[str, Any]:

@@ -102,7 +102,9 @@ class DDPGConfig(DeterministicActorCriticConfig):
 
 
 # ----- the loss pieces, eqs. (2)-(3) ------------------------------------------------
-def critic_target(rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float, upper: float | None = None) -> torch.Tensor:
+def critic_target(
+    rew: torch.Tensor, done: torch.Tensor, next_q: torch.Tensor, gamma: float, upper: float | None = None
+) -> torch.Tensor:
     """Eq. (2): y_j = r_j + γ (1 - done_j) Q_φ̂(s_{j+1}, u_θ̂(s_{j+1})); done_j = 1 only on termination.
 
     Args:
@@ -148,7 +150,12 @@ class DeterministicActorCritic(Agent):
         self.critic_target = freeze(copy.deepcopy(self.critic))
         self.actor_opt = make_adam(self.actor.parameters(), c.actor_lr)
         self.critic_opt = make_adam(self.critic.parameters(), c.critic_lr)
-        self.nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target, "critic_target": self.critic_target}
+        self.nets = {
+            "actor": self.actor,
+            "critic": self.critic,
+            "actor_target": self.actor_target,
+            "critic_target": self.critic_target,
+        }
         self.optimizers = {"actor": self.actor_opt, "critic": self.critic_opt}
         self.noise = make_noise(c.noise, act_dim, c.noise_sigma, self.seed, theta=c.ou_theta)
         self._critics_scaled = False  # DDPG's normalize_critic_action turns it on

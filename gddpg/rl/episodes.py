@@ -22,7 +22,9 @@ def episode_seed(seed: int, stream: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, stream, index]).generate_state(1)[0])
 
 
-def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int, seed: int = 0, final_infos: list[dict] | None = None) -> tuple[float, float | None]:
+def evaluate_policy(
+    agent: Agent, env: gym.Env, scaling: Scaling, episodes: int, seed: int = 0, final_infos: list[dict] | None = None
+) -> tuple[float, float | None]:
     """Mean return and success rate of the deterministic policy over ``episodes`` seeded episodes.
 
     Args:
@@ -58,4 +60,8 @@ def evaluate_policy(agent: Agent, env: gym.Env, scaling: Scaling, episodes: int,
 def episode_stats(info: dict[str, Any]) -> dict[str, Any]:
     """A rollout's peak tool force (N), peak TCP speed (m/s) and the protective-stop limit it crossed first (blank: none), from its last ``info``."""
     stop = info.get("protective_stop")
-    return {"peak_force": info.get("peak_force"), "peak_speed": info.get("peak_speed"), "protective_stop": stop["limit"] if stop else None}
+    return {
+        "peak_force": info.get("peak_force"),
+        "peak_speed": info.get("peak_speed"),
+        "protective_stop": stop["limit"] if stop else None,
+    }

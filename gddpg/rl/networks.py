@@ -74,7 +74,14 @@ class DeterministicActor(nn.Module):
             actions (``supervisor_action_bound``).
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden_sizes: tuple[int, ...], final_init: float | None = None, bound: float = 1.0):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden_sizes: tuple[int, ...],
+        final_init: float | None = None,
+        bound: float = 1.0,
+    ):
         super().__init__()
         self.net = mlp([obs_dim, *hidden_sizes, act_dim], final_init=final_init)
         self.register_buffer("bound", torch.full((act_dim,), float(bound)))
@@ -82,7 +89,9 @@ class DeterministicActor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         a = torch.tanh(self.net(obs))
-        return a if self._full_range else a * self.bound  # times 1.0 would be exact: skipping it only saves the operation
+        return (
+            a if self._full_range else a * self.bound
+        )  # times 1.0 would be exact: skipping it only saves the operation
 
     def set_bound(self, bound: torch.Tensor) -> None:
         """Set b (per action dimension); write the buffer through here, so forward knows whether b = 1."""
@@ -122,7 +131,9 @@ class QCritic(nn.Module):
         self._unscaled = True
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        a = act if self._unscaled else act / self.action_scale  # x / 1.0 would be exact: skipping it only saves the operation
+        a = (
+            act if self._unscaled else act / self.action_scale
+        )  # x / 1.0 would be exact: skipping it only saves the operation
         return self.net(torch.cat([obs, a], dim=-1)).squeeze(-1)
 
     def set_action_scale(self, scale: torch.Tensor) -> None:
@@ -164,7 +175,9 @@ class SquashedGaussianActor(nn.Module):
         self.mu = nn.Linear(hidden_sizes[-1], act_dim)
         self.log_std = nn.Linear(hidden_sizes[-1], act_dim)
 
-    def forward(self, obs: torch.Tensor, deterministic: bool = False, with_logprob: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def forward(
+        self, obs: torch.Tensor, deterministic: bool = False, with_logprob: bool = True
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Returns (action in [-1, 1], log π(a|s) of shape (batch,) or None)."""
         h = self.trunk(obs)
         mu = self.mu(h)

@@ -67,7 +67,11 @@ class OrnsteinUhlenbeckNoise:
         self.x = np.zeros(self.dim)
 
     def __call__(self) -> np.ndarray:
-        self.x = self.x - self.theta * self.x * self.dt + self.sigma * math.sqrt(self.dt) * self.rng.standard_normal(self.dim)
+        self.x = (
+            self.x
+            - self.theta * self.x * self.dt
+            + self.sigma * math.sqrt(self.dt) * self.rng.standard_normal(self.dim)
+        )
         return self.x.copy()
 
     def state_dict(self) -> dict[str, Any]:
@@ -82,7 +86,9 @@ NOISES = {"gaussian": GaussianNoise, "ou": OrnsteinUhlenbeckNoise}
 NOISE_KINDS = ("ou", "gaussian", "none")  # the ``noise`` option of the configs that explore with make_noise
 
 
-def make_noise(kind: str, dim: int, sigma: float, seed: int, theta: float = 0.15) -> GaussianNoise | OrnsteinUhlenbeckNoise | None:
+def make_noise(
+    kind: str, dim: int, sigma: float, seed: int, theta: float = 0.15
+) -> GaussianNoise | OrnsteinUhlenbeckNoise | None:
     """Exploration noise by name: "ou", "gaussian" or "none" (returns None)."""
     check_choice("noise", kind, NOISE_KINDS)
     if kind == "none":

@@ -84,7 +84,9 @@ class SAC(Agent):
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """A sample of π(·|s), or tanh(μ(s)) if ``deterministic``."""
-        a, _ = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), deterministic=deterministic, with_logprob=False)
+        a, _ = self.actor(
+            torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), deterministic=deterministic, with_logprob=False
+        )
         return a[0].numpy().astype(np.float64)
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
@@ -107,7 +109,12 @@ class SAC(Agent):
         actor_loss.backward(inputs=self._actor_params)
         self.actor_opt.step()
 
-        out = {"critic_loss": critic_loss.detach(), "actor_loss": actor_loss.detach(), "alpha": alpha, "q_target": y.mean()}
+        out = {
+            "critic_loss": critic_loss.detach(),
+            "actor_loss": actor_loss.detach(),
+            "alpha": alpha,
+            "q_target": y.mean(),
+        }
         if c.autotune_alpha:  # temperature: keep E[-log π] near the target entropy
             alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
             self.alpha_opt.zero_grad(set_to_none=True)

@@ -25,7 +25,12 @@ class Scaling:
     def __init__(self, observation_space: gym.Space, action_space: gym.Space):
         if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 1:
             raise ValueError(f"observation_space must be a 1-D Box; got {observation_space!r}")
-        if not isinstance(action_space, gym.spaces.Box) or len(action_space.shape) != 1 or not np.all(np.isfinite(action_space.low)) or not np.all(np.isfinite(action_space.high)):
+        if (
+            not isinstance(action_space, gym.spaces.Box)
+            or len(action_space.shape) != 1
+            or not np.all(np.isfinite(action_space.low))
+            or not np.all(np.isfinite(action_space.high))
+        ):
             raise ValueError(f"action_space must be a bounded 1-D Box; got {action_space!r}")
         lo, hi = observation_space.low.astype(np.float64), observation_space.high.astype(np.float64)
         finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)

@@ -11,7 +11,13 @@ import torch
 
 from gddpg.rl.buffer import Batch
 from gddpg.rl.config import return_upper_bound
-from gddpg.rl.ddpg import DeterministicActorCritic, DeterministicActorCriticConfig, actor_ascent_loss, critic_regression_loss, critic_target
+from gddpg.rl.ddpg import (
+    DeterministicActorCritic,
+    DeterministicActorCriticConfig,
+    actor_ascent_loss,
+    critic_regression_loss,
+    critic_target,
+)
 from gddpg.rl.networks import TwinQCritic, soft_update_
 from gddpg.validation import check_number
 

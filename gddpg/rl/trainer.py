@@ -43,7 +43,20 @@ from gddpg.runlog import LOG_NAME, RunLog, format_value, resume_log
 from gddpg.sim.env import make_task_env
 
 # the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see gddpg.rl.episodes.episode_stats)
-BASE_COLUMNS = ("rollout", "env_steps", "updates", "return", "length", "success", "wall_time", "eval_return", "eval_success", "peak_force", "peak_speed", "protective_stop")
+BASE_COLUMNS = (
+    "rollout",
+    "env_steps",
+    "updates",
+    "return",
+    "length",
+    "success",
+    "wall_time",
+    "eval_return",
+    "eval_success",
+    "peak_force",
+    "peak_speed",
+    "protective_stop",
+)
 
 
 class NonFiniteError(RuntimeError):
@@ -78,7 +91,9 @@ class Trainer:
         algo = agent_cls.name
         self.config = agent_cls.config_cls() if config is None else config
         if not isinstance(self.config, agent_cls.config_cls):
-            raise ValueError(f"config must be a {agent_cls.config_cls.__name__} for algo {algo!r}; got {type(self.config).__name__}")
+            raise ValueError(
+                f"config must be a {agent_cls.config_cls.__name__} for algo {algo!r}; got {type(self.config).__name__}"
+            )
         self.config.validate()
         self.train_config = TrainConfig() if train is None else train
         self.train_config.validate()
@@ -86,7 +101,9 @@ class Trainer:
         self.env = make_task_env(task, self.env_options)
         self.eval_env = make_task_env(task, self.env_options)
         self.scaling = Scaling(self.env.observation_space, self.env.action_space)
-        self.config = with_env_bounds(self.config, self.env)  # "env" defaults take the env's values (stored resolved in checkpoints)
+        self.config = with_env_bounds(
+            self.config, self.env
+        )  # "env" defaults take the env's values (stored resolved in checkpoints)
         seed = self.train_config.seed
         if self.train_config.threads:
             torch.set_num_threads(self.train_config.threads)
@@ -100,7 +117,9 @@ class Trainer:
         self.out_dir = None if out_dir is None else Path(out_dir)
         self.columns = list(BASE_COLUMNS) + list(agent_cls.loss_names)
         self.rows: list[dict[str, Any]] = []
-        self.log = RunLog(None if self.out_dir is None else self.out_dir / LOG_NAME)  # a fresh run replaces an old progress.csv; a resumed one appends
+        self.log = RunLog(
+            None if self.out_dir is None else self.out_dir / LOG_NAME
+        )  # a fresh run replaces an old progress.csv; a resumed one appends
         self.log_repaired: Path | None = None  # where a resume with repair_log kept the damaged log
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -125,12 +144,16 @@ class Trainer:
         counts: dict[str, int] = {}
         while not done:
             if self.warming_up() and self.init_from is None:  # a loaded agent acts itself while the buffer fills
-                a = self.rng.uniform(-1.0, 1.0, sc.act_dim) * agent.action_range()  # times 1.0 is exact: unbounded agents unchanged
+                a = (
+                    self.rng.uniform(-1.0, 1.0, sc.act_dim) * agent.action_range()
+                )  # times 1.0 is exact: unbounded agents unchanged
             else:
                 a = agent.act(o)
             next_obs, r, term, trunc, info = env.step(sc.action(a))
             if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
-                raise NonFiniteError(f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}, env step {self.env_steps + 1}; {self._last_good()}")
+                raise NonFiniteError(
+                    f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}, env step {self.env_steps + 1}; {self._last_good()}"
+                )
             o2 = sc.obs(next_obs)
             self.buffer.add(o, a, r, o2, term, trunc)
             self.env_steps += 1
@@ -147,8 +170,16 @@ class Trainer:
         bad = [k for k, v in row.items() if not math.isfinite(v)]
         if bad or not agent.all_finite():
             what = f"non-finite {', '.join(bad)}" if bad else "non-finite network parameters"
-            raise NonFiniteError(f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}")
-        row.update(rollout=self.rollout + 1, env_steps=self.env_steps, updates=agent.updates, length=length, success=info.get("success") if "success" in info else None)
+            raise NonFiniteError(
+                f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}"
+            )
+        row.update(
+            rollout=self.rollout + 1,
+            env_steps=self.env_steps,
+            updates=agent.updates,
+            length=length,
+            success=info.get("success") if "success" in info else None,
+        )
         row.update(episode_stats(info))
         row["return"] = ret
         return row
@@ -169,7 +200,9 @@ class Trainer:
 
     def evaluate(self, episodes: int | None = None) -> tuple[float, float | None]:
         """Deterministic evaluation (see :func:`~gddpg.rl.episodes.evaluate_policy`) on this run's eval env and seeds."""
-        return evaluate_policy(self.agent, self.eval_env, self.scaling, episodes or self.train_config.eval_episodes, self.train_config.seed)
+        return evaluate_policy(
+            self.agent, self.eval_env, self.scaling, episodes or self.train_config.eval_episodes, self.train_config.seed
+        )
 
     # ----- the loop -------------------------------------------------------------
     def train(self) -> list[dict[str, Any]]:
@@ -189,7 +222,9 @@ class Trainer:
         Every checkpoint records the log beside it
         (:meth:`gddpg.runlog.RunLog.record`), which :meth:`from_checkpoint` checks.
         """
-        with hold(self.out_dir, "out_dir") if self.out_dir is not None else contextlib.nullcontext():  # one writer per run directory
+        with (
+            hold(self.out_dir, "out_dir") if self.out_dir is not None else contextlib.nullcontext()
+        ):  # one writer per run directory
             return self._train()
 
     def finished(self) -> bool:
@@ -200,7 +235,13 @@ class Trainer:
     def _train(self) -> list[dict[str, Any]]:
         tc = self.train_config
         start_rows = len(self.rows)
-        bar = tqdm(total=tc.rollouts, initial=self.rollout, disable=not tc.progress, desc=f"{self.algo} {self.task}", unit="rollout")
+        bar = tqdm(
+            total=tc.rollouts,
+            initial=self.rollout,
+            disable=not tc.progress,
+            desc=f"{self.algo} {self.task}",
+            unit="rollout",
+        )
         guard = SignalGuard()
         with guard:
             try:
@@ -218,10 +259,18 @@ class Trainer:
                     row["wall_time"] = self.wall_time
                     with guard.deferred():  # the rollout boundary: logged, checkpointed, marked, or none of it
                         self._log(row)
-                        if self.out_dir is not None and (last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)):
+                        if self.out_dir is not None and (
+                            last or (tc.checkpoint_every and self.rollout % tc.checkpoint_every == 0)
+                        ):
                             self.save()
                         self._mark_boundary()
-                    bar.set_postfix({"return": f"{row['return']:.3g}", **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {})}, refresh=False)
+                    bar.set_postfix(
+                        {
+                            "return": f"{row['return']:.3g}",
+                            **({"eval": f"{row['eval_return']:.3g}"} if "eval_return" in row else {}),
+                        },
+                        refresh=False,
+                    )
                     bar.update(1)
             except KeyboardInterrupt as e:
                 guard.depth += 1  # a second signal cannot cut the roll-back or the checkpoint short
@@ -282,7 +331,12 @@ class Trainer:
             "agent": self.agent.state_dict(),
             "buffer": None if getattr(self, "_light", False) else self.buffer.state_dict(),
             "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state},
-            "counters": {"rollout": self.rollout, "env_steps": self.env_steps, "wall_time": self.wall_time, "best": self.best},
+            "counters": {
+                "rollout": self.rollout,
+                "env_steps": self.env_steps,
+                "wall_time": self.wall_time,
+                "best": self.best,
+            },
             "interrupted": interrupted,
             "init_from": self.init_from,
         }
@@ -332,18 +386,30 @@ class Trainer:
         if state is None:
             state = load_checkpoint(path)
         if state.get("policy_only"):
-            raise ValueError(f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training")
+            raise ValueError(
+                f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training"
+            )
         check_algorithm(state, agent_cls.name, path)
-        tc = TrainConfig(**state["train_config"]) if train is None else dataclasses.replace(train, seed=state["train_config"]["seed"])
+        tc = (
+            TrainConfig(**state["train_config"])
+            if train is None
+            else dataclasses.replace(train, seed=state["train_config"]["seed"])
+        )
         recorded = TrainConfig(**state["train_config"]).preset  # a checkpoint without one ran on the defaults
         if tc.preset != recorded:
-            raise ValueError(f"checkpoint {str(path)!r} is a run of preset {recorded!r}: it cannot resume under preset {tc.preset!r}")
+            raise ValueError(
+                f"checkpoint {str(path)!r} is a run of preset {recorded!r}: it cannot resume under preset {tc.preset!r}"
+            )
         file = checkpoint_file(path)
         out = Path(out_dir) if out_dir is not None else file.parent
         with hold(out, "out_dir"):  # no other process may write the log while it is checked and cut
             same_dir = out.exists() and out.resolve() == file.parent.resolve()
-            table, aside = resume_log(out / LOG_NAME, state.get("log"), int(state["counters"]["rollout"]), file, same_dir, repair_log)
-            trainer = cls(agent_cls, state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out)
+            table, aside = resume_log(
+                out / LOG_NAME, state.get("log"), int(state["counters"]["rollout"]), file, same_dir, repair_log
+            )
+            trainer = cls(
+                agent_cls, state["task"], agent_cls.config_cls.from_dict(state["config"]), tc, state["env_options"], out
+            )
             trainer.load_state_dict(state)
             trainer.log.load(table)
             trainer.log_repaired = aside
@@ -362,7 +428,9 @@ class Trainer:
         self.best = None if best is None else (float(best[0]), float(best[1]))
         self.init_from = state.get("init_from")
 
-    def warm_start(self, path: str | os.PathLike, keep_replay: bool = False, *, state: dict[str, Any] | None = None) -> None:
+    def warm_start(
+        self, path: str | os.PathLike, keep_replay: bool = False, *, state: dict[str, Any] | None = None
+    ) -> None:
         """Start this fresh run from the agent of another run's checkpoint: a curriculum's next stage.
 
         The agent is loaded (its networks, target networks, optimizer
@@ -387,7 +455,9 @@ class Trainer:
                 does, for its config), so that it is not read twice.
         """
         if self.rollout or self.agent.updates:
-            raise ValueError(f"warm_start starts a fresh run from {str(path)!r}; this run has already taken {self.rollout} rollouts")
+            raise ValueError(
+                f"warm_start starts a fresh run from {str(path)!r}; this run has already taken {self.rollout} rollouts"
+            )
         if state is None:
             state = load_checkpoint(path)
         check_algorithm(state, self.algo, path)
@@ -399,9 +469,13 @@ class Trainer:
             self.agent.load_state_dict(state["agent"])
         except (RuntimeError, KeyError, ValueError) as e:
             reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
-            raise ValueError(f"init_from: the agent of {str(path)!r} does not fit this run's config (hidden_sizes and the algorithm's options must match the checkpoint's): {reason}") from e
+            raise ValueError(
+                f"init_from: the agent of {str(path)!r} does not fit this run's config (hidden_sizes and the algorithm's options must match the checkpoint's): {reason}"
+            ) from e
         if keep_replay:
             if state.get("buffer") is None:
-                raise ValueError(f"keep_replay: {str(path)!r} holds no replay buffer (an exported policy, or a light checkpoint); use a checkpoint.pt or best.pt that `gddpg train` wrote")
+                raise ValueError(
+                    f"keep_replay: {str(path)!r} holds no replay buffer (an exported policy, or a light checkpoint); use a checkpoint.pt or best.pt that `gddpg train` wrote"
+                )
             self.buffer.load_state_dict(state["buffer"])
         self.init_from = str(path)

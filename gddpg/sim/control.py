@@ -41,7 +41,9 @@ def orientation_error(data: mujoco.MjData, site_id: int, target_quat: np.ndarray
     return vel
 
 
-def twist_to_ctrl(model: mujoco.MjModel, data: mujoco.MjData, site_id: int, twist: np.ndarray, kv: float = 0.5) -> np.ndarray:
+def twist_to_ctrl(
+    model: mujoco.MjModel, data: mujoco.MjData, site_id: int, twist: np.ndarray, kv: float = 0.5
+) -> np.ndarray:
     """Normalized motor commands that move ``site_id`` with ``twist`` = [v; w] (world frame).
 
     Joint velocities come from the Jacobian (damped least squares, so a near

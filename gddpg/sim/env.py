@@ -41,11 +41,38 @@ import numpy as np
 
 from gddpg.sim.control import CartesianController, orientation_error, site_jacobian
 from gddpg.sim.cost import assembly_cost
-from gddpg.sim.layout import STATE_DIM, STATE_JOINT_POSITIONS, STATE_JOINT_VELOCITIES, STATE_POINT_ERRORS, STATE_WRENCH  # noqa: F401 (the env's names)
-from gddpg.sim.options import ACTION_MODES, FORCE_LIMIT, SPEED_LIMIT, EnvOptions, check_option_names, env_options, option_names  # noqa: F401 (the env's names)
+
+# the env's names: importable from here as well as from their modules
+from gddpg.sim.layout import (  # noqa: F401
+    STATE_DIM,
+    STATE_JOINT_POSITIONS,
+    STATE_JOINT_VELOCITIES,
+    STATE_POINT_ERRORS,
+    STATE_WRENCH,
+)
+from gddpg.sim.options import (  # noqa: F401
+    ACTION_MODES,
+    FORCE_LIMIT,
+    SPEED_LIMIT,
+    EnvOptions,
+    check_option_names,
+    env_options,
+    option_names,
+)
 from gddpg.sim.tasks import NOMINAL_HOLE_POS, TASKS, ContactParams, build_model, task_geometry
 
-OBS_SCALE = np.concatenate([np.full(3, 0.01), np.full(3, 0.1), np.full(3, 0.05), np.full(3, 0.5), np.full(3, 10.0), np.full(3, 1.0), np.full(6, math.pi), np.full(6, 1.0)])
+OBS_SCALE = np.concatenate(
+    [
+        np.full(3, 0.01),
+        np.full(3, 0.1),
+        np.full(3, 0.05),
+        np.full(3, 0.5),
+        np.full(3, 10.0),
+        np.full(3, 1.0),
+        np.full(6, math.pi),
+        np.full(6, 1.0),
+    ]
+)
 SUCCESS_TOLERANCE = 0.0005  # seated: within 0.5 mm of full depth, and inside the opening
 # A pose with the tool pointing down above the nominal hole; IK starts here.
 HOME_QPOS = np.array([-0.02, -1.421, 2.16, -2.31, -1.571, -1.591])
@@ -90,7 +117,9 @@ class AssemblyEnv(gym.Env):
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.part_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "part")
-        self.point_sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"point{i}") for i in range(len(self.geometry.target_points))]
+        self.point_sites = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"point{i}") for i in range(len(self.geometry.target_points))
+        ]
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ft_site")
         self.part_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "part")
         self._part_bodies = (self.part_body, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool"))
@@ -138,7 +167,9 @@ class AssemblyEnv(gym.Env):
             m.geom_size[g, : len(prim.size)] = prim.size
             m.geom_pos[g], m.geom_quat[g] = prim.pos, prim.quat
             m.geom_rbound[g] = np.linalg.norm(prim.size) if prim.kind == "box" else math.hypot(*prim.size[:2])
-            m.geom_aabb[g] = np.concatenate([np.zeros(3), prim.size if prim.kind == "box" else (prim.size[0], prim.size[0], prim.size[1])])
+            m.geom_aabb[g] = np.concatenate(
+                [np.zeros(3), prim.size if prim.kind == "box" else (prim.size[0], prim.size[0], prim.size[1])]
+            )
         self.geometry, self.clearance = geometry, clearance
 
     def targets(self) -> np.ndarray:
@@ -151,7 +182,9 @@ class AssemblyEnv(gym.Env):
         if self._closed:
             raise gym.error.ClosedEnvironmentError("reset() on a closed AssemblyEnv: make a new env")
         if options:
-            raise ValueError(f"reset options {', '.join(map(repr, options))} are not options of AssemblyEnv.reset, which takes none (the env's options go to make_env)")
+            raise ValueError(
+                f"reset options {', '.join(map(repr, options))} are not options of AssemblyEnv.reset, which takes none (the env's options go to make_env)"
+            )
         super().reset(seed=seed)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
@@ -191,7 +224,9 @@ class AssemblyEnv(gym.Env):
             raise gym.error.ResetNeeded("step() before reset(): call env.reset() first")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape} (the action space's); got {action.shape}")
+            raise ValueError(
+                f"action must have shape {self.action_space.shape} (the action space's); got {action.shape}"
+            )
         if not np.all(np.isfinite(action)):
             raise ValueError("action must be finite")
         action = np.clip(action, -1.0, 1.0)
@@ -235,9 +270,16 @@ class AssemblyEnv(gym.Env):
         force = math.hypot(*d.sensordata[:3].tolist())
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
         speed = math.hypot(*vel[3:].tolist())
-        self._peak_force, self._peak_speed, self._step_force = max(self._peak_force, force), max(self._peak_speed, speed), max(self._step_force, force)
+        self._peak_force, self._peak_speed, self._step_force = (
+            max(self._peak_force, force),
+            max(self._peak_speed, speed),
+            max(self._step_force, force),
+        )
         if self._stop is None:
-            for limit, value, bound in (("force_limit", force, self.force_limit), ("speed_limit", speed, self.speed_limit)):
+            for limit, value, bound in (
+                ("force_limit", force, self.force_limit),
+                ("speed_limit", speed, self.speed_limit),
+            ):
                 if bound is not None and value > bound:
                     self._stop = {"limit": limit, "value": value, "bound": bound, "step": self._t + 1}
                     break
@@ -271,7 +313,10 @@ class AssemblyEnv(gym.Env):
 
     def is_seated(self) -> bool:
         """Success: the leading face within 0.5 mm of full depth, inside the opening."""
-        return self.insertion_depth() >= self.geometry.depth - SUCCESS_TOLERANCE and self.lateral_error() < self.geometry.hole_half_width
+        return (
+            self.insertion_depth() >= self.geometry.depth - SUCCESS_TOLERANCE
+            and self.lateral_error() < self.geometry.hole_half_width
+        )
 
     def lateral_error(self) -> float:
         return float(np.linalg.norm(self.data.site_xpos[self.part_site, :2] - self.true_hole[:2]))
@@ -280,7 +325,12 @@ class AssemblyEnv(gym.Env):
         """The Markov state vector (see the module docstring)."""
         d = self.data
         x = np.empty(STATE_DIM)
-        x[STATE_JOINT_POSITIONS], x[STATE_JOINT_VELOCITIES], x[STATE_POINT_ERRORS], x[STATE_WRENCH] = d.qpos, d.qvel, self._point_errors().ravel(), d.sensordata[:6]
+        x[STATE_JOINT_POSITIONS], x[STATE_JOINT_VELOCITIES], x[STATE_POINT_ERRORS], x[STATE_WRENCH] = (
+            d.qpos,
+            d.qvel,
+            self._point_errors().ravel(),
+            d.sensordata[:6],
+        )
         return x
 
     def _observation(self) -> np.ndarray:
@@ -371,13 +421,21 @@ def env_option_names(task: str) -> list[str] | None:
         return None
     spec = gym.spec(task)
     try:
-        creator = gym.envs.registration.load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
+        creator = (
+            gym.envs.registration.load_env_creator(spec.entry_point)
+            if isinstance(spec.entry_point, str)
+            else spec.entry_point
+        )
         params = inspect.signature(creator).parameters.values()
     except Exception:
         return None
     if any(p.kind is p.VAR_KEYWORD for p in params):
         return None
-    make = [p.name for p in inspect.signature(gym.make).parameters.values() if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "id")]
+    make = [
+        p.name
+        for p in inspect.signature(gym.make).parameters.values()
+        if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "id")
+    ]
     return sorted({p.name for p in params if p.name != "self"} | set(spec.kwargs) | set(make))
 
 

@@ -116,11 +116,15 @@ class EnvOptions:
         for name in ("gravity_compensation", "terminate_on_success", "substep_diagnostics"):
             put(name, _check_flag(name, getattr(self, name)))
         if self.contact is not None and not isinstance(self.contact, ContactParams):
-            raise ValueError(f"contact must be None (the default contact) or a gddpg.sim.tasks.ContactParams; got {self.contact!r}")
+            raise ValueError(
+                f"contact must be None (the default contact) or a gddpg.sim.tasks.ContactParams; got {self.contact!r}"
+            )
         clearance, clearance_range, clearance_choices = self.clearance, self.clearance_range, self.clearance_choices
         if clearance_range is not None:
             if not (isinstance(clearance_range, (tuple, list)) and len(clearance_range) == 2):
-                raise ValueError(f"clearance_range must be None or (low, high) in [0, 0.002] m; got {clearance_range!r}")
+                raise ValueError(
+                    f"clearance_range must be None or (low, high) in [0, 0.002] m; got {clearance_range!r}"
+                )
             lo, hi = (check_number("clearance_range", c, 0.0, 0.002, unit=" m") for c in clearance_range)
             if lo > hi:
                 raise ValueError(f"clearance_range must be (low, high) with low <= high; got {clearance_range!r}")
@@ -128,17 +132,31 @@ class EnvOptions:
             put("clearance_range", (lo, hi))
         if clearance_choices is not None:
             if clearance_range is not None:
-                raise ValueError("clearance_choices and clearance_range exclude each other: give one of them (or neither)")
+                raise ValueError(
+                    "clearance_choices and clearance_range exclude each other: give one of them (or neither)"
+                )
             if not (isinstance(clearance_choices, (tuple, list)) and len(clearance_choices) >= 2):
-                raise ValueError(f"clearance_choices must be None or two or more clearances in [0, 0.002] m; got {clearance_choices!r}")
+                raise ValueError(
+                    f"clearance_choices must be None or two or more clearances in [0, 0.002] m; got {clearance_choices!r}"
+                )
             choices = tuple(check_number("clearance_choices", c, 0.0, 0.002, unit=" m") for c in clearance_choices)
             clearance = min(choices)  # built at the tightest, as for a range
             put("clearance_choices", choices)
         if self.hole_estimate_noise is not None:
-            put("hole_estimate_noise", check_number("hole_estimate_noise", self.hole_estimate_noise, 0.0, 0.01, unit=" m (None: the nominal hole)"))
+            put(
+                "hole_estimate_noise",
+                check_number(
+                    "hole_estimate_noise", self.hole_estimate_noise, 0.0, 0.01, unit=" m (None: the nominal hole)"
+                ),
+            )
         geometry = task_geometry(self.task, clearance)  # checks the clearance
         put("clearance", float(clearance))
-        put("hole_offset", check_number("hole_offset", self.hole_offset, 0.0, geometry.hole_half_width, unit=" m (the hole's half-width)"))
+        put(
+            "hole_offset",
+            check_number(
+                "hole_offset", self.hole_offset, 0.0, geometry.hole_half_width, unit=" m (the hole's half-width)"
+            ),
+        )
         put("horizon", check_count("horizon", self.horizon))
         control_dt, lowlevel_dt = self.control_dt, self.lowlevel_dt  # as given, for the messages
         put("timestep", check_number("timestep", self.timestep, 1e-5, 0.01, unit=" s"))
@@ -154,11 +172,16 @@ class EnvOptions:
         if self.force_limit is not None:
             put("force_limit", check_number("force_limit", self.force_limit, 1.0, 1e4, unit=" N (None: not monitored)"))
         if self.speed_limit is not None:
-            put("speed_limit", check_number("speed_limit", self.speed_limit, 1e-3, 10.0, unit=" m/s (None: not monitored)"))
+            put(
+                "speed_limit",
+                check_number("speed_limit", self.speed_limit, 1e-3, 10.0, unit=" m/s (None: not monitored)"),
+            )
         put("protective_stop", _check_flag("protective_stop", self.protective_stop))
         put("force_penalty", check_number("force_penalty", self.force_penalty, 0.0, 1.0, unit=" per N"))
         if self.force_penalty and self.force_limit is None:
-            raise ValueError("force_penalty charges the force above force_limit: give a force_limit (N), or force_penalty=0")
+            raise ValueError(
+                "force_penalty charges the force above force_limit: give a force_limit (N), or force_penalty=0"
+            )
         put("torque_scale", check_number("torque_scale", self.torque_scale, 1e-4, 1.0))
 
     @property
@@ -196,7 +219,9 @@ def check_option_names(options: dict[str, Any], names: list[str], owner: str) ->
     """
     unknown = sorted(set(options) - set(names), key=str)
     if unknown:
-        raise ValueError(f"env option {', '.join(map(str, unknown))} is not an option of {owner}; its options are {', '.join(names)}")
+        raise ValueError(
+            f"env option {', '.join(map(str, unknown))} is not an option of {owner}; its options are {', '.join(names)}"
+        )
 
 
 def env_options(*args: Any, **options: Any) -> EnvOptions:
@@ -216,4 +241,13 @@ def _check_flag(name: str, value: Any) -> bool:
     return bool(value)
 
 
-__all__ = ["ACTION_MODES", "FORCE_LIMIT", "SPEED_LIMIT", "EnvOptions", "check_option_names", "env_options", "flag_options", "option_names"]
+__all__ = [
+    "ACTION_MODES",
+    "FORCE_LIMIT",
+    "SPEED_LIMIT",
+    "EnvOptions",
+    "check_option_names",
+    "env_options",
+    "flag_options",
+    "option_names",
+]

@@ -101,7 +101,9 @@ def record_episode(env: AssemblyEnv, policy, seed: int | None = None) -> dict[st
     obs, info = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
-    rows: dict[str, list] = {k: [] for k in ("time", "depth", "lateral", "wrench", "contact", "success", "reward", "action")}
+    rows: dict[str, list] = {
+        k: [] for k in ("time", "depth", "lateral", "wrench", "contact", "success", "reward", "action")
+    }
     done, t = False, 0
     while not done:
         action = policy(obs)

@@ -103,7 +103,9 @@ def plate_with_pockets(
             last = i == len(xs) - 2
             if run_start is not None and (not filled or last):
                 x_end = x1 if filled else x0
-                prims.append(box(((x_end - run_start) / 2, (y1 - y0) / 2, hz), ((x_end + run_start) / 2, (y0 + y1) / 2, zc)))
+                prims.append(
+                    box(((x_end - run_start) / 2, (y1 - y0) / 2, hz), ((x_end + run_start) / 2, (y0 + y1) / 2, zc))
+                )
                 run_start = None
     return prims
 
@@ -127,7 +129,9 @@ def _brick(hx: float, hy: float, nx: int, ny: int) -> list[Prim]:
     return prims
 
 
-def chamfered_rect_hole(gx: float, gy: float, wall: float, depth: float, chamfer: float, extra_pockets: list | None = None) -> list[Prim]:
+def chamfered_rect_hole(
+    gx: float, gy: float, wall: float, depth: float, chamfer: float, extra_pockets: list | None = None
+) -> list[Prim]:
     """Walls around a rectangular opening of half-widths (gx, gy), with a 45-degree edge break.
 
     The top ``chamfer`` metres of each inner edge are cut at 45 degrees (an
@@ -152,7 +156,15 @@ def chamfered_rect_hole(gx: float, gy: float, wall: float, depth: float, chamfer
     return prims
 
 
-def lego(nx: int, ny: int, clearance: float, incomplete: bool = False, depth: float = 0.006, wall: float = 0.012, chamfer: float = 2e-5) -> TaskGeometry:
+def lego(
+    nx: int,
+    ny: int,
+    clearance: float,
+    incomplete: bool = False,
+    depth: float = 0.006,
+    wall: float = 0.012,
+    chamfer: float = 2e-5,
+) -> TaskGeometry:
     """A Lego brick of nx x ny studs and a rectangular hole ``clearance`` wider than it."""
     hx = (LEGO_WIDTH_4 if nx == 4 else LEGO_WIDTH_2) / 2
     hy = (LEGO_WIDTH_4 if ny == 4 else LEGO_WIDTH_2) / 2
@@ -163,7 +175,9 @@ def lego(nx: int, ny: int, clearance: float, incomplete: bool = False, depth: fl
     fixture.append(box((gx + wall, gy + wall, 0.005), (0, 0, -depth - 0.005)))  # floor
     name = f"lego-{nx}x{ny}" + ("-incomplete" if incomplete else "")
     mass = LEGO_MASS_2X2 * nx * ny / 4
-    return TaskGeometry(name, _brick(hx, hy, nx, ny), LEGO_HEIGHT + 0.0017, mass, fixture, depth, min(gx, gy), _corner_points(hx, hy))
+    return TaskGeometry(
+        name, _brick(hx, hy, nx, ny), LEGO_HEIGHT + 0.0017, mass, fixture, depth, min(gx, gy), _corner_points(hx, hy)
+    )
 
 
 def lego_cylinder(clearance: float, depth: float = 0.006, wall: float = 0.012, segments: int = 32) -> TaskGeometry:
@@ -175,13 +189,33 @@ def lego_cylinder(clearance: float, depth: float = 0.006, wall: float = 0.012, s
     for i in range(segments):
         a = 2 * math.pi * i / segments
         c = apothem + wall / 2
-        fixture.append(Prim("box", (wall / 2, half_len, depth / 2), (c * math.cos(a), c * math.sin(a), -depth / 2), True, (math.cos(a / 2), 0.0, 0.0, math.sin(a / 2))))
+        fixture.append(
+            Prim(
+                "box",
+                (wall / 2, half_len, depth / 2),
+                (c * math.cos(a), c * math.sin(a), -depth / 2),
+                True,
+                (math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)),
+            )
+        )
     fixture.append(box((apothem + wall, apothem + wall, 0.005), (0, 0, -depth - 0.005)))
-    part = [Prim("cylinder", (r, LEGO_HEIGHT / 2), (0, 0, LEGO_HEIGHT / 2)), Prim("cylinder", (0.0024, 0.00085), (0, 0, LEGO_HEIGHT + 0.00085), collide=False)]
-    return TaskGeometry("lego-cylinder", part, LEGO_HEIGHT + 0.0017, LEGO_MASS_2X2, fixture, depth, apothem, _corner_points(r, r))
+    part = [
+        Prim("cylinder", (r, LEGO_HEIGHT / 2), (0, 0, LEGO_HEIGHT / 2)),
+        Prim("cylinder", (0.0024, 0.00085), (0, 0, LEGO_HEIGHT + 0.00085), collide=False),
+    ]
+    return TaskGeometry(
+        "lego-cylinder", part, LEGO_HEIGHT + 0.0017, LEGO_MASS_2X2, fixture, depth, apothem, _corner_points(r, r)
+    )
 
 
-def ujoint(clearance: float, prong: float = 0.006, gap: float = 0.008, thick: float = 0.012, tongue_height: float = 0.008, pocket_depth: float = 0.006) -> TaskGeometry:
+def ujoint(
+    clearance: float,
+    prong: float = 0.006,
+    gap: float = 0.008,
+    thick: float = 0.012,
+    tongue_height: float = 0.008,
+    pocket_depth: float = 0.006,
+) -> TaskGeometry:
     """U-shape joint: an inverted U whose two prongs must match the fixture twice.
 
     First match (depth 0): the gap between the prongs straddles a tongue
@@ -199,14 +233,29 @@ def ujoint(clearance: float, prong: float = 0.006, gap: float = 0.008, thick: fl
     ]
     c = clearance / 2
     tongue = box(((gap - clearance) / 2, 2 * thick, tongue_height / 2), (0, 0, -tongue_height / 2))
-    pockets = [(-px - prong / 2 - c, -px + prong / 2 + c, -thick / 2 - c, thick / 2 + c), (px - prong / 2 - c, px + prong / 2 + c, -thick / 2 - c, thick / 2 + c)]
+    pockets = [
+        (-px - prong / 2 - c, -px + prong / 2 + c, -thick / 2 - c, thick / 2 + c),
+        (px - prong / 2 - c, px + prong / 2 + c, -thick / 2 - c, thick / 2 + c),
+    ]
     outer = _rect(px + prong / 2 + 0.012, 2 * thick + 0.004)
     base = plate_with_pockets(outer, pockets, -tongue_height, pocket_depth)
-    floor = box(((outer[1] - outer[0]) / 2, (outer[3] - outer[2]) / 2, 0.005), (0, 0, -tongue_height - pocket_depth - 0.005))
+    floor = box(
+        ((outer[1] - outer[0]) / 2, (outer[3] - outer[2]) / 2, 0.005), (0, 0, -tongue_height - pocket_depth - 0.005)
+    )
     depth = tongue_height + pocket_depth
     # Cost points: the two prong tips and the bar centre's footprint.
     pts = np.array([[-px, 0.0, 0.0], [px, 0.0, 0.0], [0.0, thick / 2, 0.0]])
-    return TaskGeometry("ujoint", part, prong_len + bar, 0.01, [tongue, *base, floor], depth, (gap - clearance) / 2, pts, stages=(0.0, tongue_height))
+    return TaskGeometry(
+        "ujoint",
+        part,
+        prong_len + bar,
+        0.01,
+        [tongue, *base, floor],
+        depth,
+        (gap - clearance) / 2,
+        pts,
+        stages=(0.0, tongue_height),
+    )
 
 
 TASKS = ("lego-2x2", "lego-4x2", "lego-4x2-incomplete", "lego-cylinder", "ujoint")
@@ -249,56 +298,137 @@ def _fmt(v) -> str:
     return " ".join(f"{float(x):.9g}" for x in v)
 
 
-def _add_prims(parent: ET.Element, prims: list[Prim], cls: str, rgba: str, offset: tuple[float, float, float] = (0, 0, 0), quat: str | None = None) -> None:
+def _add_prims(
+    parent: ET.Element,
+    prims: list[Prim],
+    cls: str,
+    rgba: str,
+    offset: tuple[float, float, float] = (0, 0, 0),
+    quat: str | None = None,
+) -> None:
     for p in prims:
         pos = np.asarray(p.pos) + np.asarray(offset)
-        attrs = {"type": p.kind, "size": _fmt(p.size), "pos": _fmt(pos), "class": cls if p.collide else "visual", "rgba": rgba}
+        attrs = {
+            "type": p.kind,
+            "size": _fmt(p.size),
+            "pos": _fmt(pos),
+            "class": cls if p.collide else "visual",
+            "rgba": rgba,
+        }
         if p.quat != (1.0, 0.0, 0.0, 0.0):
             attrs["quat"] = _fmt(p.quat)
         ET.SubElement(parent, "geom", attrs)
 
 
-def build_model(geometry: TaskGeometry, timestep: float = 0.001, contact: ContactParams = ContactParams()) -> mujoco.MjModel:
+def build_model(
+    geometry: TaskGeometry, timestep: float = 0.001, contact: ContactParams = ContactParams()
+) -> mujoco.MjModel:
     """Compile the UR5 with ``geometry``'s part on its tool and its fixture on the table."""
     root = ET.parse(ASSETS / "ur5.xml").getroot()
     root.set("model", f"ur5-{geometry.name}")
     option = ET.SubElement(
-        root, "option", {"timestep": f"{timestep:.9g}", "integrator": "implicitfast", "cone": "elliptic", "impratio": "10", "solver": "Newton", "tolerance": "1e-10", "iterations": "50"}
+        root,
+        "option",
+        {
+            "timestep": f"{timestep:.9g}",
+            "integrator": "implicitfast",
+            "cone": "elliptic",
+            "impratio": "10",
+            "solver": "Newton",
+            "tolerance": "1e-10",
+            "iterations": "50",
+        },
     )
     option.append(ET.Element("flag", {"warmstart": "enable"}))
     default = root.find("default")
     part_cls = ET.SubElement(default, "default", {"class": "part"})
     ET.SubElement(
-        part_cls, "geom", {"contype": "1", "conaffinity": "2", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"}
+        part_cls,
+        "geom",
+        {
+            "contype": "1",
+            "conaffinity": "2",
+            "condim": "4",
+            "solref": _fmt(contact.solref),
+            "solimp": _fmt(contact.solimp),
+            "friction": _fmt(contact.friction),
+            "group": "2",
+        },
     )
     fix_cls = ET.SubElement(default, "default", {"class": "fixture"})
     ET.SubElement(
-        fix_cls, "geom", {"contype": "2", "conaffinity": "1", "condim": "4", "solref": _fmt(contact.solref), "solimp": _fmt(contact.solimp), "friction": _fmt(contact.friction), "group": "2"}
+        fix_cls,
+        "geom",
+        {
+            "contype": "2",
+            "conaffinity": "1",
+            "condim": "4",
+            "solref": _fmt(contact.solref),
+            "solimp": _fmt(contact.solimp),
+            "friction": _fmt(contact.friction),
+            "group": "2",
+        },
     )
     vis_cls = ET.SubElement(default, "default", {"class": "visual"})
     ET.SubElement(vis_cls, "geom", {"contype": "0", "conaffinity": "0", "group": "1"})
 
     tool = root.find(".//body[@name='tool']")
     ET.SubElement(
-        tool, "geom", {"type": "cylinder", "size": _fmt((STICK_RADIUS, STICK_LENGTH / 2)), "pos": _fmt((0, 0, STICK_LENGTH / 2)), "class": "part", "mass": f"{STICK_MASS}", "rgba": "0.9 0.9 0.85 1"}
+        tool,
+        "geom",
+        {
+            "type": "cylinder",
+            "size": _fmt((STICK_RADIUS, STICK_LENGTH / 2)),
+            "pos": _fmt((0, 0, STICK_LENGTH / 2)),
+            "class": "part",
+            "mass": f"{STICK_MASS}",
+            "rgba": "0.9 0.9 0.85 1",
+        },
     )
     # The part hangs below the stick, flipped: part frame z (into the part) = tool -z.
-    part = ET.SubElement(tool, "body", {"name": "part", "pos": _fmt((0, 0, STICK_LENGTH + geometry.part_height)), "quat": "0 1 0 0", "gravcomp": "1"})
+    part = ET.SubElement(
+        tool,
+        "body",
+        {"name": "part", "pos": _fmt((0, 0, STICK_LENGTH + geometry.part_height)), "quat": "0 1 0 0", "gravcomp": "1"},
+    )
     mass_each = geometry.part_mass / max(1, sum(p.collide for p in geometry.part))
     for p in geometry.part:
-        attrs = {"type": p.kind, "size": _fmt(p.size), "pos": _fmt(p.pos), "class": "part" if p.collide else "visual", "rgba": PART_RGBA, "mass": f"{mass_each if p.collide else 0.0:.9g}"}
+        attrs = {
+            "type": p.kind,
+            "size": _fmt(p.size),
+            "pos": _fmt(p.pos),
+            "class": "part" if p.collide else "visual",
+            "rgba": PART_RGBA,
+            "mass": f"{mass_each if p.collide else 0.0:.9g}",
+        }
         ET.SubElement(part, "geom", attrs)
     ET.SubElement(part, "site", {"name": "part", "size": "0.002", "rgba": "1 1 0 1"})
     for i, pt in enumerate(geometry.target_points):
-        ET.SubElement(part, "site", {"name": f"point{i}", "pos": _fmt(pt), "size": "0.001", "rgba": "0 1 0 1", "group": "3"})
+        ET.SubElement(
+            part, "site", {"name": f"point{i}", "pos": _fmt(pt), "size": "0.001", "rgba": "0 1 0 1", "group": "3"}
+        )
 
     world = root.find("worldbody")
     ET.SubElement(world, "light", {"pos": "0.4 0.1 1.5", "dir": "0 0 -1", "directional": "true"})
     # the table collides like the fixture (as rigid), not with MuJoCo's default mm-soft contact
-    ET.SubElement(world, "geom", {"name": "table", "type": "plane", "size": "1 1 0.01", "rgba": "0.85 0.82 0.75 1", "class": "fixture"})
+    ET.SubElement(
+        world,
+        "geom",
+        {"name": "table", "type": "plane", "size": "1 1 0.01", "rgba": "0.85 0.82 0.75 1", "class": "fixture"},
+    )
     stand_h = NOMINAL_HOLE_POS[2] - geometry.depth - 0.01
     fixture = ET.SubElement(world, "body", {"name": "fixture", "pos": _fmt(NOMINAL_HOLE_POS), "mocap": "true"})
     _add_prims(fixture, geometry.fixture, "fixture", FIXTURE_RGBA)
-    ET.SubElement(fixture, "geom", {"type": "box", "size": _fmt((0.03, 0.03, stand_h / 2)), "pos": _fmt((0, 0, -geometry.depth - 0.01 - stand_h / 2)), "class": "visual", "rgba": "0.4 0.4 0.45 1"})
+    ET.SubElement(
+        fixture,
+        "geom",
+        {
+            "type": "box",
+            "size": _fmt((0.03, 0.03, stand_h / 2)),
+            "pos": _fmt((0, 0, -geometry.depth - 0.01 - stand_h / 2)),
+            "class": "visual",
+            "rgba": "0.4 0.4 0.45 1",
+        },
+    )
     ET.SubElement(fixture, "site", {"name": "hole", "size": "0.002", "rgba": "0 0 1 1", "group": "3"})
     return mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))

@@ -89,4 +89,8 @@ def overview_camera(target: np.ndarray = (0.25, 0.0, 0.3), distance: float = 1.4
     if not isinstance(distance, (int, float)) or not 0.005 < distance <= 5:
         raise ValueError(f"distance must be a number in (0.005, 5] m; got {distance!r}")
     direction = np.array([0.8, -1.0, 0.6])
-    return CameraPreset(tuple(float(x) for x in target), tuple(float(x) for x in distance * direction / np.linalg.norm(direction)), near=0.01)
+    return CameraPreset(
+        tuple(float(x) for x in target),
+        tuple(float(x) for x in distance * direction / np.linalg.norm(direction)),
+        near=0.01,
+    )

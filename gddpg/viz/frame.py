@@ -34,7 +34,9 @@ class Frame:
     readouts: dict[str, float] = field(default_factory=dict)  # depth_mm, force_n (contact), peak_force_n, wrist_force_n
 
 
-def capture(scene: SceneModel, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None) -> Frame:
+def capture(
+    scene: SceneModel, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None
+) -> Frame:
     """Snapshot ``data`` (and the env's F/T, holes and step info when given).
 
     Args:
@@ -47,7 +49,9 @@ def capture(scene: SceneModel, data: mujoco.MjData, env: Any = None, info: dict 
         peak_force: the largest contact force so far this episode, N.
     """
     ids = scene.moving_ids
-    frame = Frame(float(data.time), data.xpos[ids].copy(), data.xquat[ids].copy(), data.xmat[ids].reshape(-1, 3, 3).copy())
+    frame = Frame(
+        float(data.time), data.xpos[ids].copy(), data.xquat[ids].copy(), data.xmat[ids].reshape(-1, 3, 3).copy()
+    )
     frame.contacts = data.contact.pos[: data.ncon].copy()
     if env is not None:
         site = getattr(env, "ft_site", None)
@@ -75,5 +79,10 @@ def capture(scene: SceneModel, data: mujoco.MjData, env: Any = None, info: dict 
 
 def readout_text(readouts: dict[str, float]) -> str:
     """One line for a frame's readouts, e.g. ``depth 3.20 mm  contact 4.1 N  peak 12.0 N  F/T 1.2 N``."""
-    labels = (("depth_mm", "depth {:.2f} mm"), ("force_n", "contact {:.1f} N"), ("peak_force_n", "peak {:.1f} N"), ("wrist_force_n", "F/T {:.1f} N"))
+    labels = (
+        ("depth_mm", "depth {:.2f} mm"),
+        ("force_n", "contact {:.1f} N"),
+        ("peak_force_n", "peak {:.1f} N"),
+        ("wrist_force_n", "F/T {:.1f} N"),
+    )
     return "  ".join(fmt.format(readouts[key]) for key, fmt in labels if key in readouts)

@@ -141,7 +141,9 @@ class LiveView(gym.Wrapper):
 
                 self._scene = self.viewer.scene if self.viewer is not None else SceneModel(base.model)
             overlays = self.viewer.overlays if self.viewer is not None else None
-            self.recording = Recording(self._scene, base.data, overlays=overlays, camera=self._camera_preset(), title=title)
+            self.recording = Recording(
+                self._scene, base.data, overlays=overlays, camera=self._camera_preset(), title=title
+            )
         if self.viewer is not None and not self._camera_set:
             preset = self._camera_preset()
             if preset is not None:
@@ -159,7 +161,10 @@ class LiveView(gym.Wrapper):
         done = terminated or truncated
         self._show(info, force=False)  # even resets and episode ends obey the cap: short episodes must stay cheap
         if done and self.recording is not None:
-            self.recording.summary = {"success": bool(info.get("success", False)), "peak force": f"{self.peak_force:.1f} N"}
+            self.recording.summary = {
+                "success": bool(info.get("success", False)),
+                "peak force": f"{self.peak_force:.1f} N",
+            }
         if self.realtime and self._pace is not None:
             wall0, sim0 = self._pace
             ahead = (float(self.env.unwrapped.data.time) - sim0) / self.speed - (time.perf_counter() - wall0)

@@ -67,7 +67,10 @@ def side_by_side(pages: list[tuple[str, str]], height: int = 360):
         pages: (caption, complete HTML document) pairs, left to right.
         height: each iframe's height in pixels, in [100, 4000].
     """
-    cells = "".join(f'<div style="flex:1;min-width:260px"><div style="font:13px sans-serif;margin:2px 0">{_html.escape(caption)}</div>{srcdoc_markup(page, height)}</div>' for caption, page in pages)
+    cells = "".join(
+        f'<div style="flex:1;min-width:260px"><div style="font:13px sans-serif;margin:2px 0">{_html.escape(caption)}</div>{srcdoc_markup(page, height)}</div>'
+        for caption, page in pages
+    )
     return display_html(f'<div style="display:flex;gap:8px;flex-wrap:wrap">{cells}</div>')
 
 

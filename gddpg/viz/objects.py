@@ -12,7 +12,15 @@ from typing import Any
 import numpy as np
 
 from gddpg.viz import wire
-from gddpg.viz.overlays import CONTACT_PATH, FORCE_HEAD, FORCE_PATH, FORCE_SHAFT, HOLE_NOMINAL, HOLE_TRUE, OverlayOptions
+from gddpg.viz.overlays import (
+    CONTACT_PATH,
+    FORCE_HEAD,
+    FORCE_PATH,
+    FORCE_SHAFT,
+    HOLE_NOMINAL,
+    HOLE_TRUE,
+    OverlayOptions,
+)
 from gddpg.viz.scene import ROOT, Y_TO_Z, GeomSpec, SceneModel
 
 
@@ -71,7 +79,9 @@ def geom_object(spec: GeomSpec) -> dict[str, Any]:
         geometry = mg.TriangularMeshGeometry(spec.vertices, spec.faces)
         extra = {"flatShading": spec.kind == "mesh"}
     else:  # pragma: no cover - SceneModel filters kinds
-        raise ValueError(f"geom kind must be one of box, sphere, ellipsoid, cylinder, plane, mesh, capsule; got {spec.kind!r}")
+        raise ValueError(
+            f"geom kind must be one of box, sphere, ellipsoid, cylinder, plane, mesh, capsule; got {spec.kind!r}"
+        )
     alpha = float(spec.rgba[3])
     material = mg.MeshPhongMaterial(color=rgb_hex(spec.rgba), opacity=alpha, transparent=alpha < 1.0, **extra)
     return _object_json(geometry, material, spec.intrinsic)
@@ -81,7 +91,9 @@ def _triad_json(scale: float, colors: np.ndarray) -> dict[str, Any]:
     mg = _geometry()
     pts = np.array([[0, 0, 0], [scale, 0, 0], [0, 0, 0], [0, scale, 0], [0, 0, 0], [0, 0, scale]], dtype=np.float32).T
     geometry = mg.PointsGeometry(position=pts, color=np.asarray(colors, dtype=np.float32).T)
-    return _object_json(geometry, _on_top(mg.LineBasicMaterial, 0xFFFFFF, vertexColors=True, linewidth=2.0), np.eye(4), "LineSegments")
+    return _object_json(
+        geometry, _on_top(mg.LineBasicMaterial, 0xFFFFFF, vertexColors=True, linewidth=2.0), np.eye(4), "LineSegments"
+    )
 
 
 def _on_top(cls, color: int, **kwargs):
@@ -155,5 +167,7 @@ def text_panel(text: str, width: float, height: float) -> dict[str, Any]:
     """
     mg = _geometry()
     texture = mg.GenericTexture({"type": "_text", "text": text, "font_size": 40, "font_face": "sans-serif"})
-    material = mg.MeshBasicMaterial(color=0xFFFFFF, map=texture, transparent=True, opacity=1.0, depthTest=False, depthWrite=False)
+    material = mg.MeshBasicMaterial(
+        color=0xFFFFFF, map=texture, transparent=True, opacity=1.0, depthTest=False, depthWrite=False
+    )
     return _object_json(_plane_geometry(width, height), material, Y_TO_Z)

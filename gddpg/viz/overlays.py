@@ -76,7 +76,11 @@ class OverlayOptions:
         _positive("max_arrow", self.max_arrow, 2.0, " m")
         for name in ("frame_size", "arrow_radius", "arrow_head", "contact_radius"):
             _positive(name, getattr(self, name), 1.0, " m")
-        if not isinstance(self.max_contacts, int) or isinstance(self.max_contacts, bool) or not 1 <= self.max_contacts <= 256:
+        if (
+            not isinstance(self.max_contacts, int)
+            or isinstance(self.max_contacts, bool)
+            or not 1 <= self.max_contacts <= 256
+        ):
             raise ValueError(f"max_contacts must be an integer in [1, 256]; got {self.max_contacts!r}")
 
 
@@ -139,7 +143,9 @@ def overlay_states(frame: Frame, opts: OverlayOptions) -> dict[str, NodeState]:
         magnitude = 0.0 if f is None else float(np.linalg.norm(f))
         length = min(magnitude * opts.force_scale, opts.max_arrow)
         shown = length > 1e-4  # below 0.1 mm the arrow is just noise
-        origin = frame.part_origin if opts.force_anchor == "part" and frame.part_origin is not None else frame.force_origin
+        origin = (
+            frame.part_origin if opts.force_anchor == "part" and frame.part_origin is not None else frame.force_origin
+        )
         origin = origin if origin is not None else zero
         quat = quat_y_to(f) if shown else _IDENTITY_QUAT
         out[FORCE_PATH] = NodeState(np.asarray(origin, dtype=float), quat, _ONES, shown)
@@ -147,7 +153,9 @@ def overlay_states(frame: Frame, opts: OverlayOptions) -> dict[str, NodeState]:
         head = min(opts.arrow_head, length / 2)
         shaft = max(length - head, 1e-6)
         out[FORCE_SHAFT] = NodeState(zero, _IDENTITY_QUAT, np.array([1.0, shaft, 1.0]), True)
-        out[FORCE_HEAD] = NodeState(np.array([0.0, shaft, 0.0]), _IDENTITY_QUAT, np.full(3, max(head / opts.arrow_head, 1e-6)), True)
+        out[FORCE_HEAD] = NodeState(
+            np.array([0.0, shaft, 0.0]), _IDENTITY_QUAT, np.full(3, max(head / opts.arrow_head, 1e-6)), True
+        )
     if opts.contacts:
         pts = frame.contacts[: opts.max_contacts]
         for i in range(opts.max_contacts):
@@ -155,6 +163,10 @@ def overlay_states(frame: Frame, opts: OverlayOptions) -> dict[str, NodeState]:
     if opts.hole_frames:
         true_hole, nominal = frame.true_hole, frame.nominal_hole
         out[HOLE_TRUE] = _still(true_hole if true_hole is not None else zero, true_hole is not None)
-        offset = nominal is not None and true_hole is not None and float(np.linalg.norm(nominal - true_hole)) > opts.offset_tolerance
+        offset = (
+            nominal is not None
+            and true_hole is not None
+            and float(np.linalg.norm(nominal - true_hole)) > opts.offset_tolerance
+        )
         out[HOLE_NOMINAL] = _still(nominal if nominal is not None else zero, bool(offset))
     return out

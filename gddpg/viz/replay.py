@@ -47,7 +47,11 @@ def _check_speed(speed: float) -> float:
 
 
 def _track(name: str, jstype: str, times: list[float], values: list[Any]) -> dict[str, Any]:
-    return {"name": f".{name}", "type": jstype, "keys": [{"time": t, "value": v} for t, v in zip(times, values, strict=True)]}
+    return {
+        "name": f".{name}",
+        "type": jstype,
+        "keys": [{"time": t, "value": v} for t, v in zip(times, values, strict=True)],
+    }
 
 
 def _varies(values: np.ndarray) -> bool:
@@ -113,11 +117,15 @@ class Recording:
         if len(self.frames) >= self.max_frames:
             return False
         if len(frame.body_pos) != len(self.scene.moving_ids):
-            raise ValueError(f"frame has {len(frame.body_pos)} moving bodies, this scene {len(self.scene.moving_ids)}: capture it with recording.scene")
+            raise ValueError(
+                f"frame has {len(frame.body_pos)} moving bodies, this scene {len(self.scene.moving_ids)}: capture it with recording.scene"
+            )
         self.frames.append(frame)
         return True
 
-    def capture(self, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None) -> bool:
+    def capture(
+        self, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None
+    ) -> bool:
         """Capture ``data`` (see :func:`gddpg.viz.frame.capture`) and append it.
 
         Args:
@@ -177,7 +185,12 @@ class Recording:
             if tracks:
                 clips.append({"path": path, "clip": {"fps": 1.0, "name": "default", "tracks": tracks}})
         repetitions = math.inf if loop else 1
-        return {"type": "set_animation", "path": "", "animations": clips, "options": {"play": True, "repetitions": repetitions}}
+        return {
+            "type": "set_animation",
+            "path": "",
+            "animations": clips,
+            "options": {"play": True, "repetitions": repetitions},
+        }
 
     def commands(self, speed: float = 1.0, loop: bool = True) -> list[dict[str, Any]]:
         """Every command of the replay: scene, first-frame state, camera, animation.
@@ -285,7 +298,13 @@ def record_replay(
         camera = overview_camera()
     elif camera is not None and not isinstance(camera, CameraPreset):
         raise ValueError(f"camera must be a CameraPreset, 'hole', 'overview' or None; got {camera!r}")
-    rec = Recording(base.model, base.data, overlays=overlays, camera=camera, title=title or f"gddpg replay: {getattr(base, 'task', 'episode')}")
+    rec = Recording(
+        base.model,
+        base.data,
+        overlays=overlays,
+        camera=camera,
+        title=title or f"gddpg replay: {getattr(base, 'task', 'episode')}",
+    )
     peak = float(info.get("contact_force", 0.0))
     rec.capture(base.data, base, info, peak)
     done, steps = False, 0

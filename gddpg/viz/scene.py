@@ -81,7 +81,9 @@ def quat_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     return out.reshape(3, 3)
 
 
-def capsule_mesh(radius: float, half_length: float, segments: int = 24, rings: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def capsule_mesh(
+    radius: float, half_length: float, segments: int = 24, rings: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of a capsule along z (MuJoCo's axis): two hemispheres joined by a tube.
 
     Args:
@@ -149,7 +151,10 @@ class SceneModel:
         if not groups or any(not isinstance(x, (int, np.integer)) or not 0 <= x <= 5 for x in groups):
             raise ValueError(f"groups must be a non-empty tuple of integers in [0, 5]; got {groups!r}")
         self.model = model
-        self.body_paths = [f"{ROOT}/bodies/{node_name('b', b, mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b))}" for b in range(model.nbody)]
+        self.body_paths = [
+            f"{ROOT}/bodies/{node_name('b', b, mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b))}"
+            for b in range(model.nbody)
+        ]
         # A body moves if it or an ancestor has a joint or is a mocap body.
         moving = np.zeros(model.nbody, dtype=bool)
         for b in range(1, model.nbody):  # parents come before children in MuJoCo

@@ -47,7 +47,9 @@ class ServerProcess:
             frames are dropped, >= 1.
     """
 
-    def __init__(self, port: int | None = None, host: str = "127.0.0.1", start_timeout: float = 30.0, max_pending: int = 100):
+    def __init__(
+        self, port: int | None = None, host: str = "127.0.0.1", start_timeout: float = 30.0, max_pending: int = 100
+    ):
         if port is not None and (not isinstance(port, int) or isinstance(port, bool) or not 1 <= port <= 65535):
             raise ValueError(f"port must be None or an integer in [1, 65535]; got {port!r}")
         if not isinstance(start_timeout, (int, float)) or start_timeout <= 0:
@@ -69,7 +71,9 @@ class ServerProcess:
             args += ["--port", str(port)]
         with open(self.log_path, "wb") as log:
             # Own session: Ctrl-C in a notebook must not kill the server; we stop it ourselves.
-            self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL, start_new_session=True)
+            self.proc = subprocess.Popen(
+                args, stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL, start_new_session=True
+            )
         # Stops the server when this object is collected or at interpreter exit, whichever is first
         # (a notebook cell re-run drops the old viewer); the server also exits if we are killed.
         self._finalizer = weakref.finalize(self, _stop, self.proc, self.log_path)
@@ -101,7 +105,9 @@ class ServerProcess:
                 if key in ("zmq_url", "web_url"):
                     found[key] = value
             if self.proc.poll() is not None and not ready:
-                raise ServerError(f"the meshcat server exited with code {self.proc.returncode}: {self.log_path.read_text()[-2000:]}")
+                raise ServerError(
+                    f"the meshcat server exited with code {self.proc.returncode}: {self.log_path.read_text()[-2000:]}"
+                )
         return found
 
     @property
@@ -215,7 +221,11 @@ def main(argv: list[str] | None = None) -> int:
                 while at < len(payload):
                     nk, np_, nd = _HEADER.unpack_from(payload, at)
                     at += _HEADER.size
-                    kind, path, data = payload[at : at + nk], payload[at + nk : at + nk + np_], payload[at + nk + np_ : at + nk + np_ + nd]
+                    kind, path, data = (
+                        payload[at : at + nk],
+                        payload[at + nk : at + nk + np_],
+                        payload[at + nk + np_ : at + nk + np_ + nd],
+                    )
                     at += nk + np_ + nd
                     super().handle_zmq([kind, path, data])
             finally:
@@ -225,7 +235,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bridge = BatchBridge(host=args.host, port=args.port)
     except OSError as exc:
-        print(f"error=port {args.port} on {args.host} is not available ({exc}); pass port=None for the next free port", flush=True)
+        print(
+            f"error=port {args.port} on {args.host} is not available ({exc}); pass port=None for the next free port",
+            flush=True,
+        )
         return 3
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)

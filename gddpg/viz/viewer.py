@@ -112,7 +112,9 @@ class MeshcatViewer:
             raise ValueError(f"camera must be a CameraPreset; got {type(camera).__name__}")
         self._send(camera.commands(), force=True)
 
-    def update(self, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None) -> bool:
+    def update(
+        self, data: mujoco.MjData, env: Any = None, info: dict | None = None, peak_force: float | None = None
+    ) -> bool:
         """Capture ``data`` (and the env's overlays) and draw it; False if the frame was dropped.
 
         Args:
@@ -135,7 +137,11 @@ class MeshcatViewer:
         mats[:, :3, 3] = frame.body_pos
         mats[:, 3, 3] = 1.0
         flat = mats.reshape(len(mats), 16)
-        rows = np.arange(len(flat)) if self._last_bodies is None else np.flatnonzero(np.any(flat != self._last_bodies, axis=1))
+        rows = (
+            np.arange(len(flat))
+            if self._last_bodies is None
+            else np.flatnonzero(np.any(flat != self._last_bodies, axis=1))
+        )
         for r, data in zip(rows, self._body_packer.pack(mats[rows], rows), strict=True):
             messages.append(("set_transform", self._body_packer.paths[r], data))
 
@@ -147,7 +153,9 @@ class MeshcatViewer:
         for i, path in enumerate(self._overlay_paths):
             state = states[path]
             if state.visible != self._last_visible.get(path):
-                messages.append(("set_property", path, wire.pack(wire.set_property(path, "visible", bool(state.visible)))))
+                messages.append(
+                    ("set_property", path, wire.pack(wire.set_property(path, "visible", bool(state.visible))))
+                )
             if not state.visible:
                 continue  # a hidden node's pose does not matter
             m = shown[path] = state.matrix()
@@ -156,7 +164,9 @@ class MeshcatViewer:
                 changed.append(m)
                 changed_rows.append(i)
         if changed:
-            for r, data in zip(changed_rows, self._overlay_packer.pack(np.array(changed), np.array(changed_rows)), strict=True):
+            for r, data in zip(
+                changed_rows, self._overlay_packer.pack(np.array(changed), np.array(changed_rows)), strict=True
+            ):
                 messages.append(("set_transform", self._overlay_paths[r], data))
 
         readout = self._readout_commands(frame)
@@ -182,7 +192,10 @@ class MeshcatViewer:
         anchor = frame.true_hole if frame.true_hole is not None else np.zeros(3)
         pose = np.eye(4)
         pose[:3, 3] = anchor + READOUT_OFFSET
-        return [wire.set_object(READOUT_PATH, text_panel(text, READOUT_SIZE, READOUT_SIZE)), wire.set_transform(READOUT_PATH, pose)]
+        return [
+            wire.set_object(READOUT_PATH, text_panel(text, READOUT_SIZE, READOUT_SIZE)),
+            wire.set_transform(READOUT_PATH, pose),
+        ]
 
     # ----- notebook and static ------------------------------------------------
     def static_html(self, timeout: float = 10.0) -> str:
