@@ -1,7 +1,7 @@
 """gddpg: guided-DDPG for high-precision assembly (Fan, Luo, Tomizuka, ICRA 2019).
 
-The layers (README, "Layout"; the documentation's guide, "Layout of the package"): :mod:`gddpg.sim` the simulated task; the
-learners :mod:`gddpg.rl`, :mod:`gddpg.gps` and :mod:`gddpg.guided`;
+The layers (README, "Layout"; the documentation's guide, "Layout of the package"): :mod:`gddpg.sim` the simulated task;
+the learners :mod:`gddpg.rl`, :mod:`gddpg.gps` and :mod:`gddpg.guided`;
 :mod:`gddpg.presets` the named settings; :mod:`gddpg.algorithms` the table of algorithms; :mod:`gddpg.experiments`;
 :mod:`gddpg.commands` the command line.
 """

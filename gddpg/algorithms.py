@@ -43,7 +43,8 @@ class Algorithm:
 
     Args:
         agent_cls: the agent; its ``name`` is the algorithm's, its ``config_cls`` the config's.
-        trainer_cls: the training loop its runs need (guided-DDPG's supervisor phases: :class:`~gddpg.guided.GuidedTrainer`).
+        trainer_cls: the training loop its runs need (guided-DDPG's supervisor phases:
+            :class:`~gddpg.guided.GuidedTrainer`).
     """
 
     agent_cls: type[Agent]
@@ -80,7 +81,8 @@ def get_algorithm(name: str) -> Algorithm:
 
 
 def variants() -> dict[str, tuple[str, dict[str, Any]]]:
-    """Named config variants, name -> (algorithm, config overrides): Fig. 5's guided-DDPG variants (:data:`gddpg.guided.VARIANTS`)."""
+    """Named config variants, name -> (algorithm, config overrides): Fig. 5's guided-DDPG variants
+    (:data:`gddpg.guided.VARIANTS`)."""
     return {name: ("guided-ddpg", dict(overrides)) for name, overrides in VARIANTS.items()}
 
 
@@ -93,7 +95,8 @@ def resolve(name: str) -> tuple[str, dict[str, Any]]:
         algo, overrides = named[name]
         return algo, dict(overrides)
     raise ValueError(
-        f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(ALGORITHMS))}, variants {', '.join(v for v in named if v not in ALGORITHMS)}"
+        f"unknown algorithm or variant {name!r}; algorithms are {', '.join(sorted(ALGORITHMS))}, variants "
+        f"{', '.join(v for v in named if v not in ALGORITHMS)}"
     )
 
 
@@ -147,7 +150,8 @@ def resume(
     out_dir: str | os.PathLike | None = None,
     repair_log: bool = False,
 ) -> Trainer:
-    """The run of a checkpoint, rebuilt to continue exactly (:meth:`gddpg.rl.trainer.Trainer.from_checkpoint` of its algorithm).
+    """The run of a checkpoint, rebuilt to continue exactly (:meth:`gddpg.rl.trainer.Trainer.from_checkpoint` of its
+    algorithm).
 
     Args:
         path: a checkpoint file, or a run directory holding ``checkpoint.pt``.
@@ -178,7 +182,8 @@ def start_or_resume(
     keep_replay: bool = False,
     repair_log: bool = False,
 ) -> Trainer:
-    """The trainer of a run in ``directory``: resumed from its checkpoint.pt if there is one (exactly: :func:`resume`), else a new one.
+    """The trainer of a run in ``directory``: resumed from its checkpoint.pt if there is one (exactly: :func:`resume`),
+    else a new one.
 
     The one place that decides between the two: ``gddpg train`` (after
     checking that the directory holds what ``--resume`` says) and
@@ -214,7 +219,8 @@ def start_or_resume(
         recorded = TrainConfig(**source["train_config"]).preset
         if given.get("preset", recorded) != recorded:
             raise ValueError(
-                f"checkpoint {str(init_from)!r} is a run of preset {recorded!r}, whose config a new run starts from: it cannot start under preset {given['preset']!r}"
+                f"checkpoint {str(init_from)!r} is a run of preset {recorded!r}, whose config a new run "
+                f"starts from: it cannot start under preset {given['preset']!r}"
             )
         train = dataclasses.replace(TrainConfig(), **{**given, "preset": recorded})
         config = get_algorithm(algo).config_cls.from_dict(source["config"]).replace(**overrides)
@@ -226,7 +232,8 @@ def start_or_resume(
 
 
 def load_agent(path: str | os.PathLike) -> tuple[Agent, Scaling, dict[str, Any]]:
-    """The trained agent of a checkpoint (a full one or an exported policy), its scaling and the checkpoint's run description.
+    """The trained agent of a checkpoint (a full one or an exported policy), its scaling and the checkpoint's run
+    description.
 
     Args:
         path: a checkpoint file (``checkpoint.pt``, ``best.pt``, an exported policy) or a run directory.

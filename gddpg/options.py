@@ -1,4 +1,5 @@
-"""The text grammar of option values: config fields (``gddpg train`` flags, ``gddpg sweep`` overrides) and env options (``--env KEY=VALUE``).
+"""The text grammar of option values: config fields (``gddpg train`` flags, ``gddpg sweep`` overrides) and env options
+(``--env KEY=VALUE``).
 
 One grammar for every command's flags and options: a tuple of integers is
 ``400x300`` (or ``400,300`` where a comma is free), numbers as Python writes
@@ -20,7 +21,8 @@ MAX_INT_DIGITS = 18  # an integer written 1e999999999 is refused, not expanded
 
 
 def parse_int(text: str) -> int:
-    """An integer from ``"1000"``, ``"1_000"``, ``"1e6"`` or ``"2.0"``; ValueError for ``"1.5"``, ``"1e-3"``, ``"abc"`` or more than 18 digits.
+    """An integer from ``"1000"``, ``"1_000"``, ``"1e6"`` or ``"2.0"``; ValueError for ``"1.5"``, ``"1e-3"``, ``"abc"``
+    or more than 18 digits.
 
     Args:
         text: what was written.
@@ -42,7 +44,8 @@ def parse_int(text: str) -> int:
 
 
 def int_arg(text: str) -> int:
-    """The argparse ``type`` of an integer flag: :func:`parse_int` (``--rollouts 1e6``; argparse names the flag in the error)."""
+    """The argparse ``type`` of an integer flag: :func:`parse_int` (``--rollouts 1e6``; argparse names the flag in the
+    error)."""
     return parse_int(text)
 
 
@@ -50,7 +53,8 @@ int_arg.__name__ = "int"  # argparse's message: "argument --rollouts: invalid in
 
 
 def parse_sizes(text: str) -> tuple[int, ...]:
-    """``"400x300"`` or ``"400,300"`` -> ``(400, 300)``; ValueError for anything else (the config checks the sizes' range)."""
+    """``"400x300"`` or ``"400,300"`` -> ``(400, 300)``; ValueError for anything else (the config checks the sizes'
+    range)."""
     parts = text.replace(" ", "").replace("x", ",").split(",")
     try:
         return tuple(parse_int(x) for x in parts if x)
@@ -59,7 +63,8 @@ def parse_sizes(text: str) -> tuple[int, ...]:
 
 
 def parse_value(text: str) -> Any:
-    """``"3"`` → 3, ``"1e3"`` → 1000, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string (a value of unknown type, e.g. an env option).
+    """``"3"`` → 3, ``"1e3"`` → 1000, ``"0.5"`` → 0.5, ``"true"``/``"false"`` → bool, ``"none"`` → None, else the string
+    (a value of unknown type, e.g. an env option).
 
     An integer written with an exponent and no point (``1e3``) is an int, as
     :func:`parse_int` reads it; ``1e-4`` and ``2.5`` are floats.
@@ -125,7 +130,8 @@ def parse_field(tp: Any, text: str) -> Any:
 
 
 def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
-    """``["a=1", "b=x"]`` → ``{"a": 1, "b": "x"}`` (values by :func:`parse_value`); ``flag`` names the option in the error."""
+    """``["a=1", "b=x"]`` → ``{"a": 1, "b": "x"}`` (values by :func:`parse_value`); ``flag`` names the option in the
+    error."""
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -159,7 +165,8 @@ def parse_env_options(items: list[str] | None) -> dict[str, Any]:
 
 
 def out_arg(text: str) -> str:
-    """The argparse ``type`` of an output directory or file flag: not empty (an unset shell variable would write into the current directory)."""
+    """The argparse ``type`` of an output directory or file flag: not empty (an unset shell variable would write into
+    the current directory)."""
     if not text.strip():
         raise argparse.ArgumentTypeError(
             "must name a directory or file; got an empty string (an unset shell variable?)"
@@ -178,7 +185,8 @@ out_path.__name__ = "path"
 
 
 def attach_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
-    """``--flag -5x3`` -> ``--flag=-5x3`` for each flag of ``parser`` that takes a value, so a value that starts with ``-`` reaches the flag's own check.
+    """``--flag -5x3`` -> ``--flag=-5x3`` for each flag of ``parser`` that takes a value, so a value that starts with
+    ``-`` reaches the flag's own check.
 
     (argparse reads ``-5x3``, unlike ``-5``, as an option, and would answer "expected one argument".)
 

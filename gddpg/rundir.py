@@ -39,7 +39,8 @@ _held: dict[Path, list[int]] = {}
 
 
 class RunDirBusy(ValueError):
-    """Another process holds the lock on a run directory; ``pid`` and ``holder`` say which (None / "" when it could not be read)."""
+    """Another process holds the lock on a run directory; ``pid`` and ``holder`` say which (None / "" when it could not
+    be read)."""
 
     def __init__(self, message: str, pid: int | None, holder: str):
         super().__init__(message)
@@ -106,8 +107,10 @@ def _acquire(directory: Path, option: str, name: str, shown: Path) -> tuple[Path
                 pid, command = _describe(path)
             who = f"pid {pid}" if pid is not None else "a process whose pid could not be read"
             raise RunDirBusy(
-                f"{option} {str(shown)!r} is being written by another process ({who}{': ' + command if command else ''}); "
-                "one process writes a run directory at a time: wait for it to end (or stop it), or give another directory",
+                f"{option} {str(shown)!r} is being written by another process "
+                f"({who}{': ' + command if command else ''}); "
+                "one process writes a run directory at a time: wait for it to end (or stop it), or give "
+                "another directory",
                 pid,
                 command,
             ) from None

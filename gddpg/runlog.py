@@ -1,4 +1,5 @@
-"""A run's log, ``progress.csv``, as part of its checkpoint's truth: written row by row, read strictly, checked on resume.
+"""A run's log, ``progress.csv``, as part of its checkpoint's truth: written row by row, read strictly, checked on
+resume.
 
 The trainer writes one CSV row per rollout (:class:`RunLog`). Every checkpoint
 records the log as it stood (:meth:`RunLog.record`: the number of rows, a
@@ -29,7 +30,8 @@ LOG_NAME = "progress.csv"
 
 
 class LogDamaged(ValueError):
-    """A ``progress.csv`` that cannot be read, or that does not match the checkpoint a run resumes from (bad input: exit 2)."""
+    """A ``progress.csv`` that cannot be read, or that does not match the checkpoint a run resumes from
+    (bad input: exit 2)."""
 
 
 def format_row(values: list[str]) -> str:
@@ -40,7 +42,8 @@ def format_row(values: list[str]) -> str:
 
 
 def format_value(v: Any) -> str:
-    """A row's value as the log writes it: blank for None, 0/1 for booleans, ``repr`` for floats (exact), ``str`` otherwise."""
+    """A row's value as the log writes it: blank for None, 0/1 for booleans, ``repr`` for floats (exact), ``str``
+    otherwise."""
     if v is None:
         return ""
     if isinstance(v, bool):
@@ -81,10 +84,12 @@ def read_log(path: str | os.PathLike, allow_empty: bool = False) -> tuple[list[s
 
     Args:
         path: the file.
-        allow_empty: a file with a header and no rows is fine (otherwise it is damage: the trainer writes the header with the first row).
+        allow_empty: a file with a header and no rows is fine (otherwise it is damage: the trainer writes the header
+            with the first row).
 
     Raises:
-        LogDamaged: undecodable or malformed text, a row of the wrong width, an empty or header-only file; the message names ``path``.
+        LogDamaged: undecodable or malformed text, a row of the wrong width, an empty or header-only file; the message
+            names ``path``.
         OSError: the file cannot be read (missing, a directory).
     """
     rows = parse_text(decode(Path(path).read_bytes(), path), path)
@@ -92,7 +97,8 @@ def read_log(path: str | os.PathLike, allow_empty: bool = False) -> tuple[list[s
         raise LogDamaged(f"{path} is empty: a gddpg log holds a header and one row per rollout")
     if len(rows) == 1 and not allow_empty:
         raise LogDamaged(
-            f"{path} holds only its header and no rows: it is damaged (the header is written with the first rollout's row)"
+            f"{path} holds only its header and no rows: it is damaged (the header is written with the "
+            "first rollout's row)"
         )
     return rows[0], rows[1:]
 
@@ -109,7 +115,8 @@ class RunLog:
         self.lines: list[str] = []  # header line and row lines, exactly as in the file; [] until the first row
 
     def load(self, table: tuple[list[str], list[list[str]]] | None) -> None:
-        """Take the (header, rows) a resume verified (:func:`check_log`) as this log's lines, and make the file hold exactly them."""
+        """Take the (header, rows) a resume verified (:func:`check_log`) as this log's lines, and make the file hold
+        exactly them."""
         self.lines = [] if table is None else [format_row(table[0])] + [format_row(r) for r in table[1]]
         if self.path is None:
             return
@@ -174,7 +181,8 @@ def _span(rollouts: list[int]) -> str:
 
 
 def _diagnose(disk: list[list[str]], kept: list[list[str]], header: list[str]) -> str:
-    """What differs between the log on disk and the checkpoint's rows (both without header): missing, duplicated or changed rows."""
+    """What differs between the log on disk and the checkpoint's rows (both without header): missing, duplicated or
+    changed rows."""
     seen: dict[int, int] = {}
     for i, row in enumerate(disk):
         r = _rollout(row, header)
@@ -186,11 +194,17 @@ def _diagnose(disk: list[list[str]], kept: list[list[str]], header: list[str]) -
     have = [_rollout(r, header) for r in disk]
     missing = [r for r in want if r is not None and r not in seen]
     if missing:
-        return f"the rows of rollouts {_ranges(missing)} are missing ({len(missing)} of the {len(kept)} rows the checkpoint records)"
+        return (
+            f"the rows of rollouts {_ranges(missing)} are missing ({len(missing)} of the {len(kept)} rows the "
+            "checkpoint records)"
+        )
     for row, good in zip(disk, kept, strict=False):
         if row != good:
             cols = [header[j] for j in range(min(len(row), len(good), len(header))) if row[j] != good[j]]
-            return f"the row of rollout {_rollout(good, header)} differs from the checkpoint's copy (column {', '.join(cols) or 'count'})"
+            return (
+                f"the row of rollout {_rollout(good, header)} differs from the checkpoint's copy (column "
+                f"{', '.join(cols) or 'count'})"
+            )
     if have[: len(want)] != want:
         return "its rows are out of order"
     return "its text differs from the checkpoint's copy"
@@ -226,7 +240,8 @@ def _numbering_problem(numbers: list[int]) -> str | None:
 def check_log(
     path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool = True
 ) -> tuple[list[str], list[list[str]]] | None:
-    """(header, rows) that ``path`` keeps when a run resumes from a checkpoint at ``rollout`` (None: no log yet); LogDamaged if it does not match.
+    """(header, rows) that ``path`` keeps when a run resumes from a checkpoint at ``rollout`` (None: no log yet);
+    LogDamaged if it does not match.
 
     The file must begin with exactly the rows the checkpoint records. After
     them may come rows of later rollouts (a run killed between logging a row
@@ -290,7 +305,8 @@ def check_log(
         if len(row) != len(header) or n != expect + i:
             shown = f"rollout {n}" if n is not None else repr(",".join(row)[:40])
             raise LogDamaged(
-                f"{path} does not match {checkpoint}: row {len(rows) + i + 1}, after the {recorded} rows the checkpoint records, is {shown}, not rollout {expect + i}; {ways}"
+                f"{path} does not match {checkpoint}: row {len(rows) + i + 1}, after the {recorded} rows "
+                f"the checkpoint records, is {shown}, not rollout {expect + i}; {ways}"
             )
         if n <= rollout:
             rows.append(row)
@@ -300,11 +316,13 @@ def check_log(
 def resume_log(
     path: Path, record: dict[str, Any] | None, rollout: int, checkpoint: Path, same_dir: bool, repair: bool
 ) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
-    """The log a run resumes with: :func:`check_log`'s (header, rows), or with ``repair`` a damaged log rewritten (:func:`repair_log`).
+    """The log a run resumes with: :func:`check_log`'s (header, rows), or with ``repair`` a damaged log rewritten
+    (:func:`repair_log`).
 
     Args:
         path, record, rollout, checkpoint, same_dir: as :func:`check_log`.
-        repair: keep a damaged log aside and rewrite it from the checkpoint's copy, instead of raising :class:`LogDamaged`.
+        repair: keep a damaged log aside and rewrite it from the checkpoint's copy, instead of raising
+            :class:`LogDamaged`.
 
     Returns:
         ((header, rows) or None, where a damaged log was kept aside or None).
@@ -329,14 +347,16 @@ def aside_name(path: Path) -> Path:
 def repair_log(
     path: Path, record: dict[str, Any] | None, checkpoint: Path
 ) -> tuple[tuple[list[str], list[list[str]]] | None, Path | None]:
-    """Keep a damaged log aside (:func:`aside_name`) and rewrite ``path`` from the checkpoint's copy; ((header, rows) or None, where the old file went).
+    """Keep a damaged log aside (:func:`aside_name`) and rewrite ``path`` from the checkpoint's copy; ((header, rows) or
+    None, where the old file went).
 
     Raises:
         LogDamaged: the checkpoint holds no copy of the log to rewrite it from.
     """
     if record is None:
         raise LogDamaged(
-            f"--repair-log: {checkpoint} holds no copy of its log to rewrite {path} from; restore the file from a backup"
+            f"--repair-log: {checkpoint} holds no copy of its log to rewrite {path} from; restore the file "
+            "from a backup"
         )
     aside = None
     if path.exists():

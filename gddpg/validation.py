@@ -31,7 +31,8 @@ def check_number(
     lo_open: bool = False,
     unit: str = "",
 ) -> Any:
-    """``value`` (a float, or an int if ``integer``) if it is a finite number in [lo, hi] ((lo, hi] if ``lo_open``), else ValueError.
+    """``value`` (a float, or an int if ``integer``) if it is a finite number in [lo, hi] ((lo, hi] if ``lo_open``),
+    else ValueError.
 
     Args:
         name: the option, as the message names it.
@@ -45,13 +46,15 @@ def check_number(
     ok = ok and (lo < value if lo_open else lo <= value) and value <= hi
     if not ok:
         raise ValueError(
-            f"{name} must be {'an integer' if integer else 'a number'} in {'(' if lo_open else '['}{_show(lo)}, {_show(hi)}]{unit}; got {value!r}"
+            f"{name} must be {'an integer' if integer else 'a number'} in "
+            f"{'(' if lo_open else '['}{_show(lo)}, {_show(hi)}]{unit}; got {value!r}"
         )
     return int(value) if integer else float(value)
 
 
 def check_positive(name: str, value: Any, lo: float = 0.0, hi: float = math.inf, inclusive_lo: bool = False) -> float:
-    """``value`` as a float in (lo, hi] (or [lo, hi] with ``inclusive_lo``): :func:`check_number` with an open lower bound by default."""
+    """``value`` as a float in (lo, hi] (or [lo, hi] with ``inclusive_lo``): :func:`check_number` with an open lower
+    bound by default."""
     return check_number(name, value, lo, hi, lo_open=not inclusive_lo)
 
 
@@ -76,7 +79,8 @@ def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:
 
 
 def check_fractions(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` (one number or one per dimension) broadcast to ``shape`` as float64, if every entry lies in (0, 1]; else ValueError naming ``name``."""
+    """``value`` (one number or one per dimension) broadcast to ``shape`` as float64, if every entry lies in (0, 1];
+    else ValueError naming ``name``."""
     b = np.array(np.broadcast_to(np.asarray(value, dtype=np.float64), shape))  # a writable copy, not a broadcast view
     if not np.all((b > 0) & (b <= 1)):
         raise ValueError(f"{name} must lie in (0, 1] in every dimension; got {b.tolist()}")
@@ -92,7 +96,8 @@ def check_array(name: str, value: Any, ndim: int, shape: tuple[int | None, ...] 
         for axis, (got, want) in enumerate(zip(arr.shape, shape, strict=True)):
             if want is not None and got != want:
                 raise ValueError(
-                    f"{name} must have shape {tuple('*' if s is None else s for s in shape)}; got {arr.shape} (axis {axis})"
+                    f"{name} must have shape {tuple('*' if s is None else s for s in shape)}; got "
+                    f"{arr.shape} (axis {axis})"
                 )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf)")

@@ -17,9 +17,11 @@ BENCHMARKS = {
     "updates": "ms per gradient update of DDPG, guided-DDPG, TD3 and SAC at their default configs, side by side",
     "pendulum": "DDPG, TD3 and SAC on Pendulum-v1, 20k env steps x 3 seeds, final deterministic returns",
     "learning": "rollouts and minutes until guided-DDPG and DDPG reach 90% evaluation success (Table I)",
-    "actor": "guided-DDPG's first actor rollout: its actions against the supervisor's, and a behaviour-cloning-only actor",
+    "actor": "guided-DDPG's first actor rollout: its actions against the supervisor's, and a behaviour-cloning-only "
+    "actor",
     "critic": "guided-DDPG's first epoch: the critic at the supervisor's actions against the actor's (eq. 15's effect)",
-    "epoch": "one epoch's supervisor stage from a checkpoint, executing p or the actor plus p's change: seated, Q^to against Monte Carlo",
+    "epoch": "one epoch's supervisor stage from a checkpoint, executing p or the actor plus p's change: seated, "
+    "Q^to against Monte Carlo",
     "supervisor": "trajectory optimization alone on lego-2x2 (torque mode): rollouts until its samples are seated",
     "gps": "backward pass, dual search and dynamics fit at the task's dimensions",
     "viz": "cost of the live meshcat viewer per control step, on and off",

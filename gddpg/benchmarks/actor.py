@@ -50,7 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         metavar="KEY=VALUE",
         default=None,
-        help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; repeatable)",
+        help="guided-DDPG option, e.g. supervisor_action_bound=1 (default: none, GuidedDDPGConfig's defaults; "
+        "repeatable)",
     )
 
 
@@ -76,7 +77,10 @@ def _rollout(trainer, agent, noise: bool) -> dict[str, float]:
 
 
 def _fmt(r: dict[str, float]) -> str:
-    return f"peak speed {r['peak_speed']:.3f} m/s, peak force {r['peak_force']:.0f} N, max |u| {r['max_u']:.3f}, seated {r['seated']}"
+    return (
+        f"peak speed {r['peak_speed']:.3f} m/s, peak force {r['peak_force']:.0f} N, max |u| {r['max_u']:.3f}, "
+        f"seated {r['seated']}"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
     obs, act = trainer.r1.obs[:n], trainer.r1.act[:n]
     sup = np.percentile(act.abs().numpy(), [50, 95, 100])
     print(
-        f"guided-DDPG on {args.task}, env {env_options or 'defaults'}, seed {args.seed}: after the supervisor's {trainer.rollout} rollouts, R_1 {n}, R_2 {len(trainer.buffer)}"
+        f"guided-DDPG on {args.task}, env {env_options or 'defaults'}, seed {args.seed}: after the "
+        f"supervisor's {trainer.rollout} rollouts, R_1 {n}, R_2 {len(trainer.buffer)}"
     )
     print(f"supervisor's actions in R_1, |a| (normalized): median {sup[0]:.4f}, 95 % {sup[1]:.4f}, max {sup[2]:.4f}")
     print(f"the actor's range per joint: {[round(float(b), 4) for b in trainer.agent.actor.bound]}")
@@ -131,7 +136,8 @@ def run(args: argparse.Namespace) -> int:
     agent.reset()
     o, done, t, largest = sc.obs(o), False, 0, 0.0
     print(
-        f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}  (max |u| counts the exploration noise)"
+        f"{'step':>5s} {'max |u|':>8s} {'peak speed':>11s} {'|u-a|^2 on R_1':>15s}  (max |u| counts the "
+        "exploration noise)"
     )
     while not done:
         a = agent.act(o)

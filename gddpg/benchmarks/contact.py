@@ -109,7 +109,8 @@ def _drive(
 def press(
     force: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", direction: float = 0.0
 ) -> ContactResult:
-    """Press down with ``force`` (N) on the rim, the part ``offset`` (m) off the opening's centre along ``direction`` (rad)."""
+    """Press down with ``force`` (N) on the rim, the part ``offset`` (m) off the opening's centre along ``direction``
+    (rad)."""
     env = _env(task, clearance)
     lateral = offset * np.array([np.cos(direction), np.sin(direction), 0.0])
     _place(env, env.true_hole + lateral + [0.0, 0.0, 1e-5])
@@ -220,7 +221,8 @@ def run(args: argparse.Namespace) -> int:
     for speed in (0.1, 0.3, 1.0):  # beyond the speed limit: what the stop protects against
         r = impact(speed, 3e-3)
         print(
-            f"{f'(beyond the limit) impact {speed * 1e3:g} mm/s on the rim, 3 mm off':58s} {r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}"
+            f"{f'(beyond the limit) impact {speed * 1e3:g} mm/s on the rim, 3 mm off':58s} "
+            f"{r.max_penetration * 1e6:15.1f} {r.peak_force:13.1f} {str(r.below_rim_outside):>18s}"
         )
     if args.random_episodes:
         from gddpg.sim.tasks import TASKS
@@ -229,7 +231,8 @@ def run(args: argparse.Namespace) -> int:
             before, at_stop, stops = random_episodes(task, args.random_episodes)
             worst = max(worst, before)
             print(
-                f"random full torques, {task}: {stops}/{args.random_episodes} stopped; deepest penetration {before * 1e6:.1f} um before a stop, {at_stop * 1e6:.1f} um in the stopping step"
+                f"random full torques, {task}: {stops}/{args.random_episodes} stopped; deepest penetration "
+                f"{before * 1e6:.1f} um before a stop, {at_stop * 1e6:.1f} um in the stopping step"
             )
     if args.unstopped_episodes:
         from gddpg.sim.tasks import TASKS
@@ -237,7 +240,8 @@ def run(args: argparse.Namespace) -> int:
         for task in TASKS:
             deepest, _, _ = random_episodes(task, args.unstopped_episodes, stop=False)
             print(
-                f"(beyond the limits) random full torques, stop off, {task}: deepest penetration {deepest * 1e3:.2f} mm in {args.unstopped_episodes} episodes",
+                f"(beyond the limits) random full torques, stop off, {task}: deepest penetration "
+                f"{deepest * 1e3:.2f} mm in {args.unstopped_episodes} episodes",
                 flush=True,
             )
     print(f"contact_max_penetration_um {worst * 1e6:.1f}")

@@ -4,8 +4,8 @@ Runs the first epoch of guided-DDPG (the supervisor's stages, then the actor's
 rollouts) for one variant and prints, after every actor rollout, on R_1's
 samples (s_i, a_i, Q_i^to): the critic at the supervisor's actions Q(s_i, a_i),
 the target Q^to, the Monte Carlo value of the same samples (their discounted
-returns with the stationary tail Q^to is computed with: the value Q^to estimates), the critic at the actor's own actions Q(s_i, u(s_i)) and the
-behaviour-cloning distance ||u(s_i) - a_i||^2; and on R_2 the critic at the
+returns with the stationary tail Q^to is computed with: the value Q^to estimates), the critic at the actor's own actions
+Q(s_i, u(s_i)) and the behaviour-cloning distance ||u(s_i) - a_i||^2; and on R_2 the critic at the
 actor's actions. The last line is the headline: the critic's advantage of the
 actor's actions over the supervisor's, mean Q(s_i, u(s_i)) - Q(s_i, a_i).
 A positive advantage means the critic tells the actor to leave the
@@ -80,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     trainer.insert_supervision = keep_and_insert
     print(f"{args.variant} on {args.task}, env {env or 'defaults'}, seed {args.seed}")
     print(
-        f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'MC':>7s} {'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}"
+        f"{'rollout':>7s} {'w_to':>6s} {'return':>7s} | R1: {'Q(s,a)':>7s} {'Q^to':>7s} {'MC':>7s} "
+        f"{'Q(s,u)':>7s} {'|u-a|^2':>7s} | R2: {'Q(s,u)':>7s}"
     )
     advantage, followed = 0.0, 0
     while followed < args.actor_rollouts:
@@ -102,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
             bc = ((u - act) ** 2).sum(1).mean().item()
         advantage = q_u - q_a
         print(
-            f"{trainer.rollout:7d} {row['w_to']:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} {q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}"
+            f"{trainer.rollout:7d} {row['w_to']:6.3f} {row['return']:7.2f} | R1: {q_a:7.2f} "
+            f"{q_to.mean().item():7.2f} {mc:7.2f} {q_u:7.2f} {bc:7.2f} | R2: {q_r2:7.2f}"
         )
     print(f"actor_advantage_over_supervisor {advantage:.3f}")
     return 0

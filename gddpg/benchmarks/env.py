@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--episodes and --repeats must be >= 1")
     if args.action_mode != "torque":
         raise ValueError(
-            "--action-mode: the overhead ratio is defined for torque mode (cartesian runs a controller between substeps)"
+            "--action-mode: the overhead ratio is defined for torque mode (cartesian runs a controller "
+            "between substeps)"
         )
     env = AssemblyEnv(args.task, action_mode=args.action_mode)
     recorded = _record(env, args.episodes)
@@ -86,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
         raw_times.append(_time_raw(env, recorded))
     t_env, t_raw = statistics.median(env_times), statistics.median(raw_times)
     print(
-        f"task {args.task}, {args.action_mode} mode: {env.n_substeps} physics steps of {env.timestep * 1e3:g} ms per control step"
+        f"task {args.task}, {args.action_mode} mode: {env.n_substeps} physics steps of "
+        f"{env.timestep * 1e3:g} ms per control step"
     )
     print(f"env:  {ctrl_steps / t_env:10.0f} control steps/s  {phys_steps / t_env:10.0f} physics steps/s")
     print(

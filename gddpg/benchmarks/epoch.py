@@ -53,7 +53,8 @@ def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
     s = trainer.schedule
     if s.stage != "trajopt" or s.iteration != 0 or s.done_in_stage != 0:
         raise ValueError(
-            f"{checkpoint} is not at the start of an epoch (stage {s.stage}, sub-iteration {s.iteration}, {s.done_in_stage} rollouts in): use the checkpoint of a run that stopped at an epoch's end"
+            f"{checkpoint} is not at the start of an epoch (stage {s.stage}, sub-iteration {s.iteration}, "
+            f"{s.done_in_stage} rollouts in): use the checkpoint of a run that stopped at an epoch's end"
         )
     trainer.config = dataclasses.replace(trainer.config, supervisor_execution=mode)
     trainer.gps_rng = np.random.default_rng([repeat, 101])  # this repeat's noise, the same for every mode
@@ -106,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
             seated[mode].append(r["final_seated"])
             its = " | ".join(f"{p} {s:.1f} @ {c:.3g}" for p, s, c in r["iterations"])
             print(
-                f"repeat {repeat} {mode:>14s}: {its} || Q^to {'skipped' if r['skipped'] else 'used'}: Q^to(0) {r['q_to']:.3g}, own MC {r['q_mc']:.3g}, "
+                f"repeat {repeat} {mode:>14s}: {its} || Q^to {'skipped' if r['skipped'] else 'used'}: "
+                f"Q^to(0) {r['q_to']:.3g}, own MC {r['q_mc']:.3g}, "
                 f"fresh MC {r['fresh_mc']:.3g} (fresh seated {r['fresh_seated']:.1f})",
                 flush=True,
             )

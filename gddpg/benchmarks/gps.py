@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     sample_s = time.perf_counter() - t0
     X, U = s.X[-args.samples :], s.U[-args.samples :]
     print(
-        f"lego-2x2 {args.action_mode}: T={T} dX={dX} dU={dU} N={args.samples}; sampled {n_total} rollouts in {sample_s:.2f} s ({n_total * T / sample_s:.0f} steps/s)"
+        f"lego-2x2 {args.action_mode}: T={T} dX={dX} dU={dU} N={args.samples}; sampled {n_total} rollouts "
+        f"in {sample_s:.2f} s ({n_total * T / sample_s:.0f} steps/s)"
     )
 
     prior = DynamicsPrior(max_trajectories=args.prior_trajectories)
@@ -95,13 +96,15 @@ def run(args: argparse.Namespace) -> int:
     res = constrained_update(dyn, cost, policy, 0.2 * T)
     dual_ms, _ = _median_ms(lambda: constrained_update(dyn, cost, policy, 0.2 * T), args.repeat)
     print(
-        f"GMM prior refit ({prior.X.shape[0]} trajectories, {prior.gmm.n_clusters} clusters, D={2 * dX + dU}): {gmm_ms:.1f} ms"
+        f"GMM prior refit ({prior.X.shape[0]} trajectories, {prior.gmm.n_clusters} clusters, "
+        f"D={2 * dX + dU}): {gmm_ms:.1f} ms"
     )
     print(f"fit_dynamics with the GMM prior: {fit_ms:.1f} ms ({fit_ms / T:.3f} ms per step)")
     print(f"cost expansion (AssemblyCost.expand): {expand_ms:.1f} ms")
     print(f"backward pass (lqr with prev_policy): {bwd_ms:.2f} ms ({1e3 * bwd_ms / T:.1f} us per step)")
     print(
-        f"dual search (constrained_update): {dual_ms:.1f} ms, {res.iterations} iterations, eta {res.eta:.3e}, KL {res.kl:.2f} / target {res.kl_target:.2f}"
+        f"dual search (constrained_update): {dual_ms:.1f} ms, {res.iterations} iterations, eta "
+        f"{res.eta:.3e}, KL {res.kl:.2f} / target {res.kl_target:.2f}"
     )
     print(f"trajectory_update_ms {gmm_ms + fit_ms + expand_ms + dual_ms:.1f}")
     return 0

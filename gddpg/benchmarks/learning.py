@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
         print(format_summary(results))
         return 130 if any(r.status == "interrupted" for r in results) else 1
     print(
-        f"{args.task}, env {parse_env_options(args.env)}, budget {args.rollouts} rollouts, threshold {args.threshold:.0%} eval success ({args.eval_episodes} episodes every {args.eval_every})"
+        f"{args.task}, env {parse_env_options(args.env)}, budget {args.rollouts} rollouts, threshold "
+        f"{args.threshold:.0%} eval success ({args.eval_episodes} episodes every {args.eval_every})"
     )
     runs = {label: dirs for label, dirs in find_runs(args.out).items() if label in algos}
     summary = summarize(runs, args.threshold, args.rollouts)

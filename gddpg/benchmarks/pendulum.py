@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.steps < 200:
         raise ValueError("seeds must be >= 1 and steps >= 200")
     print(
-        f"Pendulum-v1, {args.steps} env steps, seeds 0..{args.seeds - 1}, {args.eval_episodes} deterministic eval episodes; preset {PRESET}"
+        f"Pendulum-v1, {args.steps} env steps, seeds 0..{args.seeds - 1}, {args.eval_episodes} "
+        f"deterministic eval episodes; preset {PRESET}"
     )
     results: dict[str, list[float]] = {}
     for algo in algos:
@@ -71,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
             rows = make_trainer(algo, "Pendulum-v1", cfg, tc, out_dir=out).train()
             results[algo].append(rows[-1]["eval_return"])
             print(
-                f"  {algo} seed {seed}: final eval return {rows[-1]['eval_return']:.1f} ({time.perf_counter() - t0:.0f} s)",
+                f"  {algo} seed {seed}: final eval return {rows[-1]['eval_return']:.1f} "
+                f"({time.perf_counter() - t0:.0f} s)",
                 flush=True,
             )
     print()

@@ -141,10 +141,12 @@ def run(args: argparse.Namespace) -> int:
     data = _data(args.buffer, args.obs_dim, args.act_dim)
     learners = {"gddpg": _gddpg(args, hidden, data), "sb3": _sb3(args, hidden, data)}
     print(
-        f"DDPG gradient updates/s, CPU, {torch.get_num_threads()} thread(s), torch {torch.__version__}, stable-baselines3 {stable_baselines3.__version__}"
+        f"DDPG gradient updates/s, CPU, {torch.get_num_threads()} thread(s), torch {torch.__version__}, "
+        f"stable-baselines3 {stable_baselines3.__version__}"
     )
     print(
-        f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer {args.buffer}, {args.repeats} x {args.updates} updates each, {args.clock} time"
+        f"obs {args.obs_dim}, act {args.act_dim}, hidden {hidden}, batch {args.batch_size}, buffer "
+        f"{args.buffer}, {args.repeats} x {args.updates} updates each, {args.clock} time"
     )
     for step in learners.values():  # warm-up (allocator, first-call overheads)
         step(max(20, args.updates // 10))

@@ -82,7 +82,8 @@ def unseated_ends(
 
 
 def end_descent(states: np.ndarray, steps: int) -> float:
-    """How far the part went down in a rollout's last ``steps`` control steps (m; the mean of its three cost points' heights).
+    """How far the part went down in a rollout's last ``steps`` control steps (m; the mean of its three cost points'
+    heights).
 
     Args:
         states: the rollout's states, (T + 1, dX), with the cost points' errors at
@@ -103,7 +104,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--env",
         action="append",
         metavar="KEY=VALUE",
-        help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of the shipped sweeps is torque_scale=0.01)",
+        help="env option, repeatable (default none: full joint torques, torque_scale=1.0; the gentle regime of "
+        "the shipped sweeps is torque_scale=0.01)",
     )
     parser.add_argument("--seeds", type=int_arg, default=3, help="seeds 0..n-1 (default 3)")
     parser.add_argument("--iterations", type=int_arg, default=30, help="iterations per seed (default 30: 150 rollouts)")
@@ -114,25 +116,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--init-std",
         type=float,
         default=0.01,
-        help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the big joints)",
+        help="std of the initial controller as a fraction of the actuator limits (default 0.01: 1.5 N m on the "
+        "big joints)",
     )
     parser.add_argument(
         "--init-var",
         type=float,
         default=None,
-        help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale times the limits)",
+        help="instead of --init-std: the initial controller's variance in normalized action units (torque_scale "
+        "times the limits)",
     )
     parser.add_argument(
         "--l2",
         type=float,
         default=None,
-        help="weight of the quadratic point term of the supervisor's cost, 1/m (default gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)",
+        help="weight of the quadratic point term of the supervisor's cost, 1/m (default "
+        "gddpg.gps.cost.SUPERVISOR_L2 = 1000; 0: the paper's cost as printed)",
     )
     parser.add_argument(
         "--reject-factor",
         type=float,
         default=5.0,
-        help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: never, GPS's behaviour)",
+        help="reject an update whose samples cost more than this many times the previous ones (default 5; 0: "
+        "never, GPS's behaviour)",
     )
     parser.add_argument(
         "--state",
@@ -143,7 +149,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fixed-start",
         action="store_true",
-        help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in the env's disc",
+        help="reset every rollout of a seed with one seed (one GPS 'condition') instead of a random start in "
+        "the env's disc",
     )
     parser.add_argument(
         "--threshold", type=float, default=0.9, help="fraction of an iteration's rollouts seated (default 0.9)"
@@ -177,13 +184,15 @@ def run(args: argparse.Namespace) -> int:
     budget = args.iterations * args.samples
     cost_model = AssemblyCost(STATE_POINT_ERRORS, ACTION_WEIGHT, l2=SUPERVISOR_L2 if args.l2 is None else args.l2)
     print(
-        f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x {args.iterations} iterations x N = {args.samples},"
+        f"trajectory optimization alone on {args.task} {env_options}: {args.seeds} seeds x "
+        f"{args.iterations} iterations x N = {args.samples},"
         + (
             f" init_var {args.init_var:g} (action units)"
             if args.init_var is not None
             else f" init_std {args.init_std:g} of the limits"
         )
-        + f", cost l2 {cost_model.l2:g}, reject_factor {args.reject_factor:g}, state {args.state}{', fixed start' if args.fixed_start else ''}"
+        + f", cost l2 {cost_model.l2:g}, reject_factor {args.reject_factor:g}, state "
+        f"{args.state}{', fixed start' if args.fixed_start else ''}"
     )
     reached: list[int | None] = []
     after: list[float | None] = []
@@ -213,7 +222,8 @@ def run(args: argparse.Namespace) -> int:
             if first is None and log.success_rate >= args.threshold:
                 first = (it + 1) * args.samples
             print(
-                f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost {log.sample_cost:.3f}, seated {log.success_rate:.1f}, step_mult {log.step_mult:.3f}"
+                f"seed {seed} iteration {it:3d} rollouts {(it + 1) * args.samples:4d}: cost "
+                f"{log.sample_cost:.3f}, seated {log.success_rate:.1f}, step_mult {log.step_mult:.3f}"
                 + (f", {log.error}" if log.error else ""),
                 flush=True,
             )
@@ -224,8 +234,10 @@ def run(args: argparse.Namespace) -> int:
         after.append(sum(rest) / len(rest) if rest else None)
         mean_all = sum(h.success_rate for h in opt.history) / len(opt.history)
         print(
-            f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} seated, best {max(h.success_rate for h in opt.history):.1f},"
-            f" mean seated {mean_all:.2f}, after reaching it {'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
+            f"seed {seed}: {'> ' + str(budget) if first is None else first} rollouts to {args.threshold:g} "
+            f"seated, best {max(h.success_rate for h in opt.history):.1f},"
+            f" mean seated {mean_all:.2f}, after reaching it "
+            f"{'-' if after[-1] is None else f'{after[-1]:.2f}'}, {time.perf_counter() - t0:.0f} s"
         )
         bands = unseated_ends(
             unseated,
@@ -234,7 +246,9 @@ def run(args: argparse.Namespace) -> int:
             keys=("insertion_depth", "lateral_error", "descent", "contact_force"),
         )
         ends = ", ".join(
-            f"{name} {n} (depth {1e3 * m['insertion_depth']:.2f} mm, lateral {1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} steps, contact {m['contact_force']:.1f} N)"
+            f"{name} {n} (depth {1e3 * m['insertion_depth']:.2f} mm, lateral "
+            f"{1e3 * m['lateral_error']:.2f} mm, down {1e3 * m['descent']:.3f} mm in the last {END_STEPS} "
+            f"steps, contact {m['contact_force']:.1f} N)"
             if n
             else f"{name} 0"
             for name, n, m in bands

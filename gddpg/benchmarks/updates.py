@@ -86,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     torch.manual_seed(0)
     learners = {a: _learner(a, args.obs_dim, args.act_dim) for a in names}
     print(
-        f"ms per gradient update at each default config, CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}, {args.repeats} x {args.updates} updates each"
+        f"ms per gradient update at each default config, CPU, {torch.get_num_threads()} torch thread(s), "
+        f"torch {torch.__version__}, {args.repeats} x {args.updates} updates each"
     )
     for _, step in learners.values():  # warm-up: allocator, first-call overheads
         for _ in range(20):

@@ -83,20 +83,24 @@ def run(args: argparse.Namespace) -> int:
         per_frame_ms = 1e3 * every.viewer_seconds / max(1, every.frames_drawn)
         off = min(times["off (bare env)"])
         print(
-            f"task {args.task}: {steps} control steps per repeat ({args.episodes} episodes), best of {args.repeats} repeats; server up, no browser attached"
+            f"task {args.task}: {steps} control steps per repeat ({args.episodes} episodes), best of "
+            f"{args.repeats} repeats; server up, no browser attached"
         )
         for name, ts in times.items():
             t = min(ts)  # the least disturbed run: other processes share these cores
             inside = getattr(variants[name], "viewer_seconds", 0.0) / (steps * args.repeats)
             print(
-                f"{name:28s} {1e6 * t / steps:9.1f} us/step  wall overhead {100 * (t / off - 1):+6.1f} %  in-wrapper viz {1e6 * inside:7.1f} us/step"
+                f"{name:28s} {1e6 * t / steps:9.1f} us/step  wall overhead {100 * (t / off - 1):+6.1f} %  "
+                f"in-wrapper viz {1e6 * inside:7.1f} us/step"
             )
         print(
-            f"viewer cost per drawn frame: {per_frame_ms:.3f} ms (capture + send; {viewer.frames_dropped} frames dropped)"
+            f"viewer cost per drawn frame: {per_frame_ms:.3f} ms (capture + send; {viewer.frames_dropped} "
+            "frames dropped)"
         )
         wall = sum(times[f"live, fps cap {args.fps:g}"])
         print(
-            f"capped live viewer: {capped.frames_drawn} frames drawn in {steps * args.repeats} steps ({capped.frames_drawn / wall:.1f} frames/s of its wall time)"
+            f"capped live viewer: {capped.frames_drawn} frames drawn in {steps * args.repeats} steps "
+            f"({capped.frames_drawn / wall:.1f} frames/s of its wall time)"
         )
         print(f"overhead_ratio {min(times[f'live, fps cap {args.fps:g}']) / off:.3f}")
     finally:

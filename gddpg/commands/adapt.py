@@ -1,4 +1,5 @@
-"""``python -m gddpg adapt CHECKPOINT``: the adaptability study of the paper's Sec. IV-B.4 (Fig. 9), :mod:`gddpg.experiments.adapt`, as a table."""
+"""``python -m gddpg adapt CHECKPOINT``: the adaptability study of the paper's Sec. IV-B.4 (Fig. 9),
+:mod:`gddpg.experiments.adapt`, as a table."""
 
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ def _floats(option: str):
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "checkpoint",
-        help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task); or 'spiral', the spiral-search baseline (on --task with --env)",
+        help="a checkpoint file or a run directory holding checkpoint.pt (trained on an assembly task); or "
+        "'spiral', the spiral-search baseline (on --task with --env)",
     )
     parser.add_argument("--episodes", type=int_arg, default=20, help="episodes per condition (default 20)")
     parser.add_argument("--seed", type=int_arg, default=0, help="seed of the episodes' resets (default 0)")
@@ -39,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--offsets",
         type=_floats("--offsets"),
         default=list(DEFAULT_OFFSETS_MM),
-        help="hole offset radii in mm, comma-separated, each in [0, the hole's half-width] (default 0 to 5 in 0.5 steps; '' for none)",
+        help="hole offset radii in mm, comma-separated, each in [0, the hole's half-width] (default 0 to 5 in "
+        "0.5 steps; '' for none)",
     )
     parser.add_argument(
         "--clearances",
@@ -71,7 +74,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         type=out_arg,
         default=None,
-        help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png); one process writes it at a time (a second exits 2)",
+        help="also write the Markdown table to this file, and the grid's figure next to it (same name, .png); "
+        "one process writes it at a time (a second exits 2)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -127,7 +131,10 @@ def _study(args: argparse.Namespace, grid: bool) -> int:
             grid=grid,
         )
         info = loaded[2]
-        title = f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} ({args.checkpoint})"
+        title = (
+            f"Adaptability of {info['algo']} after {info['counters']['rollout']} rollouts on {info['task']} "
+            f"({args.checkpoint})"
+        )
     text = format_markdown(rows, title)
     print(text, end="")
     if args.out is not None:

@@ -56,7 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--until-consistent",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help=f"stop training once {CONSISTENT} evaluations in a row reach 0.9 success (default on; off: train all --rollouts)",
+        help=f"stop training once {CONSISTENT} evaluations in a row reach 0.9 success (default on; off: train "
+        "all --rollouts)",
     )
     parser.add_argument("--seed", type=int_arg, default=0)
     parser.add_argument(
@@ -73,7 +74,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--live",
         choices=["on", "off"],
         default=None,
-        help="live meshcat view of one episode (the replay HTML is written either way); default on when meshcat can be imported; on without meshcat is an error",
+        help="live meshcat view of one episode (the replay HTML is written either way); default on when meshcat "
+        "can be imported; on without meshcat is an error",
     )
     parser.add_argument("--live-speed", type=float, default=1.0, help="live view speed, x real time, in [0.01, 100]")
     parser.add_argument(
@@ -118,7 +120,8 @@ def run_training(args: argparse.Namespace) -> int:
     run_dir = args.out / f"{args.algo}_{mode}"
     until = f"until {CONSISTENT} evaluations in a row reach 0.9, at most " if args.until_consistent else ""
     print(
-        f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm, preset {preset}) {until}{args.rollouts} rollouts -> {run_dir}"
+        f"training {args.algo} on lego-2x2 ({mode} mode, clearance {args.clearance * 1e3:g} mm, preset "
+        f"{preset}) {until}{args.rollouts} rollouts -> {run_dir}"
     )
     overrides: dict = {}
     if args.algo == "guided-ddpg":
@@ -133,7 +136,8 @@ def run_training(args: argparse.Namespace) -> int:
     train_until_consistent(trainer, args.rollouts, args.until_consistent)
     mean_return, success = trainer.evaluate(4 * args.episodes)
     print(
-        f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean return {mean_return:.3f}"
+        f"final policy, {4 * args.episodes} deterministic episodes: success rate {success:.2f}, mean "
+        f"return {mean_return:.3f}"
     )
     agent, scaling, replay_index = trainer.agent, trainer.scaling, 0
     if trainer.best is not None and (run_dir / "best.pt").exists():
@@ -143,7 +147,8 @@ def run_training(args: argparse.Namespace) -> int:
             agent, trainer.eval_env, scaling, 4 * args.episodes, args.seed, final_infos=finals
         )
         print(
-            f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate {best_success:.2f}, mean return {best_return:.3f}"
+            f"best evaluated policy (rollout {info['counters']['rollout']}, best.pt): success rate "
+            f"{best_success:.2f}, mean return {best_return:.3f}"
         )
         # show a seated episode when there is one: the first evaluation episode this policy seats
         replay_index = next((i for i, f in enumerate(finals) if f.get("success")), 0)
@@ -191,7 +196,8 @@ def run_scripted(args: argparse.Namespace) -> int:
     )
     policy = ScriptedInsertion(env)
     print(
-        f"scripted insertion: lego-2x2, clearance {args.clearance * 1e3:g} mm, {args.action_mode} mode, {args.episodes} episodes"
+        f"scripted insertion: lego-2x2, clearance {args.clearance * 1e3:g} mm, {args.action_mode} mode, "
+        f"{args.episodes} episodes"
     )
     print(f"{'seed':>4} {'seated':>6} {'depth mm':>9} {'peak force N':>12} {'max penetration um':>18}")
     seated = 0
@@ -199,7 +205,8 @@ def run_scripted(args: argparse.Namespace) -> int:
         r = run_episode(env, policy, seed=seed)
         seated += r.success
         print(
-            f"{seed:>4} {('yes' if r.success else 'no'):>6} {r.insertion_depth * 1e3:9.3f} {r.peak_force:12.2f} {r.max_penetration * 1e6:18.2f}"
+            f"{seed:>4} {('yes' if r.success else 'no'):>6} {r.insertion_depth * 1e3:9.3f} "
+            f"{r.peak_force:12.2f} {r.max_penetration * 1e6:18.2f}"
         )
     print(f"seated {seated}/{args.episodes}")
 

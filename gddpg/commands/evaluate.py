@@ -26,7 +26,8 @@ from gddpg.options import int_arg
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "checkpoint",
-        help=f"a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: {', '.join(BASELINES)} (then --task and --env set the env)",
+        help="a checkpoint file or a run directory holding checkpoint.pt; or a baseline controller: "
+        f"{', '.join(BASELINES)} (then --task and --env set the env)",
     )
     parser.add_argument("--task", default=None, help="task name or Gymnasium id (default: the checkpoint's)")
     parser.add_argument("--episodes", type=int_arg, default=10, help="episodes (default 10)")
@@ -77,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
         env = checkpoint_env(task, options, scaling)
         result = evaluate_checkpoint(agent, scaling, env, args.episodes, args.seed)
         print(
-            f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, {args.episodes} episodes"
+            f"{info['algo']} checkpoint after {info['counters']['rollout']} rollouts on {task}, "
+            f"{args.episodes} episodes"
         )
     print(f"env options {', '.join(f'{k}={v}' for k, v in sorted(options.items())) or '(defaults)'}")
     print(f"mean_return {result.mean_return:.6g}")
@@ -86,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"mean_insertion_depth_mm {result.mean_depth_mm:.3f}")
     if result.median_peak_force is not None:
         print(
-            f"mean_time_to_seat_s {'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}"
+            "mean_time_to_seat_s "
+            f"{'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}"
         )
         print(f"median_peak_force_n {result.median_peak_force:.1f}")
     return 0

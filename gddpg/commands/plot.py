@@ -19,7 +19,8 @@ from pathlib import Path
 from gddpg.experiments.analysis import load_runs, read_rows, summarize, table1_markdown
 from gddpg.options import int_arg, out_path
 
-# listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the Agg backend is chosen
+# listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the
+# Agg backend is chosen
 FIGURES = ("fig5", "fig6a", "fig6b", "fig6c", "table1")
 
 
@@ -33,13 +34,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "runs_dir",
         type=Path,
         metavar="RUNS",
-        help="a sweep's output (RUNS/<label>/seed<k>/progress.csv), or a run set: a runs.json naming each label's seed directories",
+        help="a sweep's output (RUNS/<label>/seed<k>/progress.csv), or a run set: a runs.json naming each "
+        "label's seed directories",
     )
     parser.add_argument(
         "--figure",
         required=True,
         choices=FIGURES,
-        help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: rollouts and minutes to the threshold",
+        help="fig5: supervision variants; fig6a: weight c; fig6b/fig6c: algorithms on Lego / U-joint; table1: "
+        "rollouts and minutes to the threshold",
     )
     parser.add_argument(
         "--out",
@@ -60,7 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--budget",
         type=int_arg,
         default=None,
-        help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's rollouts, else the most rollouts logged)",
+        help="rollout budget per run: rows past it are not read (default: sweep.json's or the run set's "
+        "rollouts, else the most rollouts logged)",
     )
 
 
@@ -71,7 +75,8 @@ def _columns(run: Path) -> list[str]:
 
 
 def sweep_setting(sweep: dict) -> str | None:
-    """A figure title's setting from ``sweep.json``: the task and its env options, ``"lego-2x2, torque_scale=0.01"`` (None without a task)."""
+    """A figure title's setting from ``sweep.json``: the task and its env options, ``"lego-2x2, torque_scale=0.01"``
+    (None without a task)."""
     if not sweep.get("task"):
         return None
     return ", ".join([sweep["task"], *(f"{k}={v}" for k, v in sweep.get("env_options", {}).items())])
@@ -88,14 +93,16 @@ def run(args: argparse.Namespace) -> int:
     runs, sweep = load_runs(args.runs_dir)
     if not runs:
         raise ValueError(
-            f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv (python -m gddpg sweep writes them), or a run set (runs.json)"
+            f"no runs in {args.runs_dir}: expected {args.runs_dir}/<label>/seed<k>/progress.csv "
+            "(python -m gddpg sweep writes them), or a run set (runs.json)"
         )
     home = args.runs_dir if args.runs_dir.is_dir() else args.runs_dir.parent  # where outputs go by default
     lacking = [str(d) for dirs in runs.values() for d in dirs if args.metric not in _columns(d)]
     if lacking:
         columns = sorted({c for dirs in runs.values() for d in dirs for c in _columns(d)})
         raise ValueError(
-            f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: {', '.join(columns)}"
+            f"--metric {args.metric!r} is not a progress.csv column of {', '.join(lacking)}; columns: "
+            f"{', '.join(columns)}"
         )
     threshold = args.threshold if args.threshold is not None else (0.9 if "success" in args.metric else None)
 

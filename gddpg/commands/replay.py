@@ -19,7 +19,8 @@ def require_meshcat(what: str) -> None:
         import meshcat  # noqa: F401
     except ImportError as e:
         raise ValueError(
-            f"{what} needs the meshcat package, which cannot be imported here ({e}); install it with: pip install 'gddpg[viz]' (or pip install meshcat)"
+            f"{what} needs the meshcat package, which cannot be imported here ({e}); install it with: pip "
+            "install 'gddpg[viz]' (or pip install meshcat)"
         ) from None
 
 

@@ -1,4 +1,5 @@
-"""``python -m gddpg sweep``: train a grid of algorithms x seeds in parallel processes (or on a Ray cluster); :mod:`gddpg.experiments.sweep` does the work.
+"""``python -m gddpg sweep``: train a grid of algorithms x seeds in parallel processes (or on a Ray cluster);
+:mod:`gddpg.experiments.sweep` does the work.
 
 Every flag and every ``algo:key=value`` override is checked before the first
 run starts (exit 2, one line); a grid of more than ``--max-runs`` runs is
@@ -23,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--algos",
         required=True,
-        help="comma-separated: algorithms (ddpg, td3, sac, guided-ddpg) or guided-DDPG variants, each with optional :key=value config overrides",
+        help="comma-separated: algorithms (ddpg, td3, sac, guided-ddpg) or guided-DDPG variants, each with "
+        "optional :key=value config overrides",
     )
     parser.add_argument("--task", default="lego-2x2", help="gddpg task or Gymnasium id (default lego-2x2)")
     parser.add_argument("--seeds", default="0", help="0-4, 0,2,5 or 3 (default 0)")
@@ -41,9 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--preset",
         choices=list(PRESETS),
         default=DEFAULT_PRESET,
-        help=f"named setting beneath --env and every entry's overrides (default {DEFAULT_PRESET}): {describe()}".replace(
-            "%", "%%"
-        ),
+        help=(
+            f"named setting beneath --env and every entry's overrides (default {DEFAULT_PRESET}): {describe()}"
+        ).replace("%", "%%"),
     )
     parser.add_argument("--eval-every", type=int_arg, default=20, help="evaluate every this many rollouts (default 20)")
     parser.add_argument("--eval-episodes", type=int_arg, default=10, help="episodes per evaluation (default 10)")
@@ -62,7 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ray",
         metavar="ADDRESS",
-        help="run on Ray instead: local (start Ray here), auto, or ray://host:10001; Ray 2.61 needs `ray get-auth-token --generate` before `ray start`",
+        help="run on Ray instead: local (start Ray here), auto, or ray://host:10001; Ray 2.61 needs "
+        "`ray get-auth-token --generate` before `ray start`",
     )
 
 

@@ -84,36 +84,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--preset",
         choices=list(PRESETS),
         default=None,
-        help=f"named setting, its env options and config overrides beneath --env and the flags (default {DEFAULT_PRESET}): {describe()}".replace(
-            "%", "%%"
-        ),
+        help=(
+            "named setting, its env options and config overrides beneath --env and the flags "
+            f"(default {DEFAULT_PRESET}): {describe()}"
+        ).replace("%", "%%"),
     )
     parser.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its progress.csv must hold the rows the checkpoint records",
+        help="continue the run in --out from its checkpoint.pt (its algo, task and config are used); its "
+        "progress.csv must hold the rows the checkpoint records",
     )
     parser.add_argument(
         "--repair-log",
         action="store_true",
-        help="with --resume: if progress.csv does not match the checkpoint (rows missing, repeated or changed, or the file deleted), keep it as progress.csv.damaged and rewrite it from the checkpoint's copy",
+        help="with --resume: if progress.csv does not match the checkpoint (rows missing, repeated or changed, "
+        "or the file deleted), keep it as progress.csv.damaged and rewrite it from the checkpoint's copy",
     )
     parser.add_argument(
         "--init-from",
         metavar="CKPT",
-        help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or exported policy of the same --algo: "
-        "its config is the checkpoint's with the flags given here applied, its env what --task and --env say over its preset's env options; "
-        "replay buffer and counters start empty",
+        help="start this new run from the agent (networks, optimizer moments) of a checkpoint, best.pt or "
+        "exported policy of the same --algo: its config is the checkpoint's with the flags given here applied, "
+        "its env what --task and --env say over its preset's env options; replay buffer and counters start empty",
     )
     parser.add_argument(
         "--keep-replay",
         action="store_true",
-        help="with --init-from: also load its replay buffer, so the new run learns from the old run's transitions beside its own",
+        help="with --init-from: also load its replay buffer, so the new run learns from the old run's "
+        "transitions beside its own",
     )
     parser.add_argument(
         "--overwrite",
         action="store_true",
-        help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it such an --out is an error",
+        help="delete the run already in --out (checkpoints, best.pt, progress.csv) and start anew; without it "
+        "such an --out is an error",
     )
     g = parser.add_argument_group("training loop (TrainConfig)")
     for f in dataclasses.fields(TrainConfig):
@@ -154,7 +159,8 @@ def _show(v: Any) -> str:
 
 
 def build(args: argparse.Namespace):
-    """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options): :func:`gddpg.algorithms.start_or_resume`'s."""
+    """The :class:`~gddpg.rl.trainer.Trainer` the arguments describe (ValueError on bad options):
+    :func:`gddpg.algorithms.start_or_resume`'s."""
     tc_changes = {
         f.name: getattr(args, f.name)
         for f in dataclasses.fields(TrainConfig)
@@ -175,17 +181,20 @@ def build(args: argparse.Namespace):
     if args.resume:
         if init_from:
             raise ValueError(
-                "--resume continues the run in --out from its own checkpoint; --init-from starts a new run from another's: give one of them"
+                "--resume continues the run in --out from its own checkpoint; --init-from starts a new run "
+                "from another's: give one of them"
             )
         if overwrite:
             raise ValueError("--resume continues the run in --out and --overwrite deletes it: give one of them")
         if not (Path(args.out) / "checkpoint.pt").is_file():
             raise ValueError(
-                f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there without --resume"
+                f"--resume: --out {args.out!r} holds no checkpoint.pt to continue from; start a run there "
+                "without --resume"
             )
         if cfg_changes:
             raise ValueError(
-                f"--resume uses the checkpoint's config; drop {', '.join('--' + k.replace('_', '-') for k in cfg_changes)}"
+                "--resume uses the checkpoint's config; drop "
+                f"{', '.join('--' + k.replace('_', '-') for k in cfg_changes)}"
             )
     else:
         _check_fresh_out(Path(args.out), overwrite)
@@ -205,7 +214,8 @@ def build(args: argparse.Namespace):
     )
     if trainer.log_repaired is not None:
         print(
-            f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as {trainer.log_repaired}, and rewritten from the checkpoint's copy",
+            f"gddpg train: {Path(args.out) / 'progress.csv'} did not match the checkpoint: kept as "
+            f"{trainer.log_repaired}, and rewritten from the checkpoint's copy",
             file=sys.stderr,
         )
     if args.resume and trainer.finished():
@@ -220,7 +230,8 @@ def _nothing_to_train(trainer, rollouts_given: bool) -> None:
     if tc.max_env_steps and trainer.env_steps >= tc.max_env_steps:
         limit = f"--max-env-steps {tc.max_env_steps} (it has taken {trainer.env_steps})"
     raise ValueError(
-        f"--resume: the run in {trainer.out_dir} already has {done} rollouts, which reaches {limit}: nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
+        f"--resume: the run in {trainer.out_dir} already has {done} rollouts, which reaches {limit}: "
+        f"nothing to train; give a larger --rollouts (e.g. --rollouts {done + tc.rollouts}) to continue it"
     )
 
 
@@ -236,7 +247,8 @@ def _check_out_path(out: str) -> None:
 
 
 def _check_fresh_out(out: Path, overwrite: bool) -> None:
-    """ValueError if ``out`` already holds a run (naming it and the ways on); with ``overwrite``, delete that run's files."""
+    """ValueError if ``out`` already holds a run (naming it and the ways on); with ``overwrite``, delete that run's
+    files."""
     found = (
         sorted({*(f for f in RUN_FILES if (out / f).exists()), *(p.name for p in out.glob("checkpoint_*.pt"))})
         if out.is_dir()
@@ -244,7 +256,8 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
     )
     if (out / "sweep.json").exists():
         raise ValueError(
-            f"--out {str(out)!r} holds a sweep (sweep.json): its runs are in {out}/<entry>/seed<k>/; give one of those with --resume, or a new --out directory"
+            f"--out {str(out)!r} holds a sweep (sweep.json): its runs are in {out}/<entry>/seed<k>/; give "
+            "one of those with --resume, or a new --out directory"
         )
     if not found:
         return
@@ -256,12 +269,16 @@ def _check_fresh_out(out: Path, overwrite: bool) -> None:
 
     try:
         state = load_checkpoint(out / "checkpoint.pt")
-        what = f"a {state['algo']} run on {state['task']} at rollout {state['counters']['rollout']} of {state['train_config']['rollouts']}"
+        what = (
+            f"a {state['algo']} run on {state['task']} at rollout {state['counters']['rollout']} of "
+            f"{state['train_config']['rollouts']}"
+        )
         resume = f"--algo {state['algo']} --resume"
     except ValueError:
         what, resume = f"a run ({', '.join(found)})", "--resume"
     raise ValueError(
-        f"--out {str(out)!r} already holds {what}; continue it with {resume}, or give a new --out directory; --overwrite deletes it and starts anew"
+        f"--out {str(out)!r} already holds {what}; continue it with {resume}, or give a new --out "
+        "directory; --overwrite deletes it and starts anew"
     )
 
 
@@ -294,7 +311,8 @@ def _train(trainer) -> int:
             print(f"\ngddpg train: interrupted by {name}; no checkpoint kept", file=sys.stderr)
         else:
             print(
-                f"\ngddpg train: interrupted by {name}: checkpoint {e.checkpoint} saved after rollout {e.rollout} (the rollout in progress was dropped);"
+                f"\ngddpg train: interrupted by {name}: checkpoint {e.checkpoint} saved after rollout "
+                f"{e.rollout} (the rollout in progress was dropped);"
                 f" continue with: gddpg train --algo {trainer.algo} --out {trainer.out_dir} --resume",
                 file=sys.stderr,
             )
@@ -309,7 +327,8 @@ def _train(trainer) -> int:
         ev = f", eval return {last['eval_return']:.4g}" if last.get("eval_return") is not None else ""
         sr = f", eval success {last['eval_success']:.2f}" if last.get("eval_success") is not None else ""
         print(
-            f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}"
+            f"{trainer.algo} on {trainer.task}: {trainer.rollout} rollouts, {trainer.env_steps} env "
+            f"steps{ev}{sr}; log {trainer.out_dir / 'progress.csv'}"
         )
     return 0
 

@@ -64,7 +64,8 @@ def _env(task: str, options: dict[str, Any], scaling: Any) -> Any:
 
 
 def fixed_condition(options: dict[str, Any], **changes: Any) -> dict[str, Any]:
-    """``options`` with ``changes`` applied, at a fixed clearance: a training ``clearance_range`` or ``clearance_choices`` is dropped, since it would override ``clearance``.
+    """``options`` with ``changes`` applied, at a fixed clearance: a training ``clearance_range`` or
+    ``clearance_choices`` is dropped, since it would override ``clearance``.
 
     Args:
         options: a checkpoint's env options (``info["env_options"]``).
@@ -87,7 +88,8 @@ def _cases(
     task, base = info["task"], dict(info["env_options"])
     if task not in TASKS:
         raise ValueError(
-            f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the checkpoint's task is {task!r}"
+            f"adapt needs a checkpoint trained on a gddpg assembly task ({', '.join(TASKS)}); the "
+            f"checkpoint's task is {task!r}"
         )
     env = _env(task, base, scaling).unwrapped  # the env's defaults fill what the checkpoint leaves out
     if env.clearance_range is not None:
@@ -245,13 +247,15 @@ def format_markdown(rows: Sequence[AdaptRow], title: str | None = None) -> str:
             return "n/a" if v is None else format(v, spec)
 
         lines.append(
-            f"| {r.condition} | {fmt(r.success_rate, '.3f')} | {fmt(r.mean_time_to_seat_s, '.2f')} | {fmt(r.median_peak_force, '.1f')} | {fmt(r.mean_depth_mm, '.3f')} | {r.episodes} |"
+            f"| {r.condition} | {fmt(r.success_rate, '.3f')} | {fmt(r.mean_time_to_seat_s, '.2f')} | "
+            f"{fmt(r.median_peak_force, '.1f')} | {fmt(r.mean_depth_mm, '.3f')} | {r.episodes} |"
         )
     return "\n".join(lines) + "\n"
 
 
 def plot_grid(rows: Sequence[AdaptRow], title: str | None = None, ax=None):
-    """Success rate against the offset radius, one line per clearance, from the rows of study "grid"; returns the axes."""
+    """Success rate against the offset radius, one line per clearance, from the rows of study "grid"; returns the
+    axes."""
     import matplotlib.pyplot as plt
 
     grid = [r for r in rows if r.study == "grid"]

@@ -65,7 +65,8 @@ def _seed_key(path: Path) -> tuple[int, str]:
 
 
 def label_dirname(label: str) -> str:
-    """The directory a sweep label's runs live in: the label with ``:`` (which Windows forbids in file names) written ``@``.
+    """The directory a sweep label's runs live in: the label with ``:`` (which Windows forbids in file names) written
+    ``@``.
 
     ``guided-ddpg:c=10`` -> ``guided-ddpg@c=10``; labels cannot contain ``@``, so :func:`dirname_label` inverts it.
     """
@@ -78,7 +79,8 @@ def dirname_label(name: str) -> str:
 
 
 def find_runs(runs_dir: str | Path) -> dict[str, list[Path]]:
-    """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label dir>/seed<k>/`` holding a ``progress.csv``.
+    """Label -> run directories (seed order) of a sweep: every ``runs_dir/<label dir>/seed<k>/`` holding a
+    ``progress.csv``.
 
     A run set (a ``.json`` file, or a directory holding ``runs.json``) gives
     the runs it names instead: see :func:`load_runs`.
@@ -145,7 +147,8 @@ def load_runs(path: str | Path) -> tuple[dict[str, list[Path]], dict]:
         or not all(isinstance(v, list) and v and all(isinstance(d, str) for d in v) for v in runs.values())
     ):
         raise ValueError(
-            f'run set {str(file)!r} needs "runs": {{label: [run directory, ...]}}, each label with at least one directory (relative to the file)'
+            f'run set {str(file)!r} needs "runs": {{label: [run directory, ...]}}, each label with at '
+            "least one directory (relative to the file)"
         )
     out: dict[str, list[Path]] = {}
     for label, dirs in runs.items():
@@ -153,7 +156,8 @@ def load_runs(path: str | Path) -> tuple[dict[str, list[Path]], dict]:
         lacking = [d for d, full in zip(dirs, out[label]) if not (full / "progress.csv").is_file()]
         if lacking:
             raise ValueError(
-                f"run set {str(file)!r}: {label!r} names {', '.join(map(repr, lacking))}, which hold no progress.csv (paths are relative to {str(file.parent)!r})"
+                f"run set {str(file)!r}: {label!r} names {', '.join(map(repr, lacking))}, which hold no "
+                f"progress.csv (paths are relative to {str(file.parent)!r})"
             )
     settings = {k: v for k, v in spec.items() if k != "runs"}
     return dict(sorted(out.items(), key=lambda kv: _label_key(kv[0]))), settings
@@ -235,7 +239,8 @@ class Spread:
     @property
     def median_beyond(self) -> bool:
         """True when the median depends on unreached seeds (then :attr:`median` is only a lower bound)."""
-        # with every unreached seed at its bound the median is a lower bound, at +inf an upper one: exact where they agree
+        # with every unreached seed at its bound the median is a lower bound, at +inf an upper one: exact where they
+        # agree
         return self.median < self._median_inf()
 
     def _median_inf(self) -> float:
@@ -243,7 +248,8 @@ class Spread:
 
     @property
     def median(self) -> float:
-        """The median over seeds, unreached seeds counted at their bounds: exact, or a lower bound (:attr:`median_beyond`)."""
+        """The median over seeds, unreached seeds counted at their bounds: exact, or a lower bound
+        (:attr:`median_beyond`)."""
         return statistics.median(self.bounds)
 
     @property
@@ -282,7 +288,8 @@ class SeedStats:
         rollouts_to_threshold / minutes_to_threshold: first evaluation >= threshold (None: never).
         rollouts_to_consistent / minutes_to_consistent: first evaluation from which all stay >= threshold (None: never).
         crossings_to_threshold: rollouts that crossed a protective-stop limit up to the first evaluation >= threshold,
-            or up to the end of the run when never reached (then a lower bound); None when the log has no safety columns.
+            or up to the end of the run when never reached (then a lower bound); None when the log has no safety
+            columns.
         median_peak_force: median peak wrist force per rollout over the same rollouts, N (None: no safety columns).
     """
 
@@ -306,7 +313,8 @@ class LabelSummary:
         label: the sweep label (an algorithm or guided variant, with overrides).
         seeds: per-seed measurements.
         threshold / budget / metric: what was measured against.
-        rollouts_to_threshold / minutes_to_threshold / rollouts_to_consistent / minutes_to_consistent: spreads over seeds.
+        rollouts_to_threshold / minutes_to_threshold / rollouts_to_consistent / minutes_to_consistent:
+            spreads over seeds.
         crossings_to_threshold: spread over seeds of the rollouts over a protective-stop limit before the
             threshold (an unreached seed counts at its crossings so far, a lower bound); None without safety columns.
     """
@@ -324,7 +332,8 @@ class LabelSummary:
 
     @property
     def median_peak_force(self) -> float | None:
-        """Median over seeds of each seed's median peak wrist force per rollout before the threshold, N (None: no safety columns)."""
+        """Median over seeds of each seed's median peak wrist force per rollout before the threshold, N (None: no safety
+        columns)."""
         forces = [s.median_peak_force for s in self.seeds if s.median_peak_force is not None]
         return statistics.median(forces) if forces else None
 
@@ -340,7 +349,8 @@ class LabelSummary:
 
 
 def _spread(seeds: list[SeedStats], attr: str, ran: str) -> Spread:
-    """``attr`` over seeds; an unreached seed is bounded by what it ran, its ``ran`` (``rollouts_run`` or ``minutes_run``).
+    """``attr`` over seeds; an unreached seed is bounded by what it ran, its ``ran`` (``rollouts_run`` or
+    ``minutes_run``).
 
     Each bound is at most the seed's true value, and median, min and max are
     monotone in every argument, so the spread's statistics of the bounds are
@@ -353,7 +363,8 @@ def _spread(seeds: list[SeedStats], attr: str, ran: str) -> Spread:
 def summarize(
     runs: dict[str, list[Path]], threshold: float, budget: int, metric: str = "eval_success"
 ) -> dict[str, LabelSummary]:
-    """Per label: each seed's rollouts and minutes to the threshold and to consistent success, with median and range over seeds.
+    """Per label: each seed's rollouts and minutes to the threshold and to consistent success, with median and range
+    over seeds.
 
     An unreached seed counts as beyond the rollouts it ran (the budget, or
     fewer for a run cut off early) and beyond its own wall time in minutes, so
@@ -419,7 +430,8 @@ def summarize(
 
 
 def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str = "guided-ddpg") -> str | None:
-    """``ratio DDPG / guided-DDPG median rollouts to threshold``, a lower bound (``>=``) when ``slow`` did not reach it; None unless both are present.
+    """``ratio DDPG / guided-DDPG median rollouts to threshold``, a lower bound (``>=``) when ``slow`` did not reach it;
+    None unless both are present.
 
     Args:
         summary: :func:`summarize`'s result.
@@ -430,14 +442,21 @@ def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str =
         return None
     a, b = summary[slow].rollouts_to_threshold, summary[fast].rollouts_to_threshold
     if b.median_beyond:
-        return f"ratio {slow} / {fast} median rollouts to threshold: n/a ({fast} did not reach the threshold in the median)"
+        return (
+            f"ratio {slow} / {fast} median rollouts to threshold: n/a ({fast} did not reach the threshold in "
+            "the median)"
+        )
     if a.median_beyond:
-        return f"ratio {slow} / {fast} median rollouts to threshold: >= {a.median / b.median:.2f} ({slow} median beyond {_num(a.median)}; paper 7000 / 1500 = 4.67)"
+        return (
+            f"ratio {slow} / {fast} median rollouts to threshold: >= {a.median / b.median:.2f} ({slow} median "
+            f"beyond {_num(a.median)}; paper 7000 / 1500 = 4.67)"
+        )
     return f"ratio {slow} / {fast} median rollouts to threshold: {a.median / b.median:.2f} (paper 7000 / 1500 = 4.67)"
 
 
 def safety_ratio_line(summary: dict[str, LabelSummary], unsafe: str = "ddpg", safe: str = "guided-ddpg") -> str | None:
-    """``ratio of median rollouts over a safety limit before the threshold``, ``unsafe`` over ``safe`` (the paper's safety claim).
+    """``ratio of median rollouts over a safety limit before the threshold``, ``unsafe`` over ``safe`` (the paper's
+    safety claim).
 
     A lower bound (``>=``) when ``unsafe``'s median counts seeds that never
     reached the threshold; n/a when ``safe``'s does (its count would grow) or
@@ -456,7 +475,8 @@ def safety_ratio_line(summary: dict[str, LabelSummary], unsafe: str = "ddpg", sa
 
 
 def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str:
-    """The paper's Table I measured on these runs, as Markdown: one row per label, then the ratio and (optionally) the paper's values.
+    """The paper's Table I measured on these runs, as Markdown: one row per label, then the ratio and (optionally) the
+    paper's values.
 
     Args:
         summary: :func:`summarize`'s result.
@@ -484,7 +504,8 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
         else []
     )
     lines = [
-        f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] over seeds, > x: not reached within the run, a lower bound)",
+        f"Time to {first.metric} >= {first.threshold:g} (budget {first.budget} rollouts; median [min–max] "
+        "over seeds, > x: not reached within the run, a lower bound)",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

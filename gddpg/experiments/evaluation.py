@@ -1,4 +1,5 @@
-"""Deterministic evaluation of a checkpoint's policy or a baseline controller on an env, as ``gddpg evaluate`` reports it.
+"""Deterministic evaluation of a checkpoint's policy or a baseline controller on an env, as
+``gddpg evaluate`` reports it.
 
 The policy (no exploration noise) runs K episodes reset from fixed seeds:
 mean return, success rate and (on the assembly tasks) the mean final
@@ -22,7 +23,8 @@ BASELINES = ("spiral",)  # controllers that `evaluate` and `adapt` run in place 
 
 @dataclass
 class Evaluation:
-    """What ``gddpg evaluate`` reports for one env: mean return, success rate, mean final depth, time to seat, peak force."""
+    """What ``gddpg evaluate`` reports for one env: mean return, success rate, mean final depth, time to seat, peak
+    force."""
 
     episodes: int
     mean_return: float
@@ -43,7 +45,8 @@ def summarize(episodes: int, mean_return: float, success: float | None, finals: 
 
 
 def check_episodes(episodes: Any) -> int:
-    """``episodes`` if it is an integer >= 1, else ValueError naming the option (:func:`gddpg.validation.check_count`)."""
+    """``episodes`` if it is an integer >= 1, else ValueError naming the option
+    (:func:`gddpg.validation.check_count`)."""
     return check_count("episodes", episodes)
 
 
@@ -65,7 +68,8 @@ def checkpoint_env(task: str, options: dict[str, Any], scaling: Any) -> Any:
     ):
         env.close()
         raise ValueError(
-            f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, {scaling.act_dim})"
+            f"task {task!r} has observation/action sizes other than the checkpoint's ({scaling.obs_dim}, "
+            f"{scaling.act_dim})"
         )
     return env
 

@@ -64,7 +64,8 @@ def plot_learning_curves(
         threshold: draw this success threshold (None: no line).
         ax: matplotlib axes to draw on (default: a new figure).
         names: label -> the name shown in the legend (default: the label itself).
-        budget: draw rollouts up to this one only (a run extended past the budget is cut there, as in Table I); None: all.
+        budget: draw rollouts up to this one only (a run extended past the budget is cut there, as in Table I);
+            None: all.
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
@@ -115,7 +116,8 @@ class FigureSpec:
     curves: tuple[tuple[str, tuple[str, ...]], ...]
 
 
-# SAC at the paper's "tuned reward scale as 10" (Comparison of Different Algorithms) is shown where a sweep ran it beside the default scale
+# SAC at the paper's "tuned reward scale as 10" (Comparison of Different Algorithms) is shown where a sweep ran it
+# beside the default scale
 _ALGOS = (
     ("guided-DDPG", ("guided-ddpg",)),
     ("DDPG", ("ddpg",)),
@@ -171,7 +173,8 @@ def canonical_label(label: str) -> tuple[str, frozenset]:
 
 
 def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], dict[str, str], list[str]]:
-    """The runs one figure shows, in its legend order: (label -> run dirs, label -> display name, display names missing).
+    """The runs one figure shows, in its legend order: (label -> run dirs, label -> display name, display names
+    missing).
 
     Args:
         runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
@@ -203,9 +206,11 @@ def plot_figure(
     task: str | None = None,
     budget: int | None = None,
 ):
-    """One of the paper's learning-curve figures (Fig. 5, 6a, 6b, 6c) from sweep runs: mean and min-max band over seeds against rollouts.
+    """One of the paper's learning-curve figures (Fig. 5, 6a, 6b, 6c) from sweep runs: mean and min-max band over seeds
+    against rollouts.
 
-    Labels of the figure that are missing from ``runs`` are skipped with a warning; other labels in ``runs`` are ignored.
+    Labels of the figure that are missing from ``runs`` are skipped with a warning; other labels in ``runs`` are
+    ignored.
 
     Args:
         runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
@@ -223,7 +228,8 @@ def plot_figure(
     spec = FIGURES[figure]
     if not chosen:
         raise ValueError(
-            f"{figure} shows {', '.join(' or '.join(a) for _, a in spec.curves)}; none of them is among the runs found ({', '.join(runs) or 'none'})"
+            f"{figure} shows {', '.join(' or '.join(a) for _, a in spec.curves)}; none of them is among "
+            f"the runs found ({', '.join(runs) or 'none'})"
         )
     if missing:
         warnings.warn(f"{figure}: no runs for {', '.join(missing)}; skipped", stacklevel=2)

@@ -58,7 +58,8 @@ class RunSpec:
     """One run of a sweep.
 
     Args:
-        label: the ``--algos`` entry it came from (its directory under ``out``: :func:`gddpg.experiments.analysis.label_dirname`).
+        label: the ``--algos`` entry it came from (its directory under ``out``:
+            :func:`gddpg.experiments.analysis.label_dirname`).
         algo: the registered algorithm.
         overrides: config field -> value, applied to the algorithm's default config.
         task: gddpg task name or Gymnasium id.
@@ -110,7 +111,8 @@ def parse_entry(entry: str) -> tuple[str, dict[str, Any]]:
             raise ValueError(f"--algos entry {entry!r}: override {item!r} must be key=value")
         if key not in types:
             raise ValueError(
-                f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are {', '.join(sorted(types))}"
+                f"--algos entry {entry!r}: {algo} has no config field {key!r}; its fields are "
+                f"{', '.join(sorted(types))}"
             )
         try:
             overrides[key] = parse_field(types[key], text)
@@ -164,7 +166,8 @@ def check_grid(n_entries: int, n_seeds: int, max_runs: int = MAX_RUNS) -> int:
     n = n_entries * n_seeds
     if n > max_runs:
         raise ValueError(
-            f"the grid would start {n} runs ({n_entries} --algos entries x {n_seeds} seeds), more than --max-runs {max_runs}: give fewer seeds or entries, or a larger --max-runs"
+            f"the grid would start {n} runs ({n_entries} --algos entries x {n_seeds} seeds), more than "
+            f"--max-runs {max_runs}: give fewer seeds or entries, or a larger --max-runs"
         )
     return n
 
@@ -212,7 +215,8 @@ def plan(
             overrides beneath each entry's (recorded in sweep.json and in every run's checkpoint).
 
     Every value is checked here, before any run starts (ValueError naming it): the overrides as ``gddpg train`` checks
-    them, the env options by making the env once, and ``out``, which must not be a file or a run directory of ``gddpg train``.
+    them, the env options by making the env once, and ``out``, which must not be a file or a run directory of
+    ``gddpg train``.
     """
     from gddpg import make_env
 
@@ -257,7 +261,8 @@ def plan(
 
 
 def check_sweep_out(out: str | os.PathLike) -> Path:
-    """``out`` as a Path if it can be a sweep directory (new, or a sweep's); ValueError for an empty name, a file, or a ``gddpg train`` run directory."""
+    """``out`` as a Path if it can be a sweep directory (new, or a sweep's); ValueError for an empty name, a file, or a
+    ``gddpg train`` run directory."""
     if not str(out).strip():
         raise ValueError("--out must name a directory; got an empty string (an unset shell variable?)")
     out = Path(out)
@@ -266,7 +271,8 @@ def check_sweep_out(out: str | os.PathLike) -> Path:
     found = [f for f in RUN_FILES if (out / f).exists()]
     if found and not (out / "sweep.json").exists():
         raise ValueError(
-            f"--out {str(out)!r} holds a run of `gddpg train` ({', '.join(found)}), not a sweep: give a new directory (a sweep writes OUT/<entry>/seed<k>/ and OUT/sweep.json)"
+            f"--out {str(out)!r} holds a run of `gddpg train` ({', '.join(found)}), not a sweep: give a "
+            "new directory (a sweep writes OUT/<entry>/seed<k>/ and OUT/sweep.json)"
         )
     return out
 
@@ -282,7 +288,8 @@ def run_sweep(
     """Train every run of ``specs`` not yet complete, in parallel; returns one result per spec, in order.
 
     Args:
-        specs: runs from :func:`plan` (their sweep.json is written first, see :func:`~gddpg.experiments.sweep_manifest.write_manifest`).
+        specs: runs from :func:`plan` (their sweep.json is written first, see
+            :func:`~gddpg.experiments.sweep_manifest.write_manifest`).
         workers: parallel processes (default ``os.cpu_count()``), at most the number of runs to train.
         ray_address: None for local processes; else one Ray task per run: ``"local"`` starts Ray on this machine,
             ``"auto"`` or ``"ray://host:10001"`` joins a cluster (where gddpg must be installed).

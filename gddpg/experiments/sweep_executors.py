@@ -159,7 +159,8 @@ def require_ray():
 
 
 def _ray_task(spec: RunSpec, files: dict[str, bytes]) -> tuple[str, str | None, dict[str, bytes]]:
-    """A run on a Ray worker, which may not see the driver's disk: it trains in a temporary dir and returns its files."""
+    """A run on a Ray worker, which may not see the driver's disk: it trains in a temporary dir and returns its
+    files."""
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         for name, data in files.items():

@@ -1,4 +1,5 @@
-"""A sweep's manifest, ``OUT/sweep.json``: its settings, its command lines, and the machine's numerics (CPU, OpenBLAS kernel)."""
+"""A sweep's manifest, ``OUT/sweep.json``: its settings, its command lines, and the machine's numerics (CPU, OpenBLAS
+kernel)."""
 
 from __future__ import annotations
 
@@ -60,7 +61,8 @@ def write_manifest(specs: list[RunSpec], command: str | None = None) -> dict[str
                 f"{k} {old.get(k)!r}" for k in differ + (["rollouts"] if new["rollouts"] < old["rollouts"] else [])
             )
             raise ValueError(
-                f"{path} records another sweep ({what}); use another --out, or the same settings (a larger --rollouts extends the runs)"
+                f"{path} records another sweep ({what}); use another --out, or the same settings (a larger "
+                "--rollouts extends the runs)"
             )
         new["algos"] = list(dict.fromkeys(old["algos"] + new["algos"]))
         new["commands"] = list(

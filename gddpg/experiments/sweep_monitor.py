@@ -73,7 +73,8 @@ def is_complete(spec: RunSpec) -> bool:
 
 
 class Monitor:
-    """One tqdm bar per run on a terminal; otherwise a line per unfinished run every ``report_every`` s and one as each ends.
+    """One tqdm bar per run on a terminal; otherwise a line per unfinished run every ``report_every`` s and one as each
+    ends.
 
     Args:
         specs: the runs, in the order of the bars.
@@ -146,10 +147,14 @@ def format_summary(results: list[RunResult]) -> str:
     w = max([len(r.spec.label) for r in results] + [3])
     show = lambda v: "-" if v is None else f"{v:.2f}"
     lines = [
-        f"{'run':{w}s} {'seed':>4s} {'status':11s} {'rollouts':>8s} {'best eval':>9s} {'last eval':>9s} {'wall min':>8s}"
+        f"{'run':{w}s} {'seed':>4s} {'status':11s} {'rollouts':>8s} {'best eval':>9s} {'last eval':>9s} "
+        f"{'wall min':>8s}"
     ]
     for r in results:
-        line = f"{r.spec.label:{w}s} {r.spec.seed:4d} {r.status:11s} {r.rollouts:8d} {show(r.best_eval):>9s} {show(r.last_eval):>9s} {r.wall_time / 60:8.1f}"
+        line = (
+            f"{r.spec.label:{w}s} {r.spec.seed:4d} {r.status:11s} {r.rollouts:8d} {show(r.best_eval):>9s} "
+            f"{show(r.last_eval):>9s} {r.wall_time / 60:8.1f}"
+        )
         lines.append(line + (f"  {r.error}" if r.error else ""))
     return "\n".join(lines)
 

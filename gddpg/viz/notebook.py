@@ -46,7 +46,10 @@ def iframe_markup(url: str, height: int = 420) -> str:
         height: iframe height in pixels, in [100, 4000].
     """
     height = _check_height(height)
-    return f'<div style="height:{height}px;width:100%;overflow:hidden;resize:both"><iframe src="{_html.escape(url, quote=True)}" style="width:100%;height:100%;border:none"></iframe></div>'
+    return (
+        f'<div style="height:{height}px;width:100%;overflow:hidden;resize:both"><iframe '
+        f'src="{_html.escape(url, quote=True)}" style="width:100%;height:100%;border:none"></iframe></div>'
+    )
 
 
 def srcdoc_markup(page: str, height: int = 420) -> str:
@@ -57,18 +60,23 @@ def srcdoc_markup(page: str, height: int = 420) -> str:
         height: iframe height in pixels, in [100, 4000].
     """
     height = _check_height(height)
-    return f'<div style="height:{height}px;width:100%;overflow:hidden;resize:both"><iframe srcdoc="{_html.escape(page, quote=True)}" style="width:100%;height:100%;border:none"></iframe></div>'
+    return (
+        f'<div style="height:{height}px;width:100%;overflow:hidden;resize:both"><iframe '
+        f'srcdoc="{_html.escape(page, quote=True)}" style="width:100%;height:100%;border:none"></iframe></div>'
+    )
 
 
 def side_by_side(pages: list[tuple[str, str]], height: int = 360):
-    """Self-contained pages (e.g. replays' ``to_html()``) in a row of iframes, each under its caption, as an ``IPython.display.HTML``.
+    """Self-contained pages (e.g. replays' ``to_html()``) in a row of iframes, each under its caption, as an
+    ``IPython.display.HTML``.
 
     Args:
         pages: (caption, complete HTML document) pairs, left to right.
         height: each iframe's height in pixels, in [100, 4000].
     """
     cells = "".join(
-        f'<div style="flex:1;min-width:260px"><div style="font:13px sans-serif;margin:2px 0">{_html.escape(caption)}</div>{srcdoc_markup(page, height)}</div>'
+        '<div style="flex:1;min-width:260px"><div style="font:13px sans-serif;margin:2px 0">'
+        f"{_html.escape(caption)}</div>{srcdoc_markup(page, height)}</div>"
         for caption, page in pages
     )
     return display_html(f'<div style="display:flex;gap:8px;flex-wrap:wrap">{cells}</div>')

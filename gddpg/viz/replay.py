@@ -118,7 +118,8 @@ class Recording:
             return False
         if len(frame.body_pos) != len(self.scene.moving_ids):
             raise ValueError(
-                f"frame has {len(frame.body_pos)} moving bodies, this scene {len(self.scene.moving_ids)}: capture it with recording.scene"
+                f"frame has {len(frame.body_pos)} moving bodies, this scene {len(self.scene.moving_ids)}: "
+                "capture it with recording.scene"
             )
         self.frames.append(frame)
         return True
