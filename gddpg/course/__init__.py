@@ -47,7 +47,8 @@ class ExerciseNotDone(_OneLine):
 
 
 class ExerciseWrong(_OneLine):
-    """The learner's function disagrees with the reference; the message names the wrong term or shows got against expected."""
+    """The learner's function disagrees with the reference; the message names the wrong term or shows got against
+    expected."""
 
 
 def fast_mode() -> bool:
@@ -61,7 +62,8 @@ def solutions_enabled() -> bool:
 
 
 def unfinished(name: str, message: str = "") -> ExerciseNotDone:
-    """The one-line error of exercise ``name`` still being its stub: "finish exercise N first", and where to find a hint."""
+    """The one-line error of exercise ``name`` still being its stub: "finish exercise N first", and where to find a
+    hint."""
     from gddpg.course.hints import HINTS
 
     number = HINTS[name].number if name in HINTS else "?"
@@ -97,7 +99,8 @@ def attempt(fn: Callable, name: str) -> Callable:
 
     ref = getattr(solutions, name)
     print(
-        f"GDDPG_SOLUTIONS=1: checking the reference solution of '{name}' instead of your {getattr(fn, '__name__', 'function')}"
+        f"GDDPG_SOLUTIONS=1: checking the reference solution of '{name}' instead of your "
+        f"{getattr(fn, '__name__', 'function')}"
     )
     return ref
 
@@ -149,7 +152,8 @@ def hint(name: str, level: int = 1) -> None:
 
 
 def reveal(name: str) -> str:
-    """Print (and return) the source of the reference solution ``name`` in :mod:`gddpg.course.solutions`: try the hints first."""
+    """Print (and return) the source of the reference solution ``name`` in :mod:`gddpg.course.solutions`: try the hints
+    first."""
     from gddpg.course import solutions
     from gddpg.course.hints import HINTS
 
@@ -173,7 +177,8 @@ _STAMPING = {"on": False}
 
 
 def stamp_figure(fig: Any) -> None:
-    """Write the fast-mode warning across the middle of a matplotlib figure (once), translucent, clear of the axis labels."""
+    """Write the fast-mode warning across the middle of a matplotlib figure (once), translucent, clear of the axis
+    labels."""
     if getattr(fig, "_gddpg_fast_stamp", False):
         return
     fig.text(
@@ -184,7 +189,8 @@ def stamp_figure(fig: Any) -> None:
 
 @contextlib.contextmanager
 def unstamped() -> Iterator[None]:
-    """Figures created inside are not stamped in fast mode: for figures of shipped results, which fast mode does not shrink."""
+    """Figures created inside are not stamped in fast mode: for figures of shipped results, which fast mode does not
+    shrink."""
     before = _STAMPING.get("paused", False)
     _STAMPING["paused"] = True
     try:

@@ -67,7 +67,8 @@ def _flat(x: Any) -> np.ndarray | None:
 
 
 def got_vs_expected(got: Any, expected: Any, where: Callable[[int], str] | None = None) -> str:
-    """Where ``got`` and ``expected`` differ most, in numbers: "got 0.412 against expected 0.824 at element 3 of 5 (inputs)".
+    """Where ``got`` and ``expected`` differ most, in numbers: "got 0.412 against expected 0.824 at element 3 of 5
+    (inputs)".
 
     Args:
         got: the learner's result (tensor, array, number, or a list/tuple of those).
@@ -79,7 +80,11 @@ def got_vs_expected(got: Any, expected: Any, where: Callable[[int], str] | None 
         return f"got {type(_as_np(got)).__name__} {str(got)[:60]!r}, expected numbers"
     if g.shape != e.shape:
         shape = getattr(_as_np(got), "shape", None)
-        return f"got {g.size} numbers{f' (shape {tuple(shape)})' if shape is not None else ''}, expected {e.size}{f' (shape {tuple(np.shape(_as_np(expected)))})' if not isinstance(_as_np(expected), list) else ''}"
+        got_shape = f" (shape {tuple(shape)})" if shape is not None else ""
+        expected_shape = (
+            f" (shape {tuple(np.shape(_as_np(expected)))})" if not isinstance(_as_np(expected), list) else ""
+        )
+        return f"got {g.size} numbers{got_shape}, expected {e.size}{expected_shape}"
     bad = np.abs(np.nan_to_num(g - e, nan=np.inf))
     i = int(np.argmax(bad))
     at = f" at element {i} of {e.size}" if e.size > 1 else ""
@@ -123,11 +128,13 @@ def check_seated(fn: Callable, geometry: Any, traces: list[dict] | tuple = (), n
     inside = lateral < W
     mistakes = [
         (
-            "it leaves out the lateral test: a brick at full depth but outside the opening (lateral >= geometry.hole_half_width) is not seated",
+            "it leaves out the lateral test: a brick at full depth but outside the opening "
+            "(lateral >= geometry.hole_half_width) is not seated",
             tol,
         ),
         (
-            "it leaves out the 0.5 mm tolerance: seated means depth >= geometry.depth - 0.5 mm (gddpg.sim.env.SUCCESS_TOLERANCE)",
+            "it leaves out the 0.5 mm tolerance: seated means depth >= geometry.depth - 0.5 mm "
+            "(gddpg.sim.env.SUCCESS_TOLERANCE)",
             (depth >= D) & inside,
         ),
         (
@@ -145,7 +152,8 @@ def check_seated(fn: Callable, geometry: Any, traces: list[dict] | tuple = (), n
                 raise ExerciseWrong(f"seated: {message}")
         i = int(np.flatnonzero(got != expected)[0])
         raise ExerciseWrong(
-            f"seated: wrong at depth {depth[i] * 1e3:.3f} mm, lateral {lateral[i] * 1e3:.3f} mm (full depth {D * 1e3:.1f} mm, half-width {W * 1e3:.2f} mm): expected {bool(expected[i])}"
+            f"seated: wrong at depth {depth[i] * 1e3:.3f} mm, lateral {lateral[i] * 1e3:.3f} mm (full depth "
+            f"{D * 1e3:.1f} mm, half-width {W * 1e3:.2f} mm): expected {bool(expected[i])}"
         )
     for k, trace in enumerate(traces):
         mine = np.array([bool(fn(d, lat, geometry)) for d, lat in zip(trace["depth"], trace["lateral"])])
@@ -208,7 +216,8 @@ def _actor_grads(loss_fn: Callable, seed: int) -> tuple[torch.Tensor, list[torch
     loss = loss_fn(critic, actor, obs)
     if not isinstance(loss, torch.Tensor) or loss.dim() != 0:
         raise ExerciseWrong(
-            f"actor_loss: return a scalar tensor (a loss to minimize); got {type(loss).__name__} {getattr(loss, 'shape', '')}"
+            f"actor_loss: return a scalar tensor (a loss to minimize); got {type(loss).__name__} "
+            f"{getattr(loss, 'shape', '')}"
         )
     has_graph = loss.requires_grad
     if has_graph:
@@ -242,7 +251,8 @@ def check_actor_loss(fn: Callable, seed: int = 0) -> str:
     )
     if not has_graph or any(g is None for g in grads) or all(float(g.abs().sum()) == 0 for g in grads):
         raise ExerciseWrong(
-            "actor_loss: no gradient reaches the actor: evaluate the critic at the actor's own action u_theta(s) (no .detach(), no torch.no_grad())"
+            "actor_loss: no gradient reaches the actor: evaluate the critic at the actor's own action u_theta(s) "
+            "(no .detach(), no torch.no_grad())"
         )
     if not all(torch.allclose(g, r, rtol=1e-5, atol=1e-8) for g, r in zip(grads, ref_grads)):
         raise ExerciseWrong(
@@ -350,7 +360,8 @@ def _ddpg_variant(
 
 
 def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
-    """``fn(agent, batch)`` updates a DDPG agent in place by eqs. (2)-(5); three updates compared with ``DDPG.update``'s."""
+    """``fn(agent, batch)`` updates a DDPG agent in place by eqs. (2)-(5); three updates compared with
+    ``DDPG.update``'s."""
     import copy
 
     agent, batches = _ddpg_case(seed)
@@ -364,7 +375,8 @@ def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
     got, expected = _params(mine), _params(library)
     if all(torch.equal(a, b) for a, b in zip(got, start)):
         raise ExerciseWrong(
-            "ddpg_update: the agent did not change: step its optimizers (agent.critic_opt, agent.actor_opt) and move its target networks"
+            "ddpg_update: the agent did not change: step its optimizers (agent.critic_opt, agent.actor_opt) and move "
+            "its target networks"
         )
 
     def variant(**kw: bool) -> list[torch.Tensor]:
@@ -378,7 +390,8 @@ def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
         torch.equal(a, b) for a, b in zip(got[n_online:], start[n_online:])
     ):
         raise ExerciseWrong(
-            "ddpg_update: the target networks never moved: end with the soft update of eq. (5) for the actor's and the critic's targets"
+            "ddpg_update: the target networks never moved: end with the soft update of eq. (5) for the actor's and the "
+            "critic's targets"
         )
     _diagnose(
         "ddpg_update",
@@ -386,19 +399,23 @@ def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
         expected,
         [
             (
-                "its critic target uses the online networks: y comes from agent.actor_target and agent.critic_target (eq. 2), which trail the online ones",
+                "its critic target uses the online networks: y comes from agent.actor_target and agent.critic_target "
+                "(eq. 2), which trail the online ones",
                 variant(online_target=True),
             ),
             (
-                "it updates the actor before the critic: the critic regresses first, and the actor then ascends the critic just updated",
+                "it updates the actor before the critic: the critic regresses first, and the actor then ascends the "
+                "critic just updated",
                 variant(actor_first=True),
             ),
             (
-                "its gradients pile up from one update to the next: zero each optimizer's gradients before its backward pass",
+                "its gradients pile up from one update to the next: zero each optimizer's gradients before its "
+                "backward pass",
                 variant(zero=False),
             ),
             (
-                "the target networks never moved: end with the soft update of eq. (5) for the actor's and the critic's targets",
+                "the target networks never moved: end with the soft update of eq. (5) for the actor's and the critic's "
+                "targets",
                 variant(targets=False),
             ),
         ],
@@ -407,7 +424,8 @@ def check_ddpg_update(fn: Callable, seed: int = 0) -> str:
         atol=1e-7,
     )
     return _done(
-        f"three updates (critic, actor, targets) leave every parameter as DDPG.update does ({len(expected)} tensors, tau {agent.config.tau})"
+        f"three updates (critic, actor, targets) leave every parameter as DDPG.update does ({len(expected)} tensors, "
+        f"tau {agent.config.tau})"
     )
 
 
@@ -490,7 +508,8 @@ def _kl_case(seed: int, dX: int = 3, dU: int = 2):
 
 
 def check_step_kl(fn: Callable, seed: int = 0) -> str:
-    """``fn(mu_x, Sigma_x, K, k, cov, K_hat, k_hat, cov_hat) -> float`` on random controllers and state distributions."""
+    """``fn(mu_x, Sigma_x, K, k, cov, K_hat, k_hat, cov_hat) -> float`` on random controllers and state
+    distributions."""
     cases = [_kl_case(seed + i) for i in range(5)]
     got = [float(_call(fn, "step_kl", *a)) for a in cases]
     expected = [ref.step_kl(*a) for a in cases]
@@ -515,12 +534,14 @@ def check_step_kl(fn: Callable, seed: int = 0) -> str:
         expected,
         [
             (
-                "it misses the state-spread term tr(dK^T P_hat dK Sigma_x): the gains differ, so the KL depends on the whole state distribution, not only its mean",
+                "it misses the state-spread term tr(dK^T P_hat dK Sigma_x): the gains differ, so the KL depends on the "
+                "whole state distribution, not only its mean",
                 [without_sigma(*a) for a in cases],
             ),
             ("it misses the log-determinant term log|cov_hat| - log|cov|", [no_logdet(*a) for a in cases]),
             (
-                "it computes KL(p_hat || p): eq. (13) is D_KL(p || p_hat), expectations under the new controller p, precision of p_hat",
+                "it computes KL(p_hat || p): eq. (13) is D_KL(p || p_hat), expectations under the new controller p, "
+                "precision of p_hat",
                 [reversed_kl(*a) for a in cases],
             ),
             ("it misses the -dU (the action dimension) inside the bracket", [no_dU(*a) for a in cases]),
@@ -560,11 +581,13 @@ def check_eta_step(fn: Callable, seed: int = 0) -> str:
         [list(x) for x in expected],
         [
             (
-                "it moves eta the wrong way: the KL falls as eta grows, so KL above the target means eta is too *small* (lo = eta)",
+                "it moves eta the wrong way: the KL falls as eta grows, so KL above the target means eta is too "
+                "*small* (lo = eta)",
                 [list(swapped(*s)) for s in steps],
             ),
             (
-                "it bisects eta linearly: eta spans many decades, so take the geometric mean sqrt(lo hi) (bisection in log eta)",
+                "it bisects eta linearly: eta spans many decades, so take the geometric mean sqrt(lo hi) (bisection in "
+                "log eta)",
                 [list(arithmetic(*s)) for s in steps],
             ),
             (
@@ -586,7 +609,8 @@ def check_eta_step(fn: Callable, seed: int = 0) -> str:
     kl = A / (1 + eta / b)
     if abs(kl - target) >= 0.1 * target:
         raise ExerciseWrong(
-            f"eta_step: the search did not reach |KL - target| < 0.1 target in 80 steps (eta {eta:.3g}, KL {kl:.3g}, target {target})"
+            f"eta_step: the search did not reach |KL - target| < 0.1 target in 80 steps (eta {eta:.3g}, KL {kl:.3g}, "
+            f"target {target})"
         )
     return _done(f"log bisection reaches KL {kl:.2f} for target {target} (eta {eta:.3g})")
 
@@ -601,7 +625,8 @@ def _cost_cases(seed: int, n: int = 12):
 
 
 def check_assembly_cost(fn: Callable, seed: int = 0) -> str:
-    """``fn(point_errors (P, 3), action (dU,)) -> float``, the paper's l(s, a), against :func:`gddpg.sim.cost.assembly_cost`."""
+    """``fn(point_errors (P, 3), action (dU,)) -> float``, the paper's l(s, a), against
+    :func:`gddpg.sim.cost.assembly_cost`."""
     from gddpg.sim.cost import ACTION_WEIGHT, assembly_cost
 
     cases = _cost_cases(seed)
@@ -614,7 +639,8 @@ def check_assembly_cost(fn: Callable, seed: int = 0) -> str:
         [assembly_cost(d, a) for d, a in cases],
         [
             (
-                "it squares the distances: the paper's cost is the Euclidean norm of each point's error, not its square",
+                "it squares the distances: the paper's cost is the Euclidean norm of each point's error, not its "
+                "square",
                 [ACTION_WEIGHT * na + float((d * d).sum()) for (d, _), na in zip(cases, norm_a)],
             ),
             (
@@ -649,7 +675,8 @@ def _fd_grad(f: Callable[[np.ndarray], float], x: np.ndarray, h: float) -> np.nd
 
 
 def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> str:
-    """``fn(point_errors, action, alpha) -> (l_d (3P,), l_u (dU,))`` against central finite differences of :func:`gddpg.gps.cost.smooth_cost`."""
+    """``fn(point_errors, action, alpha) -> (l_d (3P,), l_u (dU,))`` against central finite differences of
+    :func:`gddpg.gps.cost.smooth_cost`."""
     from gddpg.gps.cost import smooth_cost
     from gddpg.sim.cost import ACTION_WEIGHT
 
@@ -685,7 +712,8 @@ def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> 
         fd,
         [
             (
-                "it differentiates the plain norm, d / ||d||: the smoothed norm sqrt(||d||^2 + alpha) has alpha in its derivative too (it matters within ~1 mm of the target)",
+                "it differentiates the plain norm, d / ||d||: the smoothed norm sqrt(||d||^2 + alpha) has alpha in its "
+                "derivative too (it matters within ~1 mm of the target)",
                 wrong(unsmoothed, right_u),
             ),
             (
@@ -693,7 +721,8 @@ def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> 
                 wrong(right_d, lambda u: u / np.sqrt(u @ u + alpha)),
             ),
             (
-                "it differentiates a squared distance: the cost is a (smoothed) norm, whose gradient has length below 1",
+                "it differentiates a squared distance: the cost is a (smoothed) norm, whose gradient has length below "
+                "1",
                 wrong(lambda d: d, right_u),
             ),
             (
@@ -706,7 +735,8 @@ def check_smooth_cost_grad(fn: Callable, seed: int = 0, alpha: float = 1e-6) -> 
         atol=1e-7,
     )
     return _done(
-        f"l_d and l_u agree with central finite differences of smooth_cost on {len(cases)} random cases (alpha {alpha:g} m^2)"
+        f"l_d and l_u agree with central finite differences of smooth_cost on {len(cases)} random cases (alpha "
+        f"{alpha:g} m^2)"
     )
 
 
@@ -742,7 +772,8 @@ def check_w_to(fn: Callable, seed: int = 0) -> str:
 
 
 def tiny_guided_trainer(seed: int = 0, horizon: int = 20) -> Any:
-    """A seeded guided-DDPG trainer small enough to run an epoch of Alg. 1 in seconds (the epoch check's, and notebook 03's)."""
+    """A seeded guided-DDPG trainer small enough to run an epoch of Alg. 1 in seconds (the epoch check's, and notebook
+    03's)."""
     from gddpg.algorithms import make_trainer
     from gddpg.guided import GuidedDDPGConfig
     from gddpg.rl import TrainConfig
@@ -817,7 +848,8 @@ _EPOCH_REFERENCE: dict[int, tuple] = {}
 
 
 def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
-    """``fn(trainer)``, a generator of one epoch's rows from the trainer's six steps, against :meth:`GuidedTrainer.epoch` on a seeded tiny run."""
+    """``fn(trainer)``, a generator of one epoch's rows from the trainer's six steps, against
+    :meth:`GuidedTrainer.epoch` on a seeded tiny run."""
     if seed not in _EPOCH_REFERENCE:  # the library's epoch once per seed (a few seconds)
         t = tiny_guided_trainer(seed)
         trace, rows = _traced_epoch(t, lambda tr: type(tr).epoch(tr), 200)
@@ -844,16 +876,19 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
         where = f"(step {k + 1} of the epoch, {want[0]})"
         if step == mine[0] == "collect_samples" and mine[1] == want[1]:
             raise ExerciseWrong(
-                f"guided_epoch: the right call, but trainer.schedule stands at {mine[2:]}, expected {want[2:]} (stage, sub-iteration) {where}: "
+                f"guided_epoch: the right call, but trainer.schedule stands at {mine[2:]}, expected {want[2:]} "
+                f"(stage, sub-iteration) {where}: "
                 "move it on at each loop's end (schedule.next_iteration(c.n_trajopt), schedule.start_actor())"
             )
         if mine[0] == "collect_samples" == step and want[1] == "actor":
             raise ExerciseWrong(
-                f"guided_epoch: the first sub-iteration samples the actor (p_prev = trainer.actor_controller(), line 4), not {mine[1]!r} {where}"
+                "guided_epoch: the first sub-iteration samples the actor "
+                f"(p_prev = trainer.actor_controller(), line 4), not {mine[1]!r} {where}"
             )
         if mine[0] == "collect_samples" == step and want[1] == "p":
             raise ExerciseWrong(
-                f"guided_epoch: after the first sub-iteration, and in the final stage, sample the supervisor's last p (trainer.gps.policy), not the {mine[1]} {where}"
+                "guided_epoch: after the first sub-iteration, and in the final stage, sample the supervisor's last p "
+                f"(trainer.gps.policy), not the {mine[1]} {where}"
             )
         if (
             step == "linearize_actor"
@@ -861,7 +896,8 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
             or (mine[0] == step == "update_trajectory" and mine[1] != want[1])
         ):
             raise ExerciseWrong(
-                "guided_epoch: linearize the actor only in the first sub-iteration (line 8); later p_hat is None, the trust region is around the last p"
+                "guided_epoch: linearize the actor only in the first sub-iteration (line 8); later p_hat is None, the "
+                "trust region is around the last p"
             )
         if mine[0] == step == "update_trajectory":
             raise ExerciseWrong(
@@ -869,18 +905,22 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
             )
         if step == "fit_dynamics":
             raise ExerciseWrong(
-                f"guided_epoch: fit the dynamics to each sub-iteration's samples (trainer.fit_dynamics(S), line 7) before updating the trajectory {where}"
+                "guided_epoch: fit the dynamics to each sub-iteration's samples (trainer.fit_dynamics(S), line 7) "
+                f"before updating the trajectory {where}"
             )
         if step == "insert_supervision":
             raise ExerciseWrong(
-                "guided_epoch: the final stage samples p and puts its samples into R_1 with their Q^to (trainer.insert_supervision(S), line 11)"
+                "guided_epoch: the final stage samples p and puts its samples into R_1 with their Q^to "
+                "(trainer.insert_supervision(S), line 11)"
             )
         if mine[0] == step == "actor_rollout":
             raise ExerciseWrong(
-                f"guided_epoch: actor rollout with N_roll {want[2]} took w_to {mine[1]:.4g}, expected {want[1]:.4g}: supervision_weight(c, trainer.schedule.n_roll)"
+                f"guided_epoch: actor rollout with N_roll {want[2]} took w_to {mine[1]:.4g}, expected {want[1]:.4g}: "
+                "supervision_weight(c, trainer.schedule.n_roll)"
             )
         raise ExerciseWrong(
-            f"guided_epoch: step {k + 1} of the epoch is {mine[0]}, expected {want[0]} (Alg. 1: {c.n_trajopt} sub-iterations, the final sampling, then the actor)"
+            f"guided_epoch: step {k + 1} of the epoch is {mine[0]}, expected {want[0]} (Alg. 1: {c.n_trajopt} "
+            "sub-iterations, the final sampling, then the actor)"
         )
     if len(trace) != len(ref_trace):
         n_mine = sum(1 for t in trace if t[0] == "actor_rollout")
@@ -891,11 +931,13 @@ def check_guided_epoch(fn: Callable, seed: int = 0) -> str:
             )
         step = ref_trace[len(trace)][0] if len(trace) < len(ref_trace) else trace[len(ref_trace)][0]
         raise ExerciseWrong(
-            f"guided_epoch: {len(trace)} steps, expected {len(ref_trace)} (first missing or extra: {step}; Alg. 1 has {c.n_trajopt} sub-iterations)"
+            f"guided_epoch: {len(trace)} steps, expected {len(ref_trace)} (first missing or extra: {step}; Alg. 1 has "
+            f"{c.n_trajopt} sub-iterations)"
         )
     if len(rows) != len(ref_rows) or any("phase" not in r for r in rows):
         raise ExerciseWrong(
-            f"guided_epoch: it yielded {len(rows)} rows, expected {len(ref_rows)}, each once: yield the row after each stage, and `yield from` collect_samples's rows"
+            f"guided_epoch: it yielded {len(rows)} rows, expected {len(ref_rows)}, each once: yield the row after each "
+            "stage, and `yield from` collect_samples's rows"
         )
     returns, ref_returns = [r["return"] for r in rows], [r["return"] for r in ref_rows]
     _diagnose(
@@ -945,7 +987,8 @@ def check_action_bound(fn: Callable, seed: int = 0) -> str:
         expected,
         [
             (
-                "it takes the largest signed action: a joint pushed only one way has its range in the magnitude, max_i |a_ij|",
+                "it takes the largest signed action: a joint pushed only one way has its range in the magnitude, "
+                "max_i |a_ij|",
                 each(lambda a, b, k: np.minimum(b, k * a.max(0)).clip(1e-6, None)),
             ),
             (
@@ -998,18 +1041,21 @@ def _critic_mistakes(args, printed: bool) -> list[tuple[str, Any]]:
     if printed:
         out.append(
             (
-                "that is gddpg's one-sided variant max(0, Q^to - Q)^2: eq. (15) as printed regresses both ways, (Q(s_i, a_i) - Q_i^to)^2",
+                "that is gddpg's one-sided variant max(0, Q^to - Q)^2: eq. (15) as printed regresses both ways, "
+                "(Q(s_i, a_i) - Q_i^to)^2",
                 ddpg + w * below,
             )
         )
     else:
         out += [
             (
-                "that is eq. (15) as printed (two-sided): the lower-bound variant keeps only max(0, Q^to - Q)^2, where the critic is *below* Q^to",
+                "that is eq. (15) as printed (two-sided): the lower-bound variant keeps only max(0, Q^to - Q)^2, where "
+                "the critic is *below* Q^to",
                 ddpg + w * reg,
             ),
             (
-                "it penalizes the wrong side: the term is max(0, Q^to - Q)^2 (the critic below the supervisor's value), not max(0, Q - Q^to)^2",
+                "it penalizes the wrong side: the term is max(0, Q^to - Q)^2 (the critic below the supervisor's "
+                "value), not max(0, Q - Q^to)^2",
                 ddpg + w * above,
             ),
             ("it misses the square on max(0, Q^to - Q)", ddpg + w * torch.relu(q_to - q_sup).mean()),
@@ -1039,7 +1085,8 @@ def check_critic_loss_printed(fn: Callable, seed: int = 0) -> str:
 
 
 def check_critic_loss_lower_bound(fn: Callable, seed: int = 0) -> str:
-    """``fn(q_dd, y, q_sup, q_to, w_to)``: gddpg's lower-bound variant, against :func:`gddpg.guided.critic_supervision_loss` too."""
+    """``fn(q_dd, y, q_sup, q_to, w_to)``: gddpg's lower-bound variant, against
+    :func:`gddpg.guided.critic_supervision_loss` too."""
     from gddpg.guided import critic_supervision_loss
 
     _check_critic(fn, "critic_loss_lower_bound", ref.critic_loss_lower_bound, False, seed)
@@ -1074,7 +1121,8 @@ def check_guided_actor_loss(fn: Callable, seed: int = 0) -> str:
             -q_pi.mean() + w * bc,
             [
                 (
-                    "it keeps the paper's printed sign: + w_to ||u - a||^2 inside the argmax pushes the actor *away* from a_i; as a loss to minimize it is + w_to (1/N_to) sum ||u(s_i) - a_i||^2",
+                    "it keeps the paper's printed sign: + w_to ||u - a||^2 inside the argmax pushes the actor *away* "
+                    "from a_i; as a loss to minimize it is + w_to (1/N_to) sum ||u(s_i) - a_i||^2",
                     -q_pi.mean() - w * bc,
                 ),
                 (
@@ -1082,7 +1130,8 @@ def check_guided_actor_loss(fn: Callable, seed: int = 0) -> str:
                     q_pi.mean() + w * bc,
                 ),
                 (
-                    "it averages over the action dimensions: ||u - a||^2 sums the squares over the 6 joints, then averages over the samples",
+                    "it averages over the action dimensions: ||u - a||^2 sums the squares over the 6 joints, then "
+                    "averages over the samples",
                     -q_pi.mean() + w * ((u_sup - a_sup) ** 2).mean(),
                 ),
                 (
@@ -1117,7 +1166,8 @@ def check_w_to_from_log(
     logged: list[float] | None = None,
     seed: int = 0,
 ) -> str:
-    """``fn(rows, c) -> list``: on a synthetic log (random c), and on ``rows`` with the ``logged`` weights when given."""
+    """``fn(rows, c) -> list``: on a synthetic log (random c), and on ``rows`` with the ``logged`` weights when
+    given."""
     rng = np.random.default_rng(seed)
     syn, c_syn = synthetic_log(seed), float(rng.uniform(2, 20))
     got = _call(fn, "w_to_from_log", syn, c_syn)
@@ -1148,7 +1198,8 @@ def check_w_to_from_log(
         mine = fn(rows, c)
         if logged is not None and not (len(mine) == len(logged) > 0 and np.allclose(mine, logged)):
             raise ExerciseWrong(
-                f"w_to_from_log: disagrees with the logged w_to column of the run (first values {list(np.round(mine[:4], 4))} against {list(np.round(logged[:4], 4))})"
+                "w_to_from_log: disagrees with the logged w_to column of the run (first values "
+                f"{list(np.round(mine[:4], 4))} against {list(np.round(logged[:4], 4))})"
             )
         extra = f", and on the run's {len(mine)} actor rollouts (w_to {mine[0]:.3f} to {mine[-1]:.3g})"
     return _done(f"w_to per actor rollout on a synthetic log (c = {c_syn:.2f}){extra}")
@@ -1156,7 +1207,8 @@ def check_w_to_from_log(
 
 # ----- 05 ---------------------------------------------------------------------------
 def check_median_over_seeds(fn: Callable, cases: list[tuple[list, list]] | None = None, seed: int = 0) -> str:
-    """``fn(values, ran) -> (median, is_lower_bound)`` against :class:`gddpg.experiments.analysis.Spread`, hand-made and random cases."""
+    """``fn(values, ran) -> (median, is_lower_bound)`` against :class:`gddpg.experiments.analysis.Spread`, hand-made and
+    random cases."""
     from gddpg.experiments.analysis import Spread
 
     rng = np.random.default_rng(seed)
@@ -1205,23 +1257,28 @@ def check_median_over_seeds(fn: Callable, cases: list[tuple[list, list]] | None 
                 [dropped(v, r) for v, r in all_cases],
             ),
             (
-                "it never reports a lower bound: where the median depends on an unreached seed it is only a lower bound (compare with the median with those seeds at infinity)",
+                "it never reports a lower bound: where the median depends on an unreached seed it is only a lower "
+                "bound (compare with the median with those seeds at infinity)",
                 [[e[0], 0.0] for e in expected],
             ),
             (
-                "it calls every median with an unreached seed a lower bound: it is exact where the median is the same with those seeds at infinity",
+                "it calls every median with an unreached seed a lower bound: it is exact where the median is the same "
+                "with those seeds at infinity",
                 [[e[0], float(any(v is None for v in vals))] for e, (vals, _) in zip(expected, all_cases)],
             ),
             (
-                "it counts unreached seeds at the budget of the others: a run stopped early only bounds its own value, at the rollouts it ran",
+                "it counts unreached seeds at the budget of the others: a run stopped early only bounds its own value, "
+                "at the rollouts it ran",
                 [spread(v, [max(r)] * len(r)) for v, r in all_cases],
             ),
         ],
-        "differs from summarize's Spread (median with unreached seeds at the rollouts they ran, lower bound where it depends on them)",
+        "differs from summarize's Spread (median with unreached seeds at the rollouts they ran, lower bound where it "
+        "depends on them)",
         atol=0,
     )
     return _done(
-        f"{len(all_cases)} cases agree with Spread, e.g. [300, 400, None] having run [600, 600, 200] -> {tuple(fn([300, 400, None], [600, 600, 200]))}"
+        f"{len(all_cases)} cases agree with Spread, e.g. [300, 400, None] having run [600, 600, 200] -> "
+        f"{tuple(fn([300, 400, None], [600, 600, 200]))}"
     )
 
 
@@ -1229,7 +1286,8 @@ def check_median_over_seeds(fn: Callable, cases: list[tuple[list, list]] | None 
 def check_offset_zero_row(
     fn: Callable, agent: Any, scaling: Any, info: dict, episodes: int, table_row: Any = None
 ) -> str:
-    """``fn(agent, scaling, info, episodes) -> (success_rate, mean_depth_mm)``: the adaptability table's offset-0 row, exactly."""
+    """``fn(agent, scaling, info, episodes) -> (success_rate, mean_depth_mm)``: the adaptability table's offset-0 row,
+    exactly."""
     try:
         got = fn(agent, scaling, info, episodes)
     except NotImplementedError as e:
@@ -1238,7 +1296,8 @@ def check_offset_zero_row(
         if "action" in str(e) and "shape" in str(e):
             raise ExerciseWrong(
                 f"offset_zero_row: the env rejected the policy's action ({e}): build it with the checkpoint's options, "
-                f"gddpg.make_env(info['task'], **{{**info['env_options'], 'hole_offset': 0.0}}) (it was trained with {info['env_options']})"
+                f"gddpg.make_env(info['task'], **{{**info['env_options'], 'hole_offset': 0.0}}) (it was trained with "
+                f"{info['env_options']})"
             ) from None
         raise
     expected = ref.offset_zero_row(agent, scaling, info, episodes)
@@ -1250,7 +1309,8 @@ def check_offset_zero_row(
             table_row.success_rate == expected[0] and abs(table_row.mean_depth_mm - expected[1]) <= 1e-6
         ):
             raise ExerciseWrong(
-                f"offset_zero_row: right, but the table row differs ({table_row.success_rate}, {table_row.mean_depth_mm}): was it computed with seed 0?"
+                f"offset_zero_row: right, but the table row differs ({table_row.success_rate}, "
+                f"{table_row.mean_depth_mm}): was it computed with seed 0?"
             )
         return _done(f"success rate {success:.3f}, mean depth {depth:.6f} mm, as the table's offset-0 row")
     if abs(depth - 1e3 * expected[1]) < 1e-6 or abs(depth - 1e-3 * expected[1]) < 1e-9:
@@ -1258,8 +1318,10 @@ def check_offset_zero_row(
             "offset_zero_row: the depth is in the wrong unit: info['insertion_depth'] is in metres, the row is in mm"
         )
     raise ExerciseWrong(
-        f"offset_zero_row: ({success:.3f}, {depth:.6f} mm) differs from the table's ({expected[0]:.3f}, {expected[1]:.6f} mm): "
-        "the episodes must be evaluate_policy's with seed 0 (the table's), on the checkpoint's env options with hole_offset 0"
+        f"offset_zero_row: ({success:.3f}, {depth:.6f} mm) differs from the table's ({expected[0]:.3f}, "
+        f"{expected[1]:.6f} mm): "
+        "the episodes must be evaluate_policy's with seed 0 (the table's), on the checkpoint's env options with "
+        "hole_offset 0"
     )
 
 

@@ -3,7 +3,8 @@
 nbconvert's HTML template loads MathJax 2 from cdnjs by default
 (``HTMLExporter.mathjax_url``); with no network the LaTeX stays raw. This
 module points it at a local copy, and leaves out the two other CDN scripts
-of the template (require.js and the widget manager, which these notebooks do not need): ``$GDDPG_MATHJAX`` (a path to MathJax.js),
+of the template (require.js and the widget manager, which these notebooks do
+not need): ``$GDDPG_MATHJAX`` (a path to MathJax.js),
 else Debian's ``libjs-mathjax`` (``/usr/share/javascript/mathjax/MathJax.js``,
 ``apt-get install libjs-mathjax``). The page then loads MathJax through a
 ``file://`` URL, so it renders offline on the machine that exported it (or any

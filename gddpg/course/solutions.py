@@ -45,7 +45,8 @@ def soft_update(target: list[torch.Tensor], source: list[torch.Tensor], tau: flo
 
 
 def ddpg_update(agent: Any, batch: Any) -> dict[str, torch.Tensor]:
-    """One DDPG update of ``agent`` on ``batch`` (eqs. 2-5) from the three pieces above: critic, then actor, then targets."""
+    """One DDPG update of ``agent`` on ``batch`` (eqs. 2-5) from the three pieces above: critic, then actor, then
+    targets."""
     c = agent.config
     with torch.no_grad():  # eq. (2): a fixed target from the target networks
         next_q = agent.critic_target(batch.next_obs, agent.actor_target(batch.next_obs))
@@ -108,7 +109,8 @@ def assembly_cost(point_errors: np.ndarray, action: np.ndarray) -> float:
 
 
 def smooth_cost_grad(point_errors: np.ndarray, action: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
-    """Gradient of the smoothed cost sum_p sqrt(||d_p||^2 + alpha) + 1e-4 sqrt(||u||^2 + alpha): (l_d stacked to 3P, l_u)."""
+    """Gradient of the smoothed cost sum_p sqrt(||d_p||^2 + alpha) + 1e-4 sqrt(||u||^2 + alpha): (l_d stacked to 3P,
+    l_u)."""
     d, u = np.asarray(point_errors, float), np.asarray(action, float)
     l_d = d / np.sqrt((d * d).sum(axis=1, keepdims=True) + alpha)
     l_u = ACTION_WEIGHT * u / np.sqrt(u @ u + alpha)
@@ -122,7 +124,8 @@ def w_to(c: float, n_roll: int) -> float:
 
 
 def guided_epoch(trainer: Any):
-    """One epoch of Alg. 1 (lines 4-23) from its six named steps, a generator of the epoch's rows (as GuidedTrainer.epoch)."""
+    """One epoch of Alg. 1 (lines 4-23) from its six named steps, a generator of the epoch's rows (as
+    GuidedTrainer.epoch)."""
     from gddpg.guided import supervision_weight
 
     c, s = trainer.config, trainer.schedule
@@ -144,7 +147,8 @@ def guided_epoch(trainer: Any):
 
 
 def action_bound(actions: np.ndarray, action_bound: float, k: float) -> np.ndarray:
-    """The bounded actor's range per joint from R_1's first samples ``actions`` (N, dU): k max_i |a_ij|, capped at ``action_bound``."""
+    """The bounded actor's range per joint from R_1's first samples ``actions`` (N, dU): k max_i |a_ij|, capped at
+    ``action_bound``."""
     largest = np.abs(np.asarray(actions, float)).max(
         axis=0
     )  # per joint, the magnitude (a joint may be pushed one way only)
@@ -188,7 +192,8 @@ def median_over_seeds(values: list, ran: list) -> tuple[float, bool]:
 
 # ----- 06: adaptability -------------------------------------------------------------
 def offset_zero_row(agent: Any, scaling: Any, info: dict, episodes: int) -> tuple[float, float]:
-    """The adaptability table's offset-0 row: (success rate, mean final depth in mm), seed 0, the checkpoint's options."""
+    """The adaptability table's offset-0 row: (success rate, mean final depth in mm), seed 0, the checkpoint's
+    options."""
     import gddpg
     from gddpg.rl.episodes import evaluate_policy
 
@@ -200,7 +205,8 @@ def offset_zero_row(agent: Any, scaling: Any, info: dict, episodes: int) -> tupl
 
 # ----- 07: the sandbox --------------------------------------------------------------
 def safe_success(finals: list[dict], limit: float) -> float:
-    """The project's score: the fraction of episodes that end seated *and* never pushed at ``limit`` newtons or more (each episode's last info)."""
+    """The project's score: the fraction of episodes that end seated *and* never pushed at ``limit`` newtons or more
+    (each episode's last info)."""
     if not finals:
         return 0.0
     return sum(bool(f["success"]) and float(f["peak_force"]) < limit for f in finals) / len(finals)

@@ -1,4 +1,5 @@
-"""Sweep plumbing shared by notebooks 04 and 05: where a sweep lives, its settings, the command, a tiny fast-mode sweep."""
+"""Sweep plumbing shared by notebooks 04 and 05: where a sweep lives, its settings, the command, a tiny fast-mode
+sweep."""
 
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ FAST_SETTINGS = {"env_options": {"horizon": 20}, "seeds": [0], "rollouts": 8, "e
 
 @dataclasses.dataclass
 class Sweep:
-    """One sweep directory: where it is, its settings (recorded ones win), the manifest, and the command that makes it."""
+    """One sweep directory: where it is, its settings (recorded ones win), the manifest, and the command that makes
+    it."""
 
     task: str
     labels: list[str]
@@ -44,7 +46,8 @@ class Sweep:
     def command(self) -> str:
         s = self.settings
         return (
-            f"python -m gddpg sweep --algos {','.join(self.labels)} --task {self.task} --seeds {','.join(map(str, s['seeds']))} --rollouts {s['rollouts']} "
+            f"python -m gddpg sweep --algos {','.join(self.labels)} --task {self.task} --seeds "
+            f"{','.join(map(str, s['seeds']))} --rollouts {s['rollouts']} "
             + "".join(f"--env {k}={v} " for k, v in s["env_options"].items())
             + f"--eval-every {s['eval_every']} --eval-episodes {s['eval_episodes']} --out {self.shown}"
         )
@@ -59,7 +62,8 @@ class Sweep:
             )
         if self.recorded:
             lines.append(
-                f"{self.task}: shipped sweep {self.shown}, machine {self.recorded.get('platform')}, {self.recorded.get('cpu_count')} CPUs"
+                f"{self.task}: shipped sweep {self.shown}, machine {self.recorded.get('platform')}, "
+                f"{self.recorded.get('cpu_count')} CPUs"
             )
             lines += [
                 f"  recorded command: {cmd}" for cmd in self.recorded.get("commands", [self.recorded.get("command")])
@@ -74,7 +78,8 @@ SHIPPED = {"lego-2x2": "lego-2x2-gentle", "ujoint": "ujoint-gentle"}
 
 
 def sweep(task: str, labels: list[str], fast: bool, tmp: Path | None = None) -> Sweep:
-    """The shipped sweep ``results/<SHIPPED[task]>`` (settings from its sweep.json), or in fast mode a tiny one under ``tmp``."""
+    """The shipped sweep ``results/<SHIPPED[task]>`` (settings from its sweep.json), or in fast mode a tiny one under
+    ``tmp``."""
     if fast:
         out = (tmp or Path(tempfile.mkdtemp(prefix="gddpg_course_"))) / task
         return Sweep(task, labels, out, {"task": task, **FAST_SETTINGS}, {})
@@ -96,7 +101,8 @@ def shrink(spec: Any) -> Any:
 
 
 def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
-    """Train whatever the sweeps still lack (finished runs skipped, interrupted ones resumed), all in one run_sweep call."""
+    """Train whatever the sweeps still lack (finished runs skipped, interrupted ones resumed), all in one run_sweep
+    call."""
     from gddpg.experiments.sweep import plan, run_sweep
     from gddpg.experiments.sweep_monitor import format_summary
 
@@ -131,7 +137,8 @@ def list_runs(runs: dict[str, list[Path]], prefix: str = "") -> None:
 
 
 def draw(runs: dict[str, list[Path]], figure: str, ax: Any, task: str, report: bool = True, **kwargs: Any) -> None:
-    """One of the paper's figures (:func:`gddpg.experiments.plots.plot_figure`) from ``runs`` on ``ax``; missing curves are listed, never made up."""
+    """One of the paper's figures (:func:`gddpg.experiments.plots.plot_figure`) from ``runs`` on ``ax``; missing curves
+    are listed, never made up."""
     import warnings
 
     from gddpg.experiments.plots import figure_runs, plot_figure
