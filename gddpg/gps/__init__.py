@@ -10,8 +10,10 @@ where the cost points sit in it and the action weight (:class:`AssemblyCost`'
 (``init_std``, :func:`gddpg.sim.supervisor.action_std`). One concept per module:
 
 * :mod:`~gddpg.gps.dynamics`: :class:`LinearGaussianDynamics`, :func:`fit_dynamics`, :class:`DynamicsPrior` (GMM prior).
-* :mod:`~gddpg.gps.policy`: :class:`LinearGaussianPolicy`, :func:`linearize_policy`, :class:`ActorController`, :class:`ResidualActorController`.
-* :mod:`~gddpg.gps.cost`: :class:`QuadraticCost`, :class:`AssemblyCost` (second-order expansion of the env cost), :func:`smooth_cost`.
+* :mod:`~gddpg.gps.policy`: :class:`LinearGaussianPolicy`, :func:`linearize_policy`, :class:`ActorController`,
+  :class:`ResidualActorController`.
+* :mod:`~gddpg.gps.cost`: :class:`QuadraticCost`, :class:`AssemblyCost` (second-order expansion of the env cost),
+  :func:`smooth_cost`.
 * :mod:`~gddpg.gps.lqr`: :func:`lqr` (backward pass), :func:`forward`, :func:`kl_divergence`,
   :func:`constrained_update` (dual on eta), :func:`expected_cost`, :class:`TrustRegion`, :func:`improvement`.
 * :mod:`~gddpg.gps.trajopt`: :func:`sample_data`, :class:`Samples`, :class:`TrajectoryOptimizer` (the iLQG loop).

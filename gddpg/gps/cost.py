@@ -36,7 +36,8 @@ SMOOTHING = 1e-8  # m^2: smooth_cost's default alpha; the norm is smoothed below
 def smooth_cost(
     point_errors: np.ndarray, action: np.ndarray, action_weight: float, alpha: float = SMOOTHING
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The paper's cost with each norm smoothed, sum_p sqrt(||d_p||^2 + alpha) + action_weight sqrt(||u||^2 + alpha), and its derivatives.
+    """The paper's cost with each norm smoothed, sum_p sqrt(||d_p||^2 + alpha) + action_weight sqrt(||u||^2 + alpha),
+    and its derivatives.
 
     Args:
         point_errors: (P, 3) point minus target, m.
@@ -66,7 +67,8 @@ def smooth_cost(
 
 @dataclass
 class QuadraticCost:
-    """cost_t(x, u) = 1/2 z^T C_t z + c_t^T z + const_t for t < T, and 1/2 x^T C_final x + c_final^T x + const_final at T.
+    """cost_t(x, u) = 1/2 z^T C_t z + c_t^T z + const_t for t < T, and 1/2 x^T C_final x + c_final^T x + const_final
+    at T.
 
     Attributes:
         C: (T, dX+dU, dX+dU) Hessians (symmetrized on construction).
@@ -131,7 +133,8 @@ class QuadraticCost:
         )
 
     def evaluate(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Per-step costs of trajectories X (N, T+1, dX), U (N, T, dU): shape (N, T+1), the last column the final cost."""
+        """Per-step costs of trajectories X (N, T+1, dX), U (N, T, dU): shape (N, T+1), the last column the final
+        cost."""
         Z = np.concatenate([X[:, :-1], U], axis=2)
         step = 0.5 * np.einsum("nti,tij,ntj->nt", Z, self.C, Z) + np.einsum("nti,ti->nt", Z, self.c) + self.const
         xT = X[:, -1]
@@ -172,7 +175,8 @@ class AssemblyCost:
     Args:
         point_slice: where the stacked point errors (P x 3, m) sit in the state
             (the assembly env's :data:`~gddpg.sim.layout.STATE_POINT_ERRORS`, 12:21).
-        action_weight: the weight of the action norm (the assembly env's :data:`gddpg.sim.cost.ACTION_WEIGHT`, 1e-4), >= 0.
+        action_weight: the weight of the action norm (the assembly env's :data:`gddpg.sim.cost.ACTION_WEIGHT`,
+            1e-4), >= 0.
         alpha: the smoothing of each norm, m^2. Default 1e-6 (1 mm), coarser
             than :data:`SMOOTHING` (1e-8): the expansion is averaged
             over samples, and when one sample is seated (curvature

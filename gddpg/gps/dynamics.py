@@ -147,7 +147,8 @@ class DynamicsPrior:
         U = check_array("U", U, 3, (X.shape[0], X.shape[1] - 1, None))
         if self.X is not None and (self.X.shape[1:] != X.shape[1:] or self.U.shape[2] != U.shape[2]):
             raise ValueError(
-                f"X, U must match the prior's earlier samples: (*, {self.X.shape[1]}, {self.X.shape[2]}) and (*, {self.U.shape[1]}, {self.U.shape[2]}); got {X.shape}, {U.shape}"
+                f"X, U must match the prior's earlier samples: (*, {self.X.shape[1]}, {self.X.shape[2]}) and "
+                f"(*, {self.U.shape[1]}, {self.U.shape[2]}); got {X.shape}, {U.shape}"
             )
         self.X = X if self.X is None else np.concatenate([self.X, X])[-self.max_trajectories :]
         self.U = U if self.U is None else np.concatenate([self.U, U])[-self.max_trajectories :]

@@ -1,8 +1,8 @@
 """A Gaussian mixture fitted by EM, used as the prior of the per-time-step fits.
 
 GPS pools the points of many time steps and trajectories into a mixture
-(cbfinn/gps ``python/gps/utility/gmm.py``; Levine and Abbeel, NIPS 2014, Sec. 3.1), so that a fit at one time step from only N
-samples borrows strength from similar points elsewhere. :meth:`GaussianMixture.moments`
+(cbfinn/gps ``python/gps/utility/gmm.py``; Levine and Abbeel, NIPS 2014, Sec. 3.1), so that a fit at one time step
+from only N samples borrows strength from similar points elsewhere. :meth:`GaussianMixture.moments`
 turns the mixture, weighted by the posterior of a set of query points, into
 the Normal-inverse-Wishart prior of :func:`gddpg.gps.gaussian.fit_joint_gaussian`.
 """

@@ -172,7 +172,8 @@ def lqr(
             break
         if prev_policy is None:
             raise QuuNotPositiveDefinite(
-                f"Q_uu is not positive definite at t={t_fail} (smallest eigenvalue {min_eig:.3e}) in plain LQG: the cost's action Hessian must be positive definite (or pass prev_policy so eta can be raised)"
+                f"Q_uu is not positive definite at t={t_fail} (smallest eigenvalue {min_eig:.3e}) in plain LQG: "
+                "the cost's action Hessian must be positive definite (or pass prev_policy so eta can be raised)"
             )
         log.debug(
             "Q_uu not PD at t=%d (min eig %.3e) with eta=%.3e: raising eta by %.1e", t_fail, min_eig, eta_used, delta
@@ -181,7 +182,9 @@ def lqr(
         delta *= 2.0
         if eta_used >= eta_bound:
             raise QuuNotPositiveDefinite(
-                f"failed to find a positive-definite Q_uu even for very large eta ({eta_used:.3e} >= eta_bound {eta_bound:.1e}); last failure at t={t_fail}, smallest eigenvalue {min_eig:.3e}: check that the dynamics and cost are well conditioned"
+                f"failed to find a positive-definite Q_uu even for very large eta ({eta_used:.3e} >= eta_bound "
+                f"{eta_bound:.1e}); last failure at t={t_fail}, smallest eigenvalue {min_eig:.3e}: "
+                "check that the dynamics and cost are well conditioned"
             )
     policy, Qs, qs, Vs, vs = out
     return policy, LQRInfo(Q=Qs, q=qs, V=Vs, v=vs, eta=eta_used)
@@ -362,7 +365,8 @@ def constrained_update(
             eta = min(np.sqrt(min_eta * max_eta), 10.0 * min_eta)
         if max_eta <= min_eta * (1.0 + 1e-9):
             log.warning(
-                "constrained_update: the eta bracket collapsed at eta=%.4e with KL=%.4e, target=%.4e (the KL is not continuous in eta here: check the dynamics fit)",
+                "constrained_update: the eta bracket collapsed at eta=%.4e with KL=%.4e, target=%.4e "
+                "(the KL is not continuous in eta here: check the dynamics fit)",
                 eta,
                 kl,
                 kl_target,
@@ -370,7 +374,8 @@ def constrained_update(
             break
     if not converged:
         log.warning(
-            "constrained_update did not meet the KL target after %d iterations: eta=%.4e KL=%.4e target=%.4e (bracket [%.2e, %.2e])",
+            "constrained_update did not meet the KL target after %d iterations: eta=%.4e KL=%.4e target=%.4e "
+            "(bracket [%.2e, %.2e])",
             it,
             eta,
             kl,
@@ -393,7 +398,8 @@ def constrained_update(
 
 @dataclass
 class TrustRegion:
-    """The adaptive trust region epsilon = base_kl_step * step_mult * T (paper Sec. III; cbfinn/gps ``algorithm_traj_opt.py``, ``_update_step_size``).
+    """The adaptive trust region epsilon = base_kl_step * step_mult * T (paper Sec. III; cbfinn/gps
+    ``algorithm_traj_opt.py``, ``_update_step_size``).
 
     Attributes:
         base_kl_step: KL per time step at step_mult 1 (reference: 0.2).

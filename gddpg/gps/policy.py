@@ -75,7 +75,8 @@ class LinearGaussianPolicy:
         return x @ self.K[t].T + self.k[t]
 
     def act(self, t: int, x: np.ndarray, obs: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
-        """Sample u_t for one state (the controller protocol of :func:`gddpg.gps.trajopt.sample_data`; ``obs`` is unused)."""
+        """Sample u_t for one state (the controller protocol of :func:`gddpg.gps.trajopt.sample_data`; ``obs`` is
+        unused)."""
         return self.mean(t, x) + self.chol[t] @ rng.standard_normal(self.dU)
 
     def act_batch(self, t: int, X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -114,7 +115,8 @@ class ActorController:
 
 
 class ResidualActorController:
-    """The actor plus a trajectory update's change to the actor's linearization, as a controller for :func:`gddpg.gps.trajopt.sample_data`.
+    """The actor plus a trajectory update's change to the actor's linearization, as a controller for
+    :func:`gddpg.gps.trajopt.sample_data`.
 
     u_t = u_theta(o_t) + (K_t - K_hat_t) x_t + (k_t - k_hat_t) + noise, where (K_hat, k_hat) is
     :func:`linearize_policy`'s p_hat of the actor (Alg. 1 line 8) and (K, k) the controller p that the
@@ -139,7 +141,8 @@ class ResidualActorController:
     ):
         if (policy.T, policy.dU, policy.dX) != (reference.T, reference.dU, reference.dX):
             raise ValueError(
-                f"policy and reference must have the same (T, dU, dX); got {(policy.T, policy.dU, policy.dX)} and {(reference.T, reference.dU, reference.dX)}"
+                f"policy and reference must have the same (T, dU, dX); got {(policy.T, policy.dU, policy.dX)} and "
+                f"{(reference.T, reference.dU, reference.dX)}"
             )
         self.actor = actor
         self.dK, self.dk = policy.K - reference.K, policy.k - reference.k
@@ -160,7 +163,8 @@ def linearize_policy(
     min_samples_per_cluster: int = 20,
     strength: float = 1.0,
 ) -> LinearGaussianPolicy:
-    """Fit a linear-Gaussian controller to a deterministic actor's behaviour (paper Alg. 1 line 8, ``linearize_policy``).
+    """Fit a linear-Gaussian controller to a deterministic actor's behaviour (paper Alg. 1 line 8,
+    ``linearize_policy``).
 
     At each t the joint Gaussian of [x_t, pi(o_t)] over the N samples (MAP
     under a GMM prior over the pooled [x, pi(o)] points of all steps) is

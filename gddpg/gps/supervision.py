@@ -99,7 +99,9 @@ def reward_q_function(
                 np.linalg.cholesky(Huu)
             except np.linalg.LinAlgError as e:
                 raise QuuNotPositiveDefinite(
-                    f"Q_uu of the plain backward pass is not positive definite at t={t} (smallest eigenvalue {np.min(np.linalg.eigvalsh(Huu)):.3e}); pass policy= to evaluate a controller instead"
+                    f"Q_uu of the plain backward pass is not positive definite at t={t} "
+                    f"(smallest eigenvalue {np.min(np.linalg.eigvalsh(Huu)):.3e}); "
+                    "pass policy= to evaluate a controller instead"
                 ) from e
             K = -np.linalg.solve(Huu, Ht[dX:, :dX])
             k = -np.linalg.solve(Huu, gt[dX:])
@@ -198,7 +200,8 @@ def supervision_q_values(
     q0 = float(q[:, 0].mean())
     if abs(q0 - mc0) > MISMATCH_WARNING * max(abs(mc0), 1e-12):
         log.warning(
-            "quadratic Q at t=0 (mean %.4g) differs from the Monte Carlo return (mean %.4g) by more than %.0f%%: the fitted dynamics does not explain its samples",
+            "quadratic Q at t=0 (mean %.4g) differs from the Monte Carlo return (mean %.4g) by more than %.0f%%: "
+            "the fitted dynamics does not explain its samples",
             q0,
             mc0,
             100 * MISMATCH_WARNING,
@@ -262,13 +265,17 @@ def implausible_supervision(
     what = (
         f"{int((~finite).sum())} non-finite Q^to values"
         if not finite.all()
-        else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value {bound / ABSURD_Q_FACTOR:.3g}"
+        else f"Q^to reached {worst:.3g}, beyond {ABSURD_Q_FACTOR:g} x the largest Monte Carlo value "
+        f"{bound / ABSURD_Q_FACTOR:.3g}"
     )
     why = ""
     if dynamics is not None and policy is not None:
         try:
             radius, t = closed_loop_growth(dynamics, policy)
-            why = f" (the fitted closed loop A_t + B_t K_t has spectral radius up to {radius:.3g}, at t={t}: the model does not hold the final controller's gains)"
+            why = (
+                f" (the fitted closed loop A_t + B_t K_t has spectral radius up to {radius:.3g}, at t={t}: "
+                "the model does not hold the final controller's gains)"
+            )
         except np.linalg.LinAlgError:
             why = ""
     return what + why

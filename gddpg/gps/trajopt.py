@@ -128,7 +128,8 @@ def sample_data(
             t += 1
         if terminated:
             raise ValueError(
-                "the env terminated before its horizon: trajectory optimization needs fixed-length episodes (make the env with terminate_on_success=False)"
+                "the env terminated before its horizon: trajectory optimization needs fixed-length episodes "
+                "(make the env with terminate_on_success=False)"
             )
         (
             X.append(xs),
@@ -181,8 +182,10 @@ class IterationLog:
             else f" predicted {self.predicted_improvement:+.4f} actual {self.actual_improvement:+.4f}"
         )
         return (
-            f"iter {self.iteration:2d}: cost {self.sample_cost:.4f} success {self.success_rate:.2f} laplace {self.laplace_cost:.4f}{pred}"
-            f" step_mult {self.step_mult:.3f} KL {self.kl:.3f}/{self.kl_target:.3f} eta {self.eta:.3e}{'' if self.converged else ' (not converged)'}"
+            f"iter {self.iteration:2d}: cost {self.sample_cost:.4f} success {self.success_rate:.2f} "
+            f"laplace {self.laplace_cost:.4f}{pred}"
+            f" step_mult {self.step_mult:.3f} KL {self.kl:.3f}/{self.kl_target:.3f} eta {self.eta:.3e}"
+            f"{'' if self.converged else ' (not converged)'}"
             + ("" if self.error is None else f" FAILED, controller kept: {self.error}")
         )
 
@@ -345,7 +348,8 @@ class TrajectoryOptimizer:
         return entry
 
     def rejects(self, samples: Samples, adapt: bool = True) -> bool:
-        """Whether :meth:`update` rejects ``samples`` of :attr:`policy`: they cost more than ``reject_factor`` times the samples of the update before (see :meth:`_reject`)."""
+        """Whether :meth:`update` rejects ``samples`` of :attr:`policy`: they cost more than ``reject_factor`` times
+        the samples of the update before (see :meth:`_reject`)."""
         return (
             self.reject_factor is not None
             and adapt
@@ -356,7 +360,8 @@ class TrajectoryOptimizer:
     def fit(
         self, samples: Samples, cost_model: AssemblyCost | None = None
     ) -> tuple[LinearGaussianDynamics, QuadraticCost]:
-        """Alg. 1 line 7: the GMM prior takes ``samples``, the dynamics is fitted to them, the cost expanded around them.
+        """Alg. 1 line 7: the GMM prior takes ``samples``, the dynamics is fitted to them, the cost expanded around
+        them.
 
         Args:
             samples: rollouts of one controller.
@@ -371,7 +376,8 @@ class TrajectoryOptimizer:
     def q_targets(
         self, samples: Samples, method: str = "quadratic", gamma: float = 0.99
     ) -> tuple[np.ndarray, str | None]:
-        """Q^to of eq. (15) for every (s_t, a_t) of ``samples`` of the current controller (Alg. 1 line 11), and why they cannot be used (None: they can).
+        """Q^to of eq. (15) for every (s_t, a_t) of ``samples`` of the current controller (Alg. 1 line 11), and why
+        they cannot be used (None: they can).
 
         ``"quadratic"``: the model is :meth:`fit` to the samples, on the
         paper's cost (an :class:`AssemblyCost`'s ``l2`` shaping term dropped:
@@ -414,7 +420,8 @@ class TrajectoryOptimizer:
     )
 
     def state_dict(self) -> dict[str, Any]:
-        """What :meth:`load_state_dict` needs to continue exactly: the controller, trust region, prior, dual, history, last fit and the noise generator."""
+        """What :meth:`load_state_dict` needs to continue exactly: the controller, trust region, prior, dual, history,
+        last fit and the noise generator."""
         return {**{k: getattr(self, k) for k in self.STATE}, "rng": self.rng.bit_generator.state}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -425,7 +432,8 @@ class TrajectoryOptimizer:
         self.rng.bit_generator.state = rng.bit_generator.state if isinstance(rng, np.random.Generator) else rng
 
     def _reject(self, samples: Samples, sample_cost: float) -> IterationLog:
-        """The last update made the real system much worse: shrink the trust region tenfold and redo the update from the previous samples.
+        """The last update made the real system much worse: shrink the trust region tenfold and redo the update from
+        the previous samples.
 
         A backtracking step on epsilon, the KL bound of eq. (13). GPS itself
         has none: its trust region only shrinks at the next adaptation, from a
@@ -438,7 +446,10 @@ class TrajectoryOptimizer:
         tr = self.trust_region
         tr.step_mult = max(tr.min_mult, 0.1 * tr.step_mult)
         kl_target = tr.kl_target(self.T)
-        error = f"step rejected: sample cost {sample_cost:.3g} > {self.reject_factor:g} x the previous {self._prev_sample_cost:.3g}; update redone with step_mult {tr.step_mult:.3g}"
+        error = (
+            f"step rejected: sample cost {sample_cost:.3g} > {self.reject_factor:g} x the previous "
+            f"{self._prev_sample_cost:.3g}; update redone with step_mult {tr.step_mult:.3g}"
+        )
         try:
             res = constrained_update(prev_dyn, prev_cost, prev_policy, kl_target, eta=self.eta)
             self.policy, self.eta = res.policy, res.eta

@@ -27,7 +27,8 @@ class GuidedDDPG(DDPG):
     by default only where Q_phi < Q_i^to (``critic_target="lower_bound"``, see
     :func:`gddpg.guided.losses.critic_supervision_loss`; the variant "critic-regression" is the equation as printed).
 
-    Eq. (16), sign corrected: max_theta (1/N_dd) sum_j Q(s_j, u_theta(s_j)) - w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
+    Eq. (16), sign corrected:
+    max_theta (1/N_dd) sum_j Q(s_j, u_theta(s_j)) - w_to (1/N_to) sum_i ||u_theta(s_i) - a_i||^2
     (see :func:`gddpg.guided.losses.actor_supervision_loss`).
 
     Args: as :class:`gddpg.rl.ddpg.DDPG`, with a :class:`GuidedDDPGConfig`.
@@ -50,7 +51,8 @@ class GuidedDDPG(DDPG):
             supervision: N_to samples (s_i, a_i, Q_i^to) from R_1, or None.
             w_to: the supervision weight of this rollout.
 
-        Returns DDPG's losses, plus ``critic_supervision`` and ``actor_supervision`` (the unweighted terms) when they were applied.
+        Returns DDPG's losses, plus ``critic_supervision`` and ``actor_supervision`` (the unweighted terms) when they
+        were applied.
         """
         c, w_to = self.config, float(w_to)
         guided = supervision is not None and w_to > 0

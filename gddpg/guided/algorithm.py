@@ -77,7 +77,8 @@ class Schedule:
         self.stage, self.done_in_stage = "ddpg", 0
 
     def next_epoch(self, n_inc: int, epochs: int) -> None:
-        """Line 23, N_ddpg += ``n_inc``, then line 3: the next epoch's first sub-iteration, or after ``epochs`` the actor alone."""
+        """Line 23, N_ddpg += ``n_inc``, then line 3: the next epoch's first sub-iteration, or after ``epochs`` the
+        actor alone."""
         self.epoch, self.n_ddpg, self.done_in_stage = self.epoch + 1, self.n_ddpg + n_inc, 0
         if self.epoch < epochs:
             self.stage = "trajopt"
@@ -211,7 +212,8 @@ class GuidedTrainer(Trainer):
         """
         sc, s = self.scaling, self.schedule
         # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
-        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that throws the arm
+        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that
+        # throws the arm
         bound = (
             self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
         )
@@ -245,7 +247,8 @@ class GuidedTrainer(Trainer):
         return S, row
 
     def actor_range_set(self) -> bool:
-        """Whether the bounded actor's range is set: by R_1's first samples, or loaded with the agent (:meth:`warm_start`)."""
+        """Whether the bounded actor's range is set: by R_1's first samples, or loaded with the agent
+        (:meth:`warm_start`)."""
         return len(self.r1) > 0 or self.init_from is not None
 
     def actor_controller(self) -> ActorController:
@@ -253,7 +256,8 @@ class GuidedTrainer(Trainer):
         return ActorController(policy_fn(self.agent, self.scaling), self.noise_cov)
 
     def supervisor_controller(self) -> Controller:
-        """What a rollout of p executes (lines 6 and 11): p itself, or with ``supervisor_execution="actor-residual"`` the actor plus p - p_hat."""
+        """What a rollout of p executes (lines 6 and 11): p itself, or with ``supervisor_execution="actor-residual"``
+        the actor plus p - p_hat."""
         if self.config.supervisor_execution == "actor-residual" and self.p_hat is not None:
             return ResidualActorController(
                 policy_fn(self.agent, self.scaling), self.gps.policy, self.p_hat, self.noise_cov
@@ -261,7 +265,8 @@ class GuidedTrainer(Trainer):
         return self.gps.policy
 
     def linearize_actor(self, S: Samples) -> LinearGaussianPolicy:
-        """Line 8, p_hat <- linearize_policy(u_theta, S): the actor's mean actions on S fitted as a linear-Gaussian controller.
+        """Line 8, p_hat <- linearize_policy(u_theta, S): the actor's mean actions on S fitted as a linear-Gaussian
+        controller.
 
         Kept as :attr:`p_hat` (what the actor-residual execution subtracts).
 
@@ -289,9 +294,11 @@ class GuidedTrainer(Trainer):
     def update_trajectory(
         self, S: Samples, p_hat: LinearGaussianPolicy | None, model: tuple[LinearGaussianDynamics, QuadraticCost] | None
     ) -> dict[str, Any]:
-        """Line 9: p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p), under the fitted ``model``.
+        """Line 9: p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p), under the fitted
+        ``model``.
 
-        The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose samples are the actor's).
+        The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose
+        samples are the actor's).
         """
         entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0, model=model)
         return {
@@ -304,10 +311,12 @@ class GuidedTrainer(Trainer):
         }
 
     def insert_supervision(self, S: Samples) -> dict[str, Any]:
-        """Line 11: R_1 <- R_1 u (s_i, a_i, Q_i^to) of the final trajectory distribution p (Q^to from :meth:`TrajectoryOptimizer.q_targets`)."""
+        """Line 11: R_1 <- R_1 u (s_i, a_i, Q_i^to) of the final trajectory distribution p (Q^to from
+        :meth:`TrajectoryOptimizer.q_targets`)."""
         c = self.config
         q, error = self.gps.q_targets(S, c.q_method, c.gamma)
-        # Q^to at t = 0 beside the samples' own discounted return (the same stationary tail): how far the model's value is from what ran
+        # Q^to at t = 0 beside the samples' own discounted return (the same stationary tail): how far the model's value
+        # is from what ran
         mc = monte_carlo_q_values(S.R, c.gamma, stationary_tail=c.gamma < 1.0)
         row = {
             "trajopt_cost": float(-S.returns.mean()),

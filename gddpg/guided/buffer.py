@@ -1,4 +1,5 @@
-"""R_1: the semi-supervisor's samples (s_i, a_i, Q_i^to), a ring buffer like R_2 (:class:`gddpg.rl.buffer.RingBuffer`)."""
+"""R_1: the semi-supervisor's samples (s_i, a_i, Q_i^to), a ring buffer like R_2
+(:class:`gddpg.rl.buffer.RingBuffer`)."""
 
 from __future__ import annotations
 
@@ -24,12 +25,14 @@ class SupervisionBuffer(RingBuffer):
         super().__init__({"obs": (obs_dim,), "act": (act_dim,), "q": ()}, capacity, "r1_size")
 
     def add(self, obs: np.ndarray, act: np.ndarray, q: np.ndarray) -> None:
-        """Add n transitions: ``obs`` (n, dO), ``act`` (n, dU), ``q`` (n,) (finite and within float32, else ValueError and nothing added)."""
+        """Add n transitions: ``obs`` (n, dO), ``act`` (n, dU), ``q`` (n,) (finite and within float32, else ValueError
+        and nothing added)."""
         q = np.asarray(q, dtype=float)
         bad = ~np.isfinite(q) | (np.abs(q) > np.finfo(np.float32).max)
         if bad.any():
             raise ValueError(
-                f"supervision values must be finite float32 numbers; {int(bad.sum())} of {q.size} are not (e.g. {q[bad][0]:.3g})"
+                f"supervision values must be finite float32 numbers; {int(bad.sum())} of {q.size} are not "
+                f"(e.g. {q[bad][0]:.3g})"
             )
         self.add_rows(obs=obs, act=act, q=q)
 

@@ -132,7 +132,8 @@ class GuidedDDPGConfig(DDPGConfig):
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
-        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read as that, and an option it predates takes its value of then."""
+        """As :meth:`AgentConfig.from_dict`; a checkpoint's ``wrench_in_state`` (before ``supervisor_state``) is read
+        as that, and an option it predates takes its value of then."""
         d = {**OPTIONS_BEFORE_THEY_EXISTED, **d}
         if "wrench_in_state" in d:
             d["supervisor_state"] = "full" if d.pop("wrench_in_state") else "no-wrench"

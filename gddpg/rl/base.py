@@ -60,12 +60,14 @@ class Agent:
         raise NotImplementedError
 
     def action_range(self) -> np.ndarray | float:
-        """b: the agent acts in [-b, b] (per dimension), a part of [-1, 1]; the warm-up's uniform actions stay in it too."""
+        """b: the agent acts in [-b, b] (per dimension), a part of [-1, 1]; the warm-up's uniform actions stay in it
+        too."""
         return 1.0
 
     # ----- learning -----------------------------------------------------------
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
-        """One gradient update on ``batch``; returns detached scalar losses, keys from ``loss_names`` (a key may be absent on updates that skip it)."""
+        """One gradient update on ``batch``; returns detached scalar losses, keys from ``loss_names`` (a key may be
+        absent on updates that skip it)."""
         raise NotImplementedError
 
     # ----- state ----------------------------------------------------------------
@@ -161,7 +163,8 @@ class LeanAdam(torch.optim.Adam):
     )
 
     def _lists(self, params: list[torch.Tensor]) -> tuple | None:
-        """(exp_avg, exp_avg_sq, step lists, the step vector) of ``params``, kept between steps; None before Adam's state exists."""
+        """(exp_avg, exp_avg_sq, step lists, the step vector) of ``params``, kept between steps; None before Adam's
+        state exists."""
         kept = getattr(self, "_kept", None)  # absent on an unpickled copy (Optimizer pickles only its state)
         if (
             kept is not None

@@ -54,7 +54,8 @@ class RingBuffer:
         return self.size
 
     def add_rows(self, **rows: np.ndarray) -> None:
-        """Append n rows at once: one (n, *shape) array per field (float32 on storage); the oldest are overwritten past capacity."""
+        """Append n rows at once: one (n, *shape) array per field (float32 on storage); the oldest are overwritten
+        past capacity."""
         arrays = [torch.as_tensor(np.asarray(rows[k]), dtype=torch.float32) for k in self.fields]
         n = len(arrays[0])
         if n > self.capacity:  # only the last `capacity` rows survive, as if added one by one

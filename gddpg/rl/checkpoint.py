@@ -20,7 +20,8 @@ from typing import Any
 import torch
 
 CHECKPOINT_FORMAT = 1
-# the sections of a checkpoint that loading an agent reads; the rest (replay buffer, generators, a trainer's own) only resumes training
+# the sections of a checkpoint that loading an agent reads; the rest (replay buffer, generators, a trainer's own) only
+# resumes training
 POLICY_SECTIONS = (
     "format",
     "algo",
@@ -38,7 +39,8 @@ POLICY_SECTIONS = (
 
 
 class _Sink:
-    """A file for ``torch.save`` that remembers the OSError of a failed write (torch reports it as a RuntimeError without its errno)."""
+    """A file for ``torch.save`` that remembers the OSError of a failed write (torch reports it as a RuntimeError
+    without its errno)."""
 
     def __init__(self, f: Any):
         self.f, self.error = f, None
@@ -55,16 +57,19 @@ class _Sink:
 
 
 def write_error(e: OSError, path: Path) -> OSError:
-    """An OSError naming ``path``, the cause and its errno name (``No space left on device (ENOSPC)``), and that the file there is kept."""
+    """An OSError naming ``path``, the cause and its errno name (``No space left on device (ENOSPC)``), and that the
+    file there is kept."""
     cause = f"{os.strerror(e.errno)} ({errno.errorcode.get(e.errno, e.errno)})" if e.errno else str(e)
     kept = f"; the previous {path.name} there is kept" if path.exists() else ""
     return OSError(e.errno, f"cannot write {path}: {cause}{kept}")
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
-    """``torch.save`` to a temporary file beside ``path``, then rename it over ``path``: a kill never leaves a partial file.
+    """``torch.save`` to a temporary file beside ``path``, then rename it over ``path``: a kill never leaves a partial
+    file.
 
-    A failed write (a full disk) is an OSError naming ``path`` and the cause (:func:`write_error`); the file at ``path`` is left as it was.
+    A failed write (a full disk) is an OSError naming ``path`` and the cause (:func:`write_error`); the file at
+    ``path`` is left as it was.
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -88,7 +93,8 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
 
 
 def checkpoint_file(path: str | os.PathLike) -> Path:
-    """The checkpoint file ``path`` names: itself, or ``checkpoint.pt`` in the run directory it is (ValueError if there is none)."""
+    """The checkpoint file ``path`` names: itself, or ``checkpoint.pt`` in the run directory it is (ValueError if
+    there is none)."""
     p = Path(path)
     if p.is_dir():
         p = p / "checkpoint.pt"
@@ -100,11 +106,13 @@ def checkpoint_file(path: str | os.PathLike) -> Path:
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """Read a checkpoint written by :meth:`gddpg.rl.trainer.Trainer.save` (a file or a run directory). Only load files you trust."""
+    """Read a checkpoint written by :meth:`gddpg.rl.trainer.Trainer.save` (a file or a run directory). Only load
+    files you trust."""
     file = checkpoint_file(path)
     if file.stat().st_size == 0:
         raise ValueError(
-            f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
+            f"checkpoint {str(file)!r} is empty (0 bytes): it is not a gddpg checkpoint; "
+            "use a checkpoint.pt or best.pt that `gddpg train` wrote"
         )
     try:
         if zipfile.is_zipfile(file):  # torch's format: every record carries a CRC32, which torch.load does not check
@@ -116,7 +124,8 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     except Exception as e:  # truncated, text, flipped bytes: torch, pickle and zipfile raise anything
         reason = str(e).strip().splitlines()[0].split(". ")[0][:160] if str(e).strip() else "no message"
         raise ValueError(
-            f"checkpoint {str(file)!r} cannot be read ({type(e).__name__}: {reason}): it is truncated, corrupted or not a checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
+            f"checkpoint {str(file)!r} cannot be read ({type(e).__name__}: {reason}): "
+            "it is truncated, corrupted or not a checkpoint; use a checkpoint.pt or best.pt that `gddpg train` wrote"
         ) from e
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"checkpoint {str(file)!r} is not a gddpg checkpoint of format {CHECKPOINT_FORMAT}")
@@ -147,7 +156,8 @@ def check_algorithm(state: dict[str, Any], algo: str, path: str | os.PathLike) -
 
 
 def export_policy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
-    """Write a copy of checkpoint ``src`` with only what loading its agent reads (:data:`POLICY_SECTIONS`; MBs instead of tens of MBs).
+    """Write a copy of checkpoint ``src`` with only what loading its agent reads (:data:`POLICY_SECTIONS`; MBs
+    instead of tens of MBs).
 
     The copy loads with :func:`gddpg.algorithms.load_agent` (``gddpg evaluate``,
     ``replay``, ``adapt``) but cannot resume training.

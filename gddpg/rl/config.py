@@ -132,7 +132,8 @@ RETURN_BOUND_FROM_ENV = "env"  # a config's ``return_upper_bound``: the env's ow
 
 
 def check_return_upper_bound(value: Any) -> None:
-    """``return_upper_bound`` is a finite number, None (unknown) or ``"env"`` (the env's ``return_upper_bound``, where it declares one)."""
+    """``return_upper_bound`` is a finite number, None (unknown) or ``"env"`` (the env's ``return_upper_bound``,
+    where it declares one)."""
     if value is None or value == RETURN_BOUND_FROM_ENV:
         return
     if isinstance(value, str):
@@ -141,13 +142,15 @@ def check_return_upper_bound(value: Any) -> None:
 
 
 def return_upper_bound(config: Any) -> float | None:
-    """The clip of eq. (2)'s target a learner applies: its config's number, or None (``"env"`` not filled in by a trainer: no clip)."""
+    """The clip of eq. (2)'s target a learner applies: its config's number, or None (``"env"`` not filled in by a
+    trainer: no clip)."""
     bound = getattr(config, "return_upper_bound", None)
     return None if bound == RETURN_BOUND_FROM_ENV else bound
 
 
 def with_env_bounds(config: Any, env: Any) -> Any:
-    """``config`` with ``return_upper_bound="env"`` replaced by the env's ``return_upper_bound`` (None where it has none).
+    """``config`` with ``return_upper_bound="env"`` replaced by the env's ``return_upper_bound`` (None where it has
+    none).
 
     The assembly env declares 0: every reward is -cost <= 0, so no return, and no Q-value, is above 0.
     """

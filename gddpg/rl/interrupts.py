@@ -1,4 +1,5 @@
-"""Stopping a run cleanly: SIGINT and SIGTERM become :class:`Interrupted` at a safe moment, and the replay buffer can roll back.
+"""Stopping a run cleanly: SIGINT and SIGTERM become :class:`Interrupted` at a safe moment, and the replay buffer can
+roll back.
 
 :meth:`gddpg.rl.trainer.Trainer.train` holds a :class:`SignalGuard` while it
 runs: a signal raises :class:`Interrupted` at once, except while a row is
@@ -21,7 +22,8 @@ from gddpg.rl.buffer import ReplayBuffer
 
 
 class Interrupted(KeyboardInterrupt):
-    """Training was stopped by SIGINT (Ctrl-C) or SIGTERM; ``signum`` says which, ``checkpoint`` where it was saved (or None)."""
+    """Training was stopped by SIGINT (Ctrl-C) or SIGTERM; ``signum`` says which, ``checkpoint`` where it was saved
+    (or None)."""
 
     def __init__(self, signum: int = signal.SIGINT, checkpoint: Path | None = None, rollout: int = 0):
         super().__init__(signal.Signals(signum).name)
@@ -29,7 +31,8 @@ class Interrupted(KeyboardInterrupt):
 
 
 class JournaledBuffer(ReplayBuffer):
-    """A replay buffer that can be put back as it was at the last :meth:`mark` (the rows it overwrote are kept until then)."""
+    """A replay buffer that can be put back as it was at the last :meth:`mark` (the rows it overwrote are kept until
+    then)."""
 
     FIELDS = ("obs", "act", "rew", "next_obs", "done")
 
@@ -51,7 +54,8 @@ class JournaledBuffer(ReplayBuffer):
 
 
 class SignalGuard:
-    """While training: SIGINT and SIGTERM raise :class:`Interrupted`, except inside :meth:`deferred` blocks, after which they do.
+    """While training: SIGINT and SIGTERM raise :class:`Interrupted`, except inside :meth:`deferred` blocks, after
+    which they do.
 
     A handler already set to ignore the signal (a sweep's worker ignores SIGINT) is left alone.
     """
@@ -78,7 +82,8 @@ class SignalGuard:
             raise Interrupted(signum)
 
     def deferred(self):
-        """A context manager: a signal inside it waits until it ends (then raises :class:`Interrupted`, unless an exception is on its way)."""
+        """A context manager: a signal inside it waits until it ends (then raises :class:`Interrupted`, unless an
+        exception is on its way)."""
         guard = self
 
         class _Block:

@@ -42,7 +42,8 @@ from gddpg.rundir import hold
 from gddpg.runlog import LOG_NAME, RunLog, format_value, resume_log
 from gddpg.sim.env import make_task_env
 
-# the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see gddpg.rl.episodes.episode_stats)
+# the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see
+# gddpg.rl.episodes.episode_stats)
 BASE_COLUMNS = (
     "rollout",
     "env_steps",
@@ -130,10 +131,12 @@ class Trainer:
         return self.explore(self.update_agent)
 
     def explore(self, update: Callable[[], dict[str, torch.Tensor]]) -> dict[str, Any]:
-        """Collect one training episode, calling ``update`` (one gradient update) after every env step once learning has started.
+        """Collect one training episode, calling ``update`` (one gradient update) after every env step once learning
+        has started.
 
         Args:
-            update: one update of the agent, returning its losses (:meth:`update_agent`, or a subclass's with its own arguments).
+            update: one update of the agent, returning its losses (:meth:`update_agent`, or a subclass's with its own
+                arguments).
         """
         c, env, agent, sc = self.config, self.env, self.agent, self.scaling
         obs, info = env.reset(seed=episode_seed(self.train_config.seed, 0, self.rollout))
@@ -152,7 +155,8 @@ class Trainer:
             next_obs, r, term, trunc, info = env.step(sc.action(a))
             if not (math.isfinite(r) and np.all(np.isfinite(next_obs))):
                 raise NonFiniteError(
-                    f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}, env step {self.env_steps + 1}; {self._last_good()}"
+                    f"the env returned a non-finite reward or observation at rollout {self.rollout + 1}, "
+                    f"env step {self.env_steps + 1}; {self._last_good()}"
                 )
             o2 = sc.obs(next_obs)
             self.buffer.add(o, a, r, o2, term, trunc)
@@ -171,7 +175,8 @@ class Trainer:
         if bad or not agent.all_finite():
             what = f"non-finite {', '.join(bad)}" if bad else "non-finite network parameters"
             raise NonFiniteError(
-                f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. {self._last_good()}"
+                f"{what} during rollout {self.rollout + 1} (update {agent.updates}); training stopped. "
+                f"{self._last_good()}"
             )
         row.update(
             rollout=self.rollout + 1,
@@ -185,7 +190,8 @@ class Trainer:
         return row
 
     def warming_up(self) -> bool:
-        """Whether no update follows the next step (the first ``learning_starts`` env steps); its action is uniform random unless the agent was loaded (:meth:`warm_start`)."""
+        """Whether no update follows the next step (the first ``learning_starts`` env steps); its action is uniform
+        random unless the agent was loaded (:meth:`warm_start`)."""
         return self.env_steps < self.config.learning_starts
 
     def update_agent(self) -> dict[str, torch.Tensor]:
@@ -199,7 +205,8 @@ class Trainer:
         return f"the last good checkpoint is {path}" if path.exists() else "no checkpoint was saved yet"
 
     def evaluate(self, episodes: int | None = None) -> tuple[float, float | None]:
-        """Deterministic evaluation (see :func:`~gddpg.rl.episodes.evaluate_policy`) on this run's eval env and seeds."""
+        """Deterministic evaluation (see :func:`~gddpg.rl.episodes.evaluate_policy`) on this run's eval env and
+        seeds."""
         return evaluate_policy(
             self.agent, self.eval_env, self.scaling, episodes or self.train_config.eval_episodes, self.train_config.seed
         )
@@ -228,7 +235,8 @@ class Trainer:
             return self._train()
 
     def finished(self) -> bool:
-        """Whether the run has taken ``train.rollouts`` rollouts or ``max_env_steps`` env steps: :meth:`train` has nothing left to do."""
+        """Whether the run has taken ``train.rollouts`` rollouts or ``max_env_steps`` env steps: :meth:`train` has
+        nothing left to do."""
         tc = self.train_config
         return self.rollout >= tc.rollouts or bool(tc.max_env_steps and self.env_steps >= tc.max_env_steps)
 
@@ -342,7 +350,8 @@ class Trainer:
         }
 
     def save(self, path: str | os.PathLike | None = None, interrupted: bool = False) -> Path:
-        """Write a checkpoint atomically (``OUT/checkpoint.pt`` by default; also a numbered copy if ``keep_checkpoints``)."""
+        """Write a checkpoint atomically (``OUT/checkpoint.pt`` by default; also a numbered copy if
+        ``keep_checkpoints``)."""
         if path is None and self.out_dir is None:
             raise ValueError("out_dir is None: pass a path to save")
         path = Path(path) if path is not None else self.out_dir / "checkpoint.pt"
@@ -365,7 +374,8 @@ class Trainer:
         *,
         state: dict[str, Any] | None = None,
     ) -> Trainer:
-        """Rebuild a run from a checkpoint and continue it with :meth:`train` (:func:`gddpg.algorithms.resume` finds the classes by name).
+        """Rebuild a run from a checkpoint and continue it with :meth:`train` (:func:`gddpg.algorithms.resume` finds
+        the classes by name).
 
         Args:
             path: a checkpoint file, or a run directory holding ``checkpoint.pt``.
@@ -387,7 +397,8 @@ class Trainer:
             state = load_checkpoint(path)
         if state.get("policy_only"):
             raise ValueError(
-                f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and cannot resume training"
+                f"checkpoint {str(path)!r} is a policy-only export (export_policy): it holds no replay buffer and "
+                "cannot resume training"
             )
         check_algorithm(state, agent_cls.name, path)
         tc = (
@@ -445,7 +456,8 @@ class Trainer:
         checkpoint is recorded in this run's checkpoints (``init_from``).
 
         Args:
-            path: a checkpoint, ``best.pt`` or exported policy (:func:`~gddpg.rl.checkpoint.export_policy`), or a run directory.
+            path: a checkpoint, ``best.pt`` or exported policy (:func:`~gddpg.rl.checkpoint.export_policy`), or a run
+                directory.
             keep_replay: also load the checkpoint's replay buffer (R_2 for
                 guided-DDPG), so the new stage learns from the old stage's
                 transitions beside its own (their rewards are the old env's).
@@ -463,19 +475,22 @@ class Trainer:
         check_algorithm(state, self.algo, path)
         if (state["obs_dim"], state["act_dim"]) != (self.scaling.obs_dim, self.scaling.act_dim):
             raise ValueError(
-                f"init_from: {str(path)!r} has observation / action sizes {state['obs_dim']} / {state['act_dim']}, this run's task {self.task!r} {self.scaling.obs_dim} / {self.scaling.act_dim}"
+                f"init_from: {str(path)!r} has observation / action sizes {state['obs_dim']} / {state['act_dim']}, "
+                f"this run's task {self.task!r} {self.scaling.obs_dim} / {self.scaling.act_dim}"
             )
         try:
             self.agent.load_state_dict(state["agent"])
         except (RuntimeError, KeyError, ValueError) as e:
             reason = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
             raise ValueError(
-                f"init_from: the agent of {str(path)!r} does not fit this run's config (hidden_sizes and the algorithm's options must match the checkpoint's): {reason}"
+                f"init_from: the agent of {str(path)!r} does not fit this run's config "
+                f"(hidden_sizes and the algorithm's options must match the checkpoint's): {reason}"
             ) from e
         if keep_replay:
             if state.get("buffer") is None:
                 raise ValueError(
-                    f"keep_replay: {str(path)!r} holds no replay buffer (an exported policy, or a light checkpoint); use a checkpoint.pt or best.pt that `gddpg train` wrote"
+                    f"keep_replay: {str(path)!r} holds no replay buffer (an exported policy, or a light checkpoint); "
+                    "use a checkpoint.pt or best.pt that `gddpg train` wrote"
                 )
             self.buffer.load_state_dict(state["buffer"])
         self.init_from = str(path)

@@ -178,12 +178,14 @@ class AssemblyEnv(gym.Env):
 
     # ----- gymnasium API ------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start an episode (Gymnasium's ``reset``); the env takes no reset ``options`` (a key there is a ValueError)."""
+        """Start an episode (Gymnasium's ``reset``); the env takes no reset ``options`` (a key there is a
+        ValueError)."""
         if self._closed:
             raise gym.error.ClosedEnvironmentError("reset() on a closed AssemblyEnv: make a new env")
         if options:
             raise ValueError(
-                f"reset options {', '.join(map(repr, options))} are not options of AssemblyEnv.reset, which takes none (the env's options go to make_env)"
+                f"reset options {', '.join(map(repr, options))} are not options of AssemblyEnv.reset, which takes none "
+                "(the env's options go to make_env)"
             )
         super().reset(seed=seed)
         m, d = self.model, self.data
@@ -217,7 +219,8 @@ class AssemblyEnv(gym.Env):
         super().close()
 
     def step(self, action):
-        """One control step (Gymnasium's ``step``): ``action`` must have exactly the action space's shape; before ``reset`` or after ``close`` it raises."""
+        """One control step (Gymnasium's ``step``): ``action`` must have exactly the action space's shape; before
+        ``reset`` or after ``close`` it raises."""
         if self._closed:
             raise gym.error.ClosedEnvironmentError("step() on a closed AssemblyEnv: make a new env")
         if not self._has_reset:
@@ -384,7 +387,8 @@ AssemblyEnv.__init__.__signature__ = inspect.Signature([_SELF, *inspect.signatur
 
 
 def registered_env(**options) -> AssemblyEnv:
-    """The entry point of the Gymnasium ids (``gddpg/LegoInsertion-v0``): an option AssemblyEnv does not have is a ValueError naming it."""
+    """The entry point of the Gymnasium ids (``gddpg/LegoInsertion-v0``): an option AssemblyEnv does not have is a
+    ValueError naming it."""
     return AssemblyEnv(**options)
 
 
@@ -410,7 +414,8 @@ def make_env(task: str = "lego-2x2", **options) -> gym.Env:
 
 
 def env_option_names(task: str) -> list[str] | None:
-    """The keyword options ``make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking ``**kwargs``).
+    """The keyword options ``make_env(task, ...)`` takes (None when they cannot be told, e.g. an env taking
+    ``**kwargs``).
 
     Args:
         task: an assembly task (:data:`TASKS`) or a registered Gymnasium id.

@@ -137,7 +137,8 @@ class EnvOptions:
                 )
             if not (isinstance(clearance_choices, (tuple, list)) and len(clearance_choices) >= 2):
                 raise ValueError(
-                    f"clearance_choices must be None or two or more clearances in [0, 0.002] m; got {clearance_choices!r}"
+                    "clearance_choices must be None or two or more clearances in [0, 0.002] m; "
+                    f"got {clearance_choices!r}"
                 )
             choices = tuple(check_number("clearance_choices", c, 0.0, 0.002, unit=" m") for c in clearance_choices)
             clearance = min(choices)  # built at the tightest, as for a range
@@ -225,7 +226,8 @@ def check_option_names(options: dict[str, Any], names: list[str], owner: str) ->
 
 
 def env_options(*args: Any, **options: Any) -> EnvOptions:
-    """:class:`EnvOptions` from positional and keyword options; an unknown keyword is a ValueError naming it and the options there are.
+    """:class:`EnvOptions` from positional and keyword options; an unknown keyword is a ValueError naming it and the
+    options there are.
 
     Args:
         args: options by position, in :class:`EnvOptions`' order (``task`` first).

@@ -1,4 +1,5 @@
-"""What the trajectory optimizer (:mod:`gddpg.gps`) reads from the assembly env: its Markov states and its action noise in physical units.
+"""What the trajectory optimizer (:mod:`gddpg.gps`) reads from the assembly env: its Markov states and its action
+noise in physical units.
 
 :mod:`gddpg.gps` knows no env: its callers pass it a state function
 (:data:`STATE_FUNCTIONS`, its ``state_fn``) and a noise std in action units
@@ -27,7 +28,8 @@ def full_state(env: Any) -> np.ndarray:
 
 
 def state_without_wrench(env: Any) -> np.ndarray:
-    """The assembly env's state without the wrist force/torque (:data:`~gddpg.sim.layout.STATE_WRENCH`): 21 dims, the point errors where they were.
+    """The assembly env's state without the wrist force/torque (:data:`~gddpg.sim.layout.STATE_WRENCH`): 21 dims, the
+    point errors where they were.
 
     The wrench changes by newtons over a fraction of a millimetre of contact,
     and a linear model of it, propagated over the horizon, predicts a wildly
@@ -42,7 +44,8 @@ def state_without_wrench(env: Any) -> np.ndarray:
 
 
 def state_with_point_velocities(env: Any) -> np.ndarray:
-    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; the point errors where they were, their velocities at [21:30]).
+    """:func:`state_without_wrench` plus the world-frame velocities of the cost points (30 dims; the point errors
+    where they were, their velocities at [21:30]).
 
     GPS puts end-effector points *and their velocities* in the state
     (cbfinn/gps ``END_EFFECTOR_POINT_VELOCITIES`` in ``experiments/mjc_example/hyperparams.py``).
