@@ -1,4 +1,6 @@
-"""``gddpg adapt`` (paper Sec. IV-B.4): rows in order, the reference equals ``gddpg evaluate``, options reach the env, bad options are named."""
+"""``gddpg adapt`` (paper Sec. IV-B.4): rows in order, the reference equals ``gddpg evaluate``, options reach the env,
+bad options are named.
+"""
 
 import numpy as np
 import pytest
@@ -57,7 +59,9 @@ def test_rows_are_the_requested_conditions_in_order(checkpoint):
     ],
 )
 def test_a_policy_trained_over_ranges_is_measured_at_each_fixed_condition(tmp_path, drawn, label):
-    """Trained with a random offset and a drawn clearance: the reference row is that distribution; every other row fixes its condition."""
+    """Trained with a random offset and a drawn clearance: the reference row is that distribution; every other row fixes
+    its condition.
+    """
     from gddpg.sim.env import make_env
 
     train_opts = {"horizon": 10, "hole_offset": 0.005, **drawn}
@@ -131,10 +135,14 @@ def test_format_markdown_known_answer():
         ),
         AdaptRow("offset", "offset radius 1 mm", "lego-2x2", {}, 2, 1.0, 6.0, -1.0),
     ]
-    head = "| condition | success rate | mean time to seat s | median peak force N | mean depth mm | episodes |\n|---|---|---|---|---|---|\n"
+    head = (
+        "| condition | success rate | mean time to seat s | median peak force N | mean depth mm | episodes |\n"
+        "|---|---|---|---|---|---|\n"
+    )
     assert format_markdown(rows, "T") == (
         f"# T\n\n## Reference: the training condition\n\n{head}| ref | 0.500 | 1.23 | 20.1 | 5.988 | 2 |\n\n"
-        f"## Unknown hole offset (radius of the disc the true hole moves in)\n\n{head}| offset radius 1 mm | 1.000 | n/a | n/a | 6.000 | 2 |\n"
+        f"## Unknown hole offset (radius of the disc the true hole moves in)\n\n"
+        f"{head}| offset radius 1 mm | 1.000 | n/a | n/a | 6.000 | 2 |\n"
     )
 
 

@@ -1,4 +1,6 @@
-"""Issue 15's table, one test per row: bad input exits 2 (a failed run 1) with one line naming the option or file, no traceback."""
+"""Issue 15's table, one test per row: bad input exits 2 (a failed run 1) with one line naming the option or file, no
+traceback.
+"""
 
 import io
 import os
@@ -211,8 +213,8 @@ def test_zero_rollouts_and_nothing_to_resume(run_dir, tmp_path, capsys):
     assert main(["train", "--algo", "ddpg", "--out", str(run_dir), "--resume", "--rollouts", "1"]) == 2
     err = capsys.readouterr().err
     assert (
-        "already has 1 rollouts, which reaches --rollouts 1: nothing to train; give a larger --rollouts (e.g. --rollouts 2)"
-        in err
+        "already has 1 rollouts, which reaches --rollouts 1: nothing to train; "
+        "give a larger --rollouts (e.g. --rollouts 2)" in err
     )
 
 

@@ -1,4 +1,5 @@
-"""The notebook exercises' checks (gddpg.course.checks): each rejects plausible wrong answers, naming the wrong term, and accepts the right one.
+"""The notebook exercises' checks (gddpg.course.checks): each rejects plausible wrong answers, naming the wrong term,
+and accepts the right one.
 
 WRONG lists, per check, the wrong answers it must reject (the course page's notebook table, docs/course/index.md
 counts them); the reference solutions are also checked against the package's own
@@ -321,7 +322,8 @@ def test_check_stops_at_the_stub_saying_what_to_write(name):
     check, _, _ = WRONG[name]
     with pytest.raises(
         ExerciseNotDone,
-        match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub \(exercise: write it\); course\.hint\('{name}'\)",
+        match=rf"^finish exercise \d\d\.\d first: '{name}' is still the stub "
+        rf"\(exercise: write it\); course\.hint\('{name}'\)",
     ):
         check(_stub)
 
@@ -668,7 +670,9 @@ def test_fast_mode_stamps_every_new_figure(monkeypatch, capsys):
 
 
 def test_a_notebook_without_solutions_stops_at_its_first_check_in_one_line(monkeypatch):
-    """07 as shipped, in a real kernel: the first check stops the run, and the kernel shows one line, not a traceback."""
+    """07 as shipped, in a real kernel: the first check stops the run, and the kernel shows one
+    line, not a traceback.
+    """
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError

@@ -87,7 +87,9 @@ def test_no_journal_in_docstrings():
 
 
 def test_gps_package_is_pure_numpy_and_says_so():
-    """gddpg.gps imports no simulator (no mujoco, nothing of gddpg.sim) and no torch: NumPy, the standard library, itself and gddpg.validation."""
+    """gddpg.gps imports no simulator (no mujoco, nothing of gddpg.sim) and no torch: NumPy, the standard library,
+    itself and gddpg.validation.
+    """
     doc = ast.get_docstring(ast.parse((ROOT / "gddpg/gps/__init__.py").read_text(encoding="utf-8")))
     imported = set()
     for path in (ROOT / "gddpg/gps").glob("*.py"):

@@ -1,4 +1,6 @@
-"""The semi-supervisor on lego-2x2: cost expansion, sampling, and the iLQG loop lowering the cost (gddpg.gps.trajopt)."""
+"""The semi-supervisor on lego-2x2: cost expansion, sampling, and the iLQG loop lowering the cost
+(gddpg.gps.trajopt).
+"""
 
 from __future__ import annotations
 
@@ -35,7 +37,8 @@ def test_sample_data_shapes_and_cost_alignment(cartesian_samples):
     assert np.all(np.abs(s.U) <= 1.0)
     cm = PAPER
     per_step = cm.evaluate(s.X, s.U)
-    # sum_t cost_t = -(return) + point_cost(x_0), up to the smoothing (at most sqrt(alpha) per point and step, plus the action norm's)
+    # sum_t cost_t = -(return) + point_cost(x_0), up to the smoothing (at most sqrt(alpha) per point and step, plus the
+    # action norm's)
     gap = per_step.sum(axis=1) - cm.state_cost(s.X[:, 0]) + s.returns
     assert np.all(gap >= 0) and np.all(gap <= 20 * (3 + 1e-4) * np.sqrt(cm.alpha) + 1e-12)
 
@@ -117,7 +120,9 @@ class _Seat:
 
 
 def test_guided_first_subiteration_with_linearized_actor():
-    """Issue 6's path: sample a deterministic actor with exploration noise, linearize it, update against it (Alg. 1 lines 6-9)."""
+    """Issue 6's path: sample a deterministic actor with exploration noise, linearize it, update against it (Alg. 1
+    lines 6-9).
+    """
     from gddpg.gps import ActorController, kl_divergence, linearize_policy
 
     T = 20
@@ -256,7 +261,9 @@ def test_an_update_whose_samples_cost_five_times_as_much_is_rejected_and_redone_
 
 
 def test_sample_data_action_bound_clips_and_records_what_ran():
-    """action_bound b: every executed action lies in the middle b of the box, and U holds the clipped action, not the controller's."""
+    """action_bound b: every executed action lies in the middle b of the box, and U holds the clipped action, not the
+    controller's.
+    """
     env = gddpg.make_env("lego-2x2", action_mode="cartesian", horizon=10)
     wide = LinearGaussianPolicy.constant(10, 27, 3, 1.0)  # std 1: most draws beyond ±0.2
     bound = np.array([0.2, 0.5, 1.0])

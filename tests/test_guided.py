@@ -118,7 +118,8 @@ def test_critic_supervision_regression_and_lower_bound_known_values():
         GuidedDDPGConfig(critic_target="exact").validate()
 
 
-# Q^to above the untrained critic (about 0) for the lower bound, below it for the regression: both pull the critic toward Q^to
+# Q^to above the untrained critic (about 0) for the lower bound, below it for the regression: both pull the critic
+# toward Q^to
 @pytest.mark.parametrize(("critic_target", "q_value"), [("regression", -5.0), ("lower_bound", 5.0)])
 def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, q_value):
     batch = _batch()
@@ -148,7 +149,9 @@ def test_supervision_pulls_actor_toward_a_and_critic_toward_q_to(critic_target, 
 
 
 def test_a_return_bound_clips_the_guided_target_as_ddpgs():
-    """guided-DDPG's eq. (2) part clips at ``return_upper_bound`` exactly as DDPG's: at w_to = 0 the two updates agree."""
+    """guided-DDPG's eq. (2) part clips at ``return_upper_bound`` exactly as DDPG's: at w_to = 0 the
+    two updates agree.
+    """
     torch.manual_seed(0)
     ddpg = DDPG(30, 6, DDPGConfig(hidden_sizes=(32, 32), return_upper_bound=0.0))
     torch.manual_seed(0)
@@ -191,7 +194,9 @@ def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, va
 
 @pytest.mark.parametrize(("execution", "split"), [("linear", 9), ("actor-residual", 11)])
 def test_resume_continues_identically(tmp_path, execution, split):
-    """Stopped inside a supervisor stage (9: epoch 1's first sub-iteration; 11: its second, which executes p_hat's change), the run resumes exactly."""
+    """Stopped inside a supervisor stage (9: epoch 1's first sub-iteration; 11: its second, which executes p_hat's
+    change), the run resumes exactly.
+    """
     full = tiny_trainer(tmp_path / "full", rollouts=16, supervisor_execution=execution).train()
     first = tiny_trainer(tmp_path / "split", rollouts=split, supervisor_execution=execution)
     first.train()
@@ -351,7 +356,9 @@ def test_supervisor_state_option_and_old_checkpoints_wrench_flag():
 
 
 def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_path):
-    """supervisor_action_bound = k: the actor's range becomes k max_i |a_ij| of R_1's first samples, and a checkpoint keeps it."""
+    """supervisor_action_bound = k: the actor's range becomes k max_i |a_ij| of R_1's first samples, and a checkpoint
+    keeps it.
+    """
     k = 2.0
     trainer = tiny_trainer(
         tmp_path / "run", rollouts=12, supervisor_action_bound=k
@@ -373,7 +380,9 @@ def test_supervisor_action_bound_is_k_times_r1s_largest_action_per_joint(tmp_pat
 
 
 def test_a_warm_started_run_keeps_the_loaded_actor_range(tmp_path):
-    """gddpg train --init-from: R_1's first samples set the range of a fresh actor only; a loaded one keeps its own, and the supervisor runs inside it from the start."""
+    """gddpg train --init-from: R_1's first samples set the range of a fresh actor only; a loaded one keeps its own, and
+    the supervisor runs inside it from the start.
+    """
     first = tiny_trainer(tmp_path / "first", rollouts=12, supervisor_action_bound=0.3)
     first.train()
     loaded = first.agent.actor.bound.clone()
@@ -398,7 +407,9 @@ def test_without_supervisor_action_bound_the_actor_keeps_the_full_range():
 
 
 def test_a_checkpoint_that_predates_an_option_resumes_with_its_value_of_then(tmp_path):
-    """Today's defaults (bounded actor, normalized critic) are new runs' only: an older checkpoint's config lacks them and keeps its behaviour."""
+    """Today's defaults (bounded actor, normalized critic) are new runs' only: an older checkpoint's config lacks them
+    and keeps its behaviour.
+    """
     from gddpg.guided.config import OPTIONS_BEFORE_THEY_EXISTED
 
     today = GuidedDDPGConfig()
@@ -419,7 +430,9 @@ def test_a_checkpoint_that_predates_an_option_resumes_with_its_value_of_then(tmp
 
 
 def test_residual_supervisor_is_the_actor_plus_the_updates_change():
-    """u = u_theta(o) + (K - K_hat) x + (k - k_hat) + noise: with p = p_hat exactly the actor's controller, draw for draw."""
+    """u = u_theta(o) + (K - K_hat) x + (k - k_hat) + noise: with p = p_hat exactly the actor's controller, draw for
+    draw.
+    """
     from gddpg.gps import ActorController, LinearGaussianPolicy, ResidualActorController
 
     rng = np.random.default_rng(0)
@@ -442,7 +455,9 @@ def test_residual_supervisor_is_the_actor_plus_the_updates_change():
 
 
 def test_actor_guidance_in_the_actors_units_divides_by_its_range():
-    """``actor_guidance_units="range"``: eq. (16)'s term is mean ||(u - a) / b||^2, the "env" term over b^2 for a uniform b."""
+    """``actor_guidance_units="range"``: eq. (16)'s term is mean ||(u - a) / b||^2, the "env" term over b^2 for a
+    uniform b.
+    """
     batch = _batch()
     g = torch.Generator().manual_seed(2)
     b = torch.tensor([0.05, 0.1, 0.05, 0.02, 0.05, 0.04])
@@ -466,7 +481,9 @@ def test_actor_guidance_in_the_actors_units_divides_by_its_range():
 
 
 def test_final_rows_log_q_to_beside_the_samples_own_return():
-    """The final sampling's row carries Q^to at t = 0 and the samples' Monte Carlo return: equal when Q^to is that return."""
+    """The final sampling's row carries Q^to at t = 0 and the samples' Monte Carlo return: equal when Q^to is that
+    return.
+    """
     rows = tiny_trainer(
         rollouts=6, q_method="monte_carlo"
     ).train()  # epoch 0: 4 trajopt rollouts, then the 2 final ones

@@ -65,7 +65,9 @@ def rows(path):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """A straight 14-rollout run, and a 12-rollout run of the same seed (checkpoint at 12) to damage and resume to 14."""
+    """A straight 14-rollout run, and a 12-rollout run of the same seed (checkpoint at 12) to damage
+    and resume to 14.
+    """
     d = tmp_path_factory.mktemp("runs")
     assert main(["train", *FAST, "--rollouts", "14", "--out", str(d / "straight")]) == 0
     assert (
@@ -88,7 +90,9 @@ def runs(tmp_path_factory):
 
 
 def damaged(runs, tmp_path, edit):
-    """A copy of the 12-rollout run whose progress.csv lines (header first) ``edit`` rewrites (None: the file is deleted)."""
+    """A copy of the 12-rollout run whose progress.csv lines (header first) ``edit`` rewrites (None: the file is
+    deleted).
+    """
     run = tmp_path / "run"
     shutil.copytree(runs / "base", run)
     log = run / "progress.csv"
@@ -152,7 +156,8 @@ def test_two_writers_on_one_directory(tmp_path):
     assert not (out / ".lock").exists()  # released, and removed, as the winner exited
 
 
-# progress.csv truncated, then --resume --rollouts 14: refused, naming the file and the missing rows; --repair-log goes on
+# progress.csv truncated, then --resume --rollouts 14: refused, naming the file and the missing rows; --repair-log goes
+# on
 def test_truncated_log_is_refused_then_repaired(runs, tmp_path):
     run = damaged(runs, tmp_path, lambda lines: lines[:6] + [lines[6][:9]])  # rollouts 1-5 and part of 6
     before = (run / "progress.csv").read_bytes()
@@ -214,7 +219,9 @@ def test_changed_row_is_refused(runs, tmp_path):
 
 
 def test_rows_a_kill_left_past_the_checkpoint_are_cut_off(runs, tmp_path):
-    """A run killed after logging rollouts 9-12 (the last cut short) but before its next checkpoint, at 8: those rows go, as they always did."""
+    """A run killed after logging rollouts 9-12 (the last cut short) but before its next checkpoint, at 8: those rows
+    go, as they always did.
+    """
     run = tmp_path / "run"
     shutil.copytree(runs / "base", run)
     shutil.copy(run / "checkpoint_000008.pt", run / "checkpoint.pt")
@@ -329,8 +336,8 @@ def test_disk_full_names_the_cause_and_keeps_the_checkpoint(tmp_path):
     rc, _, err = gddpg("train", *FAST, "--rollouts", "4", "--checkpoint-every", "2", "--out", out, code=DISK_FULL)
     assert rc == 1 and "Traceback" not in err, err
     assert (
-        f"cannot write {out / 'checkpoint.pt'}: No space left on device (ENOSPC); the previous checkpoint.pt there is kept"
-        in err
+        f"cannot write {out / 'checkpoint.pt'}: No space left on device (ENOSPC); "
+        "the previous checkpoint.pt there is kept" in err
     ), err
     assert load_checkpoint(out)["counters"]["rollout"] == 2
     assert not list(out.glob("*.tmp"))
@@ -445,7 +452,8 @@ def test_env_keeps_gymnasiums_contract():
     ]
 
 
-# one grammar for numbers: --rollouts 2e0 as a config int is read, 1.5 is not an integer; --hidden-sizes -5x3 reaches its check
+# one grammar for numbers: --rollouts 2e0 as a config int is read, 1.5 is not an integer; --hidden-sizes -5x3 reaches
+# its check
 def test_one_grammar_for_numbers(tmp_path, capsys):
     rc, out, err = gddpg("train", *FAST, "--rollouts", "2e0", "--env", "horizon=4e0", "--out", tmp_path / "run")
     assert rc == 0, err

@@ -1,4 +1,6 @@
-"""SIGINT / SIGTERM at a random moment: the checkpoint rolls back to the last rollout, and --resume continues bit-identically."""
+"""SIGINT / SIGTERM at a random moment: the checkpoint rolls back to the last rollout, and --resume continues
+bit-identically.
+"""
 
 import csv
 import dataclasses

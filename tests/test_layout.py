@@ -1,4 +1,6 @@
-"""Issue 16's layout: the shared ring buffer, the guided update's public signature, one option grammar, the one table of algorithms above rl/, the old module paths."""
+"""Issue 16's layout: the shared ring buffer, the guided update's public signature, one option grammar, the one table of
+algorithms above rl/, the old module paths.
+"""
 
 import numpy as np
 import pytest

@@ -83,7 +83,8 @@ def play_once(replay: str) -> str:
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     assert local_mathjax() is not None, (
-        "no local MathJax: run `bash tests/ensure_mathjax.sh` (make test does; it needs root and apt-get) or set GDDPG_MATHJAX"
+        "no local MathJax: run `bash tests/ensure_mathjax.sh` (make test does; it needs root and apt-get) "
+        "or set GDDPG_MATHJAX"
     )
     mp = pytest.MonkeyPatch()
     mp.setenv("FAST", "1")

@@ -146,7 +146,9 @@ def test_best_checkpoint_follows_the_best_evaluation(tmp_path):
 
 
 def test_init_from_starts_a_new_run_with_the_sources_config_and_the_given_env(tmp_path, capsys):
-    """A curriculum's next stage: the source's config (network sizes included) with the flags applied, the env as --env says, a fresh log."""
+    """A curriculum's next stage: the source's config (network sizes included) with the flags applied, the env as --env
+    says, a fresh log.
+    """
     from gddpg.rl.checkpoint import load_checkpoint
 
     src, nxt = tmp_path / "src", tmp_path / "next"

@@ -1,4 +1,6 @@
-"""Checkpoints: resume continues bitwise exactly, same seed gives the same curve, NaN guard, KeyboardInterrupt rolls back."""
+"""Checkpoints: resume continues bitwise exactly, same seed gives the same curve, NaN guard, KeyboardInterrupt rolls
+back.
+"""
 
 import csv
 
@@ -202,7 +204,9 @@ def test_policy_export_acts_like_the_checkpoint_and_cannot_resume(tmp_path):
 
 
 def test_warm_start_loads_the_agent_exactly_and_starts_a_fresh_run(tmp_path):
-    """A curriculum's next stage: the agent of another run (its deterministic policy acts the same), with an empty buffer and counters."""
+    """A curriculum's next stage: the agent of another run (its deterministic policy acts the same), with an empty
+    buffer and counters.
+    """
     from gddpg.rl.checkpoint import export_policy
 
     tc = TrainConfig(rollouts=2, seed=1, eval_every=0, eval_episodes=2, progress=False)
@@ -265,7 +269,9 @@ def test_warm_start_bad_input_names_what_differs(tmp_path):
 
 
 def test_a_warm_started_run_fills_its_buffer_with_the_loaded_policy_before_learning(tmp_path):
-    """During learning_starts a loaded agent acts itself (here without noise: its deterministic action) and is not updated."""
+    """During learning_starts a loaded agent acts itself (here without noise: its deterministic action) and is not
+    updated.
+    """
     make_trainer(
         "ddpg",
         "Pendulum-v1",

@@ -1,4 +1,6 @@
-"""Known-answer tests of the RL pieces: eqs. (2), (3), (5), the replay buffer, noise, SAC's log-density, config checks."""
+"""Known-answer tests of the RL pieces: eqs. (2), (3), (5), the replay buffer, noise, SAC's
+log-density, config checks.
+"""
 
 import copy
 import math
@@ -352,7 +354,9 @@ def test_action_bound_scales_the_tanh_actor_and_clips_its_exploration():
 
 
 def test_normalize_critic_action_feeds_the_critic_a_over_b():
-    """With normalize_critic_action, Q(s, a) of an actor bounded to b equals the unscaled critic's Q(s, a / b); old critics load with scale 1."""
+    """With normalize_critic_action, Q(s, a) of an actor bounded to b equals the unscaled critic's Q(s, a / b); old
+    critics load with scale 1.
+    """
     from gddpg.rl import DDPG, DDPGConfig
     from gddpg.rl.networks import QCritic
 
@@ -374,7 +378,9 @@ def test_normalize_critic_action_feeds_the_critic_a_over_b():
 
 
 def test_warm_up_actions_stay_in_a_bounded_actors_range():
-    """learning_starts' uniform actions are drawn in [-b, b], not the env's whole box (a full-torque warm-up throws the arm)."""
+    """learning_starts' uniform actions are drawn in [-b, b], not the env's whole box (a full-torque warm-up throws the
+    arm).
+    """
     from gddpg.algorithms import make_trainer
 
     config = DDPGConfig(hidden_sizes=(8,), batch_size=8, action_bound=0.05, learning_starts=10_000)
@@ -410,7 +416,9 @@ def test_td3_with_a_return_bound_regresses_both_critics_on_the_clipped_target():
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "guided-ddpg"])
 def test_the_return_bound_defaults_to_the_envs(algo):
-    """``return_upper_bound="env"``: 0 on an assembly task (every reward is -cost <= 0), none on an env that declares no bound."""
+    """``return_upper_bound="env"``: 0 on an assembly task (every reward is -cost <= 0), none on an env that declares no
+    bound.
+    """
     from gddpg.algorithms import make_trainer
 
     assembly = make_trainer(algo, "lego-2x2", train=TrainConfig(rollouts=0, progress=False))

@@ -1,4 +1,6 @@
-"""Training for robustness (issue: adaptability): a clearance drawn per episode, a noisy hole estimate, a force penalty."""
+"""Training for robustness (issue: adaptability): a clearance drawn per episode, a noisy hole
+estimate, a force penalty.
+"""
 
 import numpy as np
 import pytest

@@ -1,4 +1,6 @@
-"""gddpg sweep: entry and seed parsing, the layout and sweep.json, skip, exact resume on extension, failure isolation, Ray."""
+"""gddpg sweep: entry and seed parsing, the layout and sweep.json, skip, exact resume on extension, failure isolation,
+Ray.
+"""
 
 import csv
 import json
@@ -32,7 +34,9 @@ def _rows(run_dir, drop=("wall_time",)):
 
 @pytest.mark.parametrize("core", ["Nehalem", "Sandybridge"])  # kernels every x86-64 CPU of the last decade runs
 def test_the_recorded_blas_core_is_the_kernel_openblas_runs(core):
-    """OPENBLAS_CORETYPE forces OpenBLAS's kernel at load time: the manifest must report the forced one, not a guess from the CPU."""
+    """OPENBLAS_CORETYPE forces OpenBLAS's kernel at load time: the manifest must report the forced one, not a guess
+    from the CPU.
+    """
     from gddpg.experiments.sweep_manifest import cpu_numerics
 
     if platform.machine() not in ("x86_64", "AMD64") or cpu_numerics()["blas_core"] is None:
