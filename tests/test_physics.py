@@ -19,13 +19,18 @@ from gddpg.sim.tasks import TASKS
 # The scripted controller inserts at 2 mm/s (slow on purpose, so it also works
 # at zero clearance) and needs about 6 s; run it with a 10 s horizon.
 HORIZON = 250
+# Seating alone needs less. Measured at clearance 0, 1e-6 and 1e-4 with seeds 0-19: the brick is seated by step
+# 137 (torque mode, clearance >= 1e-6), 171 (torque, zero clearance) or 125 (cartesian), and penetration peaks by
+# step 169, except at zero clearance in torque mode, where it creeps on while the brick is held down (5.72 um at
+# step 200, 5.77 um at 250, against the 50 um bound). 200 steps (8 s) keep the seating and over a second of holding.
+SEAT_HORIZON = 200
 MODES = ("torque", "cartesian")
 
 
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("clearance", [1e-4, 1e-5, 1e-6, 0.0])
 def test_scripted_insertion_seats_the_brick(mode, clearance):
-    env = make_env("lego-2x2", clearance=clearance, action_mode=mode, horizon=HORIZON, substep_diagnostics=True)
+    env = make_env("lego-2x2", clearance=clearance, action_mode=mode, horizon=SEAT_HORIZON, substep_diagnostics=True)
     policy = ScriptedInsertion(env)
     results = [run_episode(env, policy, seed=seed) for seed in range(20)]
     seated = sum(r.success for r in results)
