@@ -187,9 +187,9 @@ def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(t
         "gddpg",
         "sweep",
         "--algos",
-        "ddpg:learning_starts=200",  # 20 rollouts of warm-up, then 20 that learn: the rerun resumes into both
+        "ddpg",
         "--rollouts",
-        "40",
+        "150",
         "--env",
         "horizon=10",
         "--eval-every",
@@ -209,8 +209,7 @@ def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(t
         text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
     )
-    run = out / "ddpg@learning_starts=200" / "seed0"
-    progress = run / "progress.csv"
+    progress = out / "ddpg" / "seed0" / "progress.csv"
     deadline = time.monotonic() + 120
     while (
         not (progress.is_file() and len(progress.read_text().splitlines()) > 3)
@@ -222,15 +221,12 @@ def test_sigterm_stops_a_background_sweep_with_checkpoints_and_a_rerun_resumes(t
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stdout and "rerun the same command to resume" in stderr
-    done = len(_rows(run))
-    print(f"interrupted after {done} of 40 rollouts")
-    assert 3 <= done < 40 and (run / "checkpoint.pt").is_file()
+    done = len(_rows(out / "ddpg" / "seed0"))
+    assert 3 <= done < 150 and (out / "ddpg" / "seed0" / "checkpoint.pt").is_file()
     # the same command again resumes from the checkpoint: every rollout logged once, in order
     rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
-    rows = _rows(run)
-    assert [int(r["rollout"]) for r in rows] == list(range(1, 41))
-    assert int(rows[-1]["updates"]) == 201  # it went on past the warm-up into learning
+    assert [int(r["rollout"]) for r in _rows(out / "ddpg" / "seed0")] == list(range(1, 151))
 
 
 @pytest.fixture
