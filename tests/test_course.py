@@ -99,19 +99,19 @@ def _w_off_by_one(rows, c):
 
 
 def _update_online_target(agent, batch):
-    checks._ddpg_variant(agent, batch, online_target=True)
+    checks.ddpg._ddpg_variant(agent, batch, online_target=True)
 
 
 def _update_actor_first(agent, batch):
-    checks._ddpg_variant(agent, batch, actor_first=True)
+    checks.ddpg._ddpg_variant(agent, batch, actor_first=True)
 
 
 def _update_no_zero_grad(agent, batch):
-    checks._ddpg_variant(agent, batch, zero=False)
+    checks.ddpg._ddpg_variant(agent, batch, zero=False)
 
 
 def _update_no_targets(agent, batch):
-    checks._ddpg_variant(agent, batch, targets=False)
+    checks.ddpg._ddpg_variant(agent, batch, targets=False)
 
 
 def _epoch(trainer, actor_always=False, linearize_always=False, n_roll_offset=0, insert=True, advance=True):

@@ -128,7 +128,7 @@ def expect(ok: Any, message: str, got: Any = None, expected: Any = None) -> None
     if bool(ok):
         return
     if got is not None and expected is not None:
-        from gddpg.course.checks import got_vs_expected
+        from gddpg.course.checks.compare import got_vs_expected
 
         message = f"{message}: {got_vs_expected(got, expected)}"
     raise ExerciseWrong(message)
