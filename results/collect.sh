@@ -27,7 +27,7 @@ for fig in fig6c table1; do $PY -m gddpg plot results/ujoint-gentle --figure $fi
 # (ties: the earlier evaluation, then the lower seed); if no guided-ddpg seed ever evaluated at 0.9 or
 # more, the best run of any label, by the same rule. Its best.pt is shipped without the replay buffer.
 POLICY=$($PY - <<'PY'
-from gddpg.experiments.analysis import find_runs, read_rows
+from gddpg.experiments.runs import find_runs, read_rows
 
 def best(dirs):
     scored = []

@@ -13,15 +13,9 @@ import pytest  # noqa: E402
 
 from gddpg.cli import main  # noqa: E402
 from gddpg.commands.plot import sweep_setting  # noqa: E402
-from gddpg.experiments.analysis import (
-    consistent_reaching,
-    find_runs,
-    first_reaching,
-    read_rows,
-    summarize,
-    table1_markdown,
-)  # noqa: E402
+from gddpg.experiments.analysis import consistent_reaching, first_reaching, summarize, table1_markdown  # noqa: E402
 from gddpg.experiments.plots import figure_runs, plot_figure  # noqa: E402
+from gddpg.experiments.runs import find_runs, read_rows  # noqa: E402
 
 COLUMNS = ["rollout", "env_steps", "wall_time", "return", "success", "eval_return", "eval_success"]
 

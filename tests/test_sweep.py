@@ -17,7 +17,7 @@ import time
 import pytest
 
 from gddpg.cli import main
-from gddpg.experiments.analysis import find_runs
+from gddpg.experiments.runs import find_runs
 from gddpg.experiments.sweep import parse_entry, parse_seeds, plan, run_sweep
 from gddpg.guided import VARIANTS
 

@@ -41,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.rollouts < 1 or not 0 < args.threshold <= 1:
         raise ValueError("--seeds and --rollouts must be >= 1 and --threshold in (0, 1]")
-    from gddpg.experiments.analysis import find_runs, summarize, table1_markdown
+    from gddpg.experiments.analysis import summarize, table1_markdown
+    from gddpg.experiments.runs import find_runs
     from gddpg.experiments.sweep import plan, run_sweep
     from gddpg.experiments.sweep_monitor import format_summary
 

@@ -4,7 +4,7 @@ Reads ``RUNS/<label>/seed<k>/progress.csv`` (and ``RUNS/sweep.json`` when
 present, for the task and the rollout budget), as ``python -m gddpg sweep``
 writes them; or, when RUNS is a run set (a ``.json`` file, or a directory
 holding ``runs.json``), the runs it names from several sweeps
-(:func:`gddpg.experiments.analysis.load_runs`). A figure is saved as a PNG
+(:func:`gddpg.experiments.runs.load_runs`). A figure is saved as a PNG
 (default ``<figure>.png`` in RUNS, or beside the run set file); ``table1``
 prints a Markdown table (rollouts and minutes to the threshold and to
 consistent success, with the paper's values) and writes it (default
@@ -16,7 +16,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gddpg.experiments.analysis import load_runs, read_rows, summarize, table1_markdown
+from gddpg.experiments.analysis import summarize, table1_markdown
+from gddpg.experiments.runs import load_runs, read_rows
 from gddpg.options import int_arg, out_path
 
 # listed here rather than taken from gddpg.experiments.plots so that parsing the flags does not import pyplot before the

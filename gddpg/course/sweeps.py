@@ -129,7 +129,7 @@ def train(sweeps: list[Sweep], tiny: bool, command: str) -> list[Any]:
 
 def list_runs(runs: dict[str, list[Path]], prefix: str = "") -> None:
     """Print each label's seeds and the rollouts each has logged (``prefix``, e.g. the task, first)."""
-    from gddpg.experiments.analysis import read_rows
+    from gddpg.experiments.runs import read_rows
 
     for label, dirs in runs.items():
         logged = [int(rows[-1]["rollout"]) if rows else 0 for rows in map(read_rows, dirs)]

@@ -31,7 +31,7 @@ def plot_insertion_trace(trace: dict[str, np.ndarray], title: str = "scripted in
 
 def load_progress(run_dir) -> dict[str, np.ndarray]:
     """A run's ``progress.csv`` as float arrays by column (blank cells are NaN; text columns are kept as strings)."""
-    from gddpg.experiments.analysis import read_rows
+    from gddpg.experiments.runs import read_rows
 
     rows = read_rows(run_dir)
     out: dict[str, np.ndarray] = {}
@@ -177,7 +177,7 @@ def figure_runs(runs: dict[str, list], figure: str) -> tuple[dict[str, list], di
     missing).
 
     Args:
-        runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
+        runs: label -> run directories (:func:`gddpg.experiments.runs.find_runs`).
         figure: a key of :data:`FIGURES`.
     """
     if figure not in FIGURES:
@@ -213,7 +213,7 @@ def plot_figure(
     ignored.
 
     Args:
-        runs: label -> run directories (:func:`gddpg.experiments.analysis.find_runs`).
+        runs: label -> run directories (:func:`gddpg.experiments.runs.find_runs`).
         figure: ``fig5``, ``fig6a``, ``fig6b`` or ``fig6c`` (:data:`FIGURES`).
         metric: the ``progress.csv`` column on the y axis.
         threshold: the success threshold line (None: none).

@@ -5,7 +5,7 @@
 each optionally followed by config overrides, e.g. ``guided-ddpg:c=100:n_ddpg=5``
 (a tuple field such as ``hidden_sizes`` is written ``64x64``). The entry is
 the run's label; its directory is the label with ``:`` written ``@``
-(:func:`gddpg.experiments.analysis.label_dirname`, so a results tree checks out on Windows)::
+(:func:`gddpg.experiments.runs.label_dirname`, so a results tree checks out on Windows)::
 
     OUT/sweep.json               the command lines, task, env, settings, machine, start time
     OUT/<label dir>/seed<k>/     progress.csv, checkpoint.pt, best.pt (what the Trainer writes)
@@ -22,7 +22,7 @@ on ``OUT`` and each run on its own directory (:mod:`gddpg.rundir`), so a
 second sweep or a ``gddpg train`` on the same directory exits 2. In Python::
 
     from gddpg.experiments.sweep import plan, run_sweep
-    from gddpg.experiments.analysis import find_runs
+    from gddpg.experiments.runs import find_runs
     results = run_sweep(plan(["guided-ddpg", "ddpg"], [0, 1, 2], "lego-2x2", 600, "runs/table1"))
     plot_learning_curves(find_runs("runs/table1"))
 
@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from gddpg.algorithms import get_algorithm, resolve
-from gddpg.experiments.analysis import label_dirname
+from gddpg.experiments.runs import label_dirname
 from gddpg.experiments.sweep_executors import RUN_FILES, require_ray, run_local, run_ray
 from gddpg.experiments.sweep_manifest import write_manifest
 from gddpg.experiments.sweep_monitor import Monitor, RunResult, is_complete, result_of
@@ -59,7 +59,7 @@ class RunSpec:
 
     Args:
         label: the ``--algos`` entry it came from (its directory under ``out``:
-            :func:`gddpg.experiments.analysis.label_dirname`).
+            :func:`gddpg.experiments.runs.label_dirname`).
         algo: the registered algorithm.
         overrides: config field -> value, applied to the algorithm's default config.
         task: gddpg task name or Gymnasium id.

@@ -2,7 +2,8 @@
 """Per run: first 90 %, consistent 90 %, evaluations >= 0.9 / at 0.0 after the first 90 %, last evaluation,
 supervision skipped / final samples seated per epoch, median peak force before the first 90 %, critic targets > 0."""
 import csv, sys, statistics
-from gddpg.experiments.analysis import consistent_reaching, first_reaching, read_rows
+from gddpg.experiments.analysis import consistent_reaching, first_reaching
+from gddpg.experiments.runs import read_rows
 for d in sys.argv[1:]:
     rows = read_rows(d)
     first, _ = first_reaching(rows, 0.9)
