@@ -4,6 +4,8 @@ The layers (README, "Layout"; the documentation's guide, "Layout of the package"
 the learners :mod:`gddpg.rl`, :mod:`gddpg.gps` and :mod:`gddpg.guided`;
 :mod:`gddpg.presets` the named settings; :mod:`gddpg.algorithms` the table of algorithms; :mod:`gddpg.experiments`;
 :mod:`gddpg.commands` the command line.
+
+Imports of gddpg: sim.
 """
 
 import gymnasium as _gym

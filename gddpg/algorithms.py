@@ -13,6 +13,8 @@ setting of :mod:`gddpg.presets`.
 
 >>> from gddpg.algorithms import make_trainer
 >>> make_trainer("guided-ddpg", "lego-2x2", out_dir="runs/g").train()  # doctest: +SKIP
+
+Imports of gddpg: guided, presets, rl, sim.
 """
 
 from __future__ import annotations

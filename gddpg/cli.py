@@ -3,6 +3,10 @@
 Each command lives in its own module, imported only when it runs (so
 ``bench env`` does not pay for importing torch). A command module provides
 ``add_arguments(parser)`` and ``run(args) -> int``.
+
+The command modules are imported by name (:mod:`importlib`); nothing else imports one.
+
+Imports of gddpg: options.
 """
 
 from __future__ import annotations

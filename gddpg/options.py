@@ -7,6 +7,8 @@ them, an integer also as ``1e6`` or ``1_000`` (but not ``1.5``: an integer is
 integral), ``true``/``false``, ``none``. :func:`int_arg` is the argparse type
 of every integer flag (``--rollouts 1e6``), :func:`parse_field` the reader of
 config fields, :func:`parse_value` of untyped options (``--env KEY=VALUE``).
+
+Imports of gddpg: sim.
 """
 
 from __future__ import annotations

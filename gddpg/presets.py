@@ -14,6 +14,8 @@ nothing of gddpg but :mod:`gddpg.rl.config`.
 >>> from gddpg.presets import get_preset
 >>> get_preset("gentle").env_options
 {'torque_scale': 0.01}
+
+Imports of gddpg: rl.
 """
 
 from __future__ import annotations

@@ -13,6 +13,8 @@ train a :class:`~gddpg.rl.trainer.Trainer`, which asks for it again). On first
 taking it, the temporary files ``.NAME.PID.tmp`` of atomic writes
 (:func:`gddpg.rl.checkpoint.atomic_save`) whose process is gone are deleted: they
 are what a writer killed mid-write leaves, and nobody else writes there.
+
+Imports of gddpg: none.
 """
 
 from __future__ import annotations

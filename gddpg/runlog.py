@@ -14,6 +14,8 @@ copy (:func:`repair_log`).
 :func:`read_log` is the strict reader every command uses (``plot``, ``train
 --resume``): a file that is not UTF-8 CSV, has a row of the wrong width, or
 holds no rows is a ValueError naming it.
+
+Imports of gddpg: none.
 """
 
 from __future__ import annotations

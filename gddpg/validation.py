@@ -3,6 +3,8 @@
 The one module of checks (the env's options, the learners' configs, the
 trajectory optimizer's arguments, the commands' counts); a ValueError from
 any of them is bad input, which ``gddpg`` prints as one line (exit 2).
+
+Imports of gddpg: none.
 """
 
 from __future__ import annotations

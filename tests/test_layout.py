@@ -1,6 +1,11 @@
-"""Issue 16's layout: the shared ring buffer, the guided update's public signature, one option grammar, the one table of
-algorithms above rl/, the old module paths.
+"""The package's layout: what each layer may import (declared in its docstring), the shared ring buffer, the guided
+update's public signature, one option grammar, the one table of algorithms above rl/.
 """
+
+import ast
+import re
+from graphlib import CycleError, TopologicalSorter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -79,3 +84,80 @@ def test_one_table_of_algorithms_above_the_learners():
 
     modules = [importlib.import_module(f"gddpg.rl.{m.name}") for m in pkgutil.iter_modules(gddpg.rl.__path__)]
     assert [f"{mod.__name__}.{k}" for mod in modules for k, v in vars(mod).items() if holds_classes(v)] == []
+
+
+PACKAGE = Path(__file__).resolve().parents[1] / "gddpg"
+DECLARED = re.compile(r"^Imports of gddpg: (.+?)\.$", re.M)
+NEVER = re.compile(r"^Never imports: (.+?)\.$", re.M)
+
+
+def _units() -> dict[str, list[Path]]:
+    """Each layer (a subpackage, a top-level module, or ``gddpg`` itself for its __init__) -> its files."""
+    units = {"gddpg": [PACKAGE / "__init__.py"]}
+    for path in sorted(PACKAGE.iterdir()):
+        if path.is_dir() and (path / "__init__.py").exists():
+            units[path.name] = sorted(path.rglob("*.py"))
+        elif path.suffix == ".py" and path.name != "__init__.py":
+            units[path.stem] = [path]
+    return units
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module name ``path`` imports, at the top or inside a function."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f"{path}: relative import (gddpg uses absolute imports only)"
+            names.add(node.module)
+            names.update(f"{node.module}.{a.name}" for a in node.names)
+    return names
+
+
+def _unit_of(module: str) -> str | None:
+    parts = module.split(".")
+    if parts[0] != "gddpg":
+        return None
+    return (
+        parts[1]
+        if len(parts) > 1 and ((PACKAGE / parts[1]).is_dir() or (PACKAGE / f"{parts[1]}.py").exists())
+        else "gddpg"
+    )
+
+
+def _declaration(files: list[Path]) -> tuple[set[str] | None, set[str]]:
+    main = next(f for f in files if f.name == "__init__.py") if len(files) > 1 else files[0]
+    doc = ast.get_docstring(ast.parse(main.read_text())) or ""
+    found, never = DECLARED.search(doc), NEVER.search(doc)
+    declared = None if found is None else {n.strip() for n in found.group(1).split(",")}
+    return declared, set() if never is None else {n.strip() for n in never.group(1).split(",")}
+
+
+def test_every_layer_imports_only_what_its_docstring_declares():
+    units, graph = _units(), {}
+    for unit, files in units.items():
+        declared, never = _declaration(files)
+        assert declared is not None, f"{unit}: its docstring has no line 'Imports of gddpg: ...'"
+        assert declared <= set(units) | {"none", "any"}, (unit, declared - set(units))
+        imports = set().union(*map(_imports, files))
+        used = {_unit_of(m) for m in imports} - {None, unit}
+        if declared != {"any"}:
+            extra = used - declared
+            assert not extra, f"{unit} imports {sorted(extra)} of gddpg, beyond what its docstring declares"
+            graph[unit] = declared - {"none"}
+        banned = {m for m in imports if m.split(".")[0] in never}
+        assert not banned, f"{unit} imports {sorted(banned)}, which its docstring says it never imports"
+    try:  # the declared layers stack: no import runs back up
+        list(TopologicalSorter(graph).static_order())
+    except CycleError as e:
+        raise AssertionError(f"the declared imports form a cycle: {e.args[1]}") from None
+    assert _declaration(units["gps"])[1] >= {"torch", "mujoco"}  # the trajectory optimizer is generic NumPy
+
+
+def test_nothing_imports_a_command_but_the_cli():
+    for unit, files in _units().items():
+        if unit in ("commands", "cli"):
+            continue
+        for f in files:
+            assert not any(m.startswith("gddpg.commands") for m in _imports(f)), f

@@ -3,6 +3,8 @@
 Each benchmark is a module ``gddpg.benchmarks.NAME`` with ``add_arguments``
 and ``run``; its last line is the headline figure (for example
 ``overhead_ratio 1.23``).
+
+Imports of gddpg: gddpg, algorithms, experiments, gps, guided, options, presets, rl, sim, viz.
 """
 
 from __future__ import annotations

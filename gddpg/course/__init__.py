@@ -19,6 +19,8 @@ expected). Both render as one line in Jupyter.
 
 Stuck? :func:`hint` gives a ladder of hints per exercise (level 3 is the
 formula), and :func:`reveal` prints the reference solution's source.
+
+Imports of gddpg: gddpg, algorithms, experiments, gps, guided, rl, sim.
 """
 
 from __future__ import annotations

@@ -5,4 +5,6 @@
 (:mod:`~gddpg.experiments.evaluation`) and the adaptability study (:mod:`~gddpg.experiments.adapt`).
 
 Library code: the command line (:mod:`gddpg.commands`) and the notebooks call it.
+
+Imports of gddpg: gddpg, algorithms, options, presets, rl, rundir, runlog, sim, validation.
 """

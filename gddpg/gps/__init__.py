@@ -19,6 +19,9 @@ where the cost points sit in it and the action weight (:class:`AssemblyCost`'
 * :mod:`~gddpg.gps.trajopt`: :func:`sample_data`, :class:`Samples`, :class:`TrajectoryOptimizer` (the iLQG loop).
 * :mod:`~gddpg.gps.supervision`: Q-values for the critic (eq. (15)).
 * :mod:`~gddpg.gps.gmm`, :mod:`~gddpg.gps.gaussian`: the Gaussian-mixture prior and the NIW fit.
+
+Imports of gddpg: validation.
+Never imports: torch, mujoco.
 """
 
 from gddpg.gps.cost import AssemblyCost, QuadraticCost, smooth_cost

@@ -26,6 +26,8 @@ Every rollout, the supervisor's included, is one row of ``progress.csv`` (the
 paper's comparisons count both), with the phase, w_to, eta, KL and trust
 region logged; checkpoints hold the supervisor's state as well, so a resumed
 run continues exactly.
+
+Imports of gddpg: gps, rl, sim, validation.
 """
 
 from gddpg.gps.supervision import ABSURD_Q_FACTOR, closed_loop_growth, implausible_supervision

@@ -8,6 +8,8 @@ loop: checkpoint files (:mod:`~gddpg.rl.checkpoint`), stopping on a signal
 
 >>> from gddpg.rl import DDPG, Trainer, TrainConfig, DDPGConfig
 >>> Trainer(DDPG, "Pendulum-v1", DDPGConfig(), TrainConfig(rollouts=50), out_dir="runs/ddpg").train()  # doctest: +SKIP
+
+Imports of gddpg: rundir, runlog, sim, validation.
 """
 
 from gddpg.rl.base import Agent

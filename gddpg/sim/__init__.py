@@ -4,5 +4,8 @@ and its options (:mod:`~gddpg.sim.options`), its controllers (:mod:`~gddpg.sim.c
 the env (:mod:`~gddpg.sim.supervisor`), and hand-written controllers (:mod:`~gddpg.sim.scripted`, the
 spiral-search baseline :mod:`~gddpg.sim.spiral`).
 
-The bottom layer: imports nothing of gddpg but :mod:`gddpg.validation`.
+The bottom layer of the package.
+
+Imports of gddpg: validation.
+Never imports: torch.
 """

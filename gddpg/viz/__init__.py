@@ -15,6 +15,9 @@ Modules: :mod:`~gddpg.viz.scene` (model -> nodes), :mod:`~gddpg.viz.frame`
 :mod:`~gddpg.viz.viewer` (live), :mod:`~gddpg.viz.replay` (HTML export),
 :mod:`~gddpg.viz.live` (Gymnasium wrapper), :mod:`~gddpg.viz.notebook`.
 Importing this package does not import meshcat; drawing does.
+
+Imports of gddpg: none.
+Never imports: torch.
 """
 
 from __future__ import annotations
