@@ -117,7 +117,7 @@ def configure(
     chosen = get_preset(preset)
     return get_algorithm(algo).config_cls().replace(
         **{**chosen.config_overrides(algo), **(overrides or {})}
-    ), chosen.env(env_options)
+    ), chosen.env(env_options, algo)
 
 
 def make_trainer(
@@ -224,7 +224,7 @@ def start_or_resume(
             )
         train = dataclasses.replace(TrainConfig(), **{**given, "preset": recorded})
         config = get_algorithm(algo).config_cls.from_dict(source["config"]).replace(**overrides)
-        env_options = get_preset(recorded).env(env_options)
+        env_options = get_preset(recorded).env(env_options, algo)
     trainer = make_trainer(algo, task, config, train, env_options, directory)
     if source is not None:
         trainer.warm_start(init_from, keep_replay=keep_replay, state=source)

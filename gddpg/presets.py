@@ -3,8 +3,9 @@
 A preset is a setting a page of the documentation describes and a result
 was measured in: ``paper`` (gddpg's defaults, the paper's regime),
 ``gentle`` (1 % of the torque limits, guided-DDPG's supervisor as printed),
-``demo-cartesian`` (velocity commands, what ``gddpg demo`` trains in) and
-``pendulum`` (the RL Baselines3 Zoo's Pendulum-v1 tuning). ``gddpg train
+``demo-cartesian`` (velocity commands, what ``gddpg demo`` trains in),
+``robot`` (the paper's robot experiment in simulation) and ``pendulum``
+(the RL Baselines3 Zoo's Pendulum-v1 tuning). ``gddpg train
 --preset NAME`` and ``gddpg sweep --preset NAME`` apply one beneath their
 own options (``--env`` and config flags or entry overrides win), and the
 run records its name (:attr:`gddpg.rl.config.TrainConfig.preset`), so a
@@ -35,6 +36,8 @@ class Preset:
         description: what it is, in one sentence.
         source: where it is described and measured (a documentation page, a shipped results directory).
         env_options: keyword arguments of ``gddpg.make_env`` it sets.
+        env_overrides: algorithm name -> env options it sets for that algorithm only, over ``env_options`` (a
+            protocol that gives one learner a larger start region than another).
         overrides: algorithm name -> config field -> value; an algorithm it does not name keeps its defaults
             (a guided-DDPG variant takes guided-ddpg's).
     """
@@ -44,14 +47,16 @@ class Preset:
     source: str
     env_options: dict[str, Any] = field(default_factory=dict)
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    env_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def config_overrides(self, algo: str) -> dict[str, Any]:
         """The config overrides it makes for the registered algorithm ``algo`` (a copy; empty where it makes none)."""
         return dict(self.overrides.get(algo, {}))
 
-    def env(self, env_options: dict[str, Any] | None = None) -> dict[str, Any]:
-        """Its env options with ``env_options`` (the user's ``--env``) applied over them."""
-        return {**self.env_options, **(env_options or {})}
+    def env(self, env_options: dict[str, Any] | None = None, algo: str | None = None) -> dict[str, Any]:
+        """Its env options (for the registered algorithm ``algo``, when given) with ``env_options`` (the user's
+        ``--env``) applied over them."""
+        return {**self.env_options, **self.env_overrides.get(algo, {}), **(env_options or {})}
 
 
 # The RL Baselines3 Zoo's Pendulum-v1 hyperparameters (γ 0.98, learning rates 1e-3), 256x256 networks for every
@@ -65,6 +70,11 @@ _PENDULUM = dict(
     critic_lr=1e-3,
     learning_starts=1000,
 )
+
+# Guided-DDPG set for cartesian velocity commands (in units of max_velocity): DDPG's exploration noise, the
+# supervisor's exploration at the full velocity (at 1 %, 0.2 mm/s, trajectory optimization alone seated nothing),
+# its cost as printed, and no bound on the actor (velocity commands cannot throw the arm).
+_CARTESIAN_SUPERVISOR = dict(noise_sigma=0.2, trajopt_noise=1.0, trajopt_l2=0.0, supervisor_action_bound=0.0)
 
 PRESETS: dict[str, Preset] = {
     p.name: p
@@ -93,15 +103,20 @@ PRESETS: dict[str, Preset] = {
             "Cartesian velocity commands, guided-DDPG's noise and supervisor set for them: what gddpg demo trains in.",
             "docs/settings/demo.md",
             {"action_mode": "cartesian"},
-            # at 1 % of max_velocity (0.2 mm/s) trajectory optimization alone seated nothing
-            {
-                "guided-ddpg": {
-                    "noise_sigma": 0.2,
-                    "trajopt_noise": 1.0,
-                    "trajopt_l2": 0.0,
-                    "supervisor_action_bound": 0.0,
-                },
-            },
+            {"guided-ddpg": dict(_CARTESIAN_SUPERVISOR)},
+        ),
+        Preset(
+            "robot",
+            "The paper's robot experiment in simulation: cartesian velocities, a hole estimate with 0.5 mm "
+            "uncertainty, starts within 1 mm (DDPG) or 3 mm (guided-DDPG).",
+            "docs/settings/robot.md",
+            # Sec. IV-C: clearance below 0.2 mm (0.1 mm here, the simulated brick's), the hole's target position
+            # with 0.5 mm uncertainty (a per-axis std of 0.25 mm: 2 std), translational velocities for the
+            # end-effector tracked by a low-level controller
+            {"action_mode": "cartesian", "clearance": 1e-4, "hole_estimate_noise": 2.5e-4},
+            {"guided-ddpg": dict(_CARTESIAN_SUPERVISOR)},
+            # "an exploration space bounded within 1 mm around the hole" for DDPG, "3 mm" for guided-DDPG
+            {"ddpg": {"start_radius": 1e-3}, "guided-ddpg": {"start_radius": 3e-3}},
         ),
         Preset(
             "pendulum",

@@ -2,9 +2,10 @@
 
 import json
 
+import numpy as np
 import pytest
 
-from gddpg.algorithms import ALGORITHMS, configure, get_algorithm, resume
+from gddpg.algorithms import ALGORITHMS, configure, get_algorithm, resume, start_or_resume
 from gddpg.cli import main
 from gddpg.experiments.sweep import parse_entry, plan, write_manifest
 from gddpg.presets import DEFAULT_PRESET, PRESETS, get_preset
@@ -251,7 +252,9 @@ def test_unknown_preset_exits_2_naming_the_choices(tmp_path, capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err
         assert "invalid choice: 'nope'" in err and all(name in err for name in PRESETS)
-    with pytest.raises(ValueError, match="unknown preset 'nope'; presets are paper, gentle, demo-cartesian, pendulum"):
+    with pytest.raises(
+        ValueError, match="unknown preset 'nope'; presets are paper, gentle, demo-cartesian, robot, pendulum"
+    ):
         get_preset("nope")
 
 
@@ -260,7 +263,7 @@ def test_train_help_names_the_presets(capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["train", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--preset {paper,gentle,demo-cartesian,pendulum}" in text
+    assert "--preset {paper,gentle,demo-cartesian,robot,pendulum}" in text
     assert all(" ".join(f"{p.name}: {p.description.rstrip('.')}".split()) in text for p in PRESETS.values())
 
 
@@ -296,3 +299,38 @@ def test_demo_trains_in_its_preset(mode, preset, options, tmp_path, monkeypatch,
     assert built["config"] == GuidedDDPGConfig(**options) and built["train"].preset == preset
     assert built["env_options"] == {"action_mode": mode, "clearance": 1e-4}
     assert f"preset {preset}" in capsys.readouterr().out
+
+
+ROBOT_ENV = {"action_mode": "cartesian", "clearance": 1e-4, "hole_estimate_noise": 2.5e-4}
+
+
+def test_robot_preset_gives_each_learner_its_start_region():
+    assert configure("ddpg", "robot")[1] == {**ROBOT_ENV, "start_radius": 1e-3}
+    assert configure("guided-ddpg", "robot") == (_config_of(DEMO_STRING), {**ROBOT_ENV, "start_radius": 3e-3})
+    assert configure("td3", "robot")[1] == ROBOT_ENV  # an algorithm it does not name: the env's 2 mm
+    assert configure("ddpg", "robot", env_options={"start_radius": 2e-3})[1]["start_radius"] == 2e-3  # --env wins
+
+
+def test_robot_preset_envs_start_within_their_radius_and_estimate_the_hole_with_its_noise():
+    from gddpg import make_env
+
+    for algo, radius in (("ddpg", 1e-3), ("guided-ddpg", 3e-3)):
+        env = make_env("lego-2x2", **configure(algo, "robot")[1]).unwrapped
+        starts, errors = [], []
+        for seed in range(150):
+            env.reset(seed=seed)
+            starts.append(env.lateral_error())  # the hole sits at its nominal place: no hole_offset
+            errors.append(env.hole_estimate[:2] - env.true_hole[:2])
+        env.close()
+        # the IK start is exact to well under a micrometre; a disc of radius r puts 19 % of starts beyond 0.9 r
+        assert max(starts) <= radius + 1e-6 and sum(s > 0.9 * radius for s in starts) >= 10, (algo, max(starts))
+        std = np.std(np.concatenate(errors))  # 300 draws: the std of a std estimate is 4 % of it
+        assert abs(std - 2.5e-4) < 0.15 * 2.5e-4, std
+
+
+def test_a_robot_sweep_starts_each_learner_in_its_region(tmp_path):
+    specs = plan(["ddpg", "guided-ddpg"], [0], "lego-2x2", 1, tmp_path / "sweep", preset="robot")
+    assert all(s.env_options == ROBOT_ENV for s in specs)  # sweep.json's env options: the common ones
+    for spec, radius in zip(specs, (1e-3, 3e-3)):
+        trainer = start_or_resume(spec.algo, spec.task, spec.overrides, spec.train, spec.env_options, spec.run_dir)
+        assert trainer.env_options == {**ROBOT_ENV, "start_radius": radius}

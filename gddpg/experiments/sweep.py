@@ -207,7 +207,10 @@ def plan(
         task: gddpg task name or Gymnasium id.
         rollouts: rollout budget of every run, >= 1.
         out: the sweep directory.
-        env_options: keyword arguments of ``gddpg.make_env`` for every run (checked here by making the env once).
+        env_options: keyword arguments of ``gddpg.make_env`` for every run (checked here by making each run's env
+            once). A run's env also takes the preset's options for its algorithm
+            (:attr:`gddpg.presets.Preset.env_overrides`), which sweep.json's ``env_options`` leave out and its
+            ``preset`` names.
         eval_every: deterministic evaluation every this many rollouts.
         eval_episodes: episodes per evaluation.
         checkpoint_every: checkpoint every this many rollouts (interrupted runs resume from the last one).
@@ -228,12 +231,8 @@ def plan(
     if not isinstance(rollouts, int) or rollouts < 1:
         raise ValueError(f"--rollouts must be an integer >= 1; got {rollouts!r}")
     chosen = get_preset(preset)
-    env_options = chosen.env(env_options)
-    try:
-        make_env(task, **env_options).close()  # a bad task or env option fails now, not in every run
-    except TypeError as e:  # an option the env does not take
-        raise ValueError(f"--env {env_options}: {e}") from None
-    parsed = []
+    given_env, env_options = env_options, chosen.env(env_options)
+    parsed, checked = [], []
     for entry in algos:
         algo, own = parse_entry(entry)
         overrides = {**chosen.config_overrides(algo), **own}  # the entry's over the preset's
@@ -242,6 +241,13 @@ def plan(
         except ValueError as e:
             raise ValueError(f"--algos entry {entry!r} with --preset {preset}: {e}") from None
         parsed.append((entry, algo, overrides))
+        run_env = chosen.env(given_env, algo)  # with the preset's options for this algorithm, if it has any
+        if run_env not in checked:
+            checked.append(run_env)
+            try:
+                make_env(task, **run_env).close()  # a bad task or env option fails now, not in every run
+            except TypeError as e:  # an option the env does not take
+                raise ValueError(f"--env {run_env}: {e}") from None
     specs = []
     for seed in seeds:  # seed-major: a sweep cut short has every algorithm on its first seeds
         for entry, algo, overrides in parsed:
