@@ -1,7 +1,8 @@
 # The summary of this directory's README: python summarize.py sweep/
 """Per run of a robot-protocol sweep: the first evaluation at >= 90 %, the first of two in a row (the demo's rule),
 the evaluation from which every later one stays >= 90 %, the simulated robot time to the two in a row (rollouts x
-episode length), the wall time, and the force: rollouts whose peak wrist force passed the 150 N stop before it."""
+episode length), the wall time, and the force: rollouts whose peak wrist force passed the 150 N stop before it; for
+guided-DDPG, below the table, the supervisor's final samples seated per epoch and the epochs whose Q^to was skipped."""
 import json, statistics, sys
 from pathlib import Path
 from gddpg.experiments.analysis import consistent_reaching, first_reaching
@@ -15,6 +16,7 @@ episode_s = options.horizon * options.control_dt
 print(f"episode {options.horizon} steps x {options.control_dt} s = {episode_s:g} s of robot time; stop at {FORCE_LIMIT:g} N")
 print("| run | seed | rollouts run | first >= 0.9 | two in a row >= 0.9 | robot time there | stays >= 0.9 from | wall min there | rollouts > 150 N before | median peak force before |")
 print("|---|---|---|---|---|---|---|---|---|---|")
+notes = []
 for label, dirs in find_runs(sweep).items():
     for d in dirs:
         rows = read_rows(d)
@@ -29,4 +31,11 @@ for label, dirs in find_runs(sweep).items():
         there = f"{pair[0]}" if pair else f"> {until}"
         hours = f"{pair[0] * episode_s / 3600:.2f} h" if pair else f"> {until * episode_s / 3600:.2f} h"
         wall = f"{pair[1] / 60:.1f}" if pair else f"> {float(rows[-1]['wall_time']) / 60:.1f}"
+        finals = [r for r in rows if r.get("phase") == "final" and r["trajopt_success"] != ""]
+        if finals:
+            seated = " ".join(f"{float(r['trajopt_success']):.1f}" for r in finals)
+            notes.append(f"{label} seed {d.name[4:]}: final samples seated per epoch {seated}; "
+                         f"Q^to skipped in {sum(bool(r['supervision_error']) for r in finals)} of {len(finals)} epochs")
         print(f"| {label} | {d.name[4:]} | {len(rows)} | {fmt(first)} | {there} | {hours} | {fmt(stays)} | {wall} | {over} of {len(force)} | {statistics.median(force):.0f} N |")
+for line in notes:
+    print(line)
