@@ -43,7 +43,8 @@ def test_paper_is_the_defaults_and_every_preset_validates():
             configure(algo, preset.name)  # raises on a field the algorithm does not have
     assert DEFAULT_PRESET == TrainConfig().preset == "paper"
     for preset in PRESETS.values():
-        assert set(preset.overrides) <= set(ALGORITHMS) and preset.description.endswith(".") and preset.source
+        assert set(preset.overrides) | set(preset.env_overrides) <= set(ALGORITHMS)  # no per-algorithm entry for a typo
+        assert preset.description.endswith(".") and preset.source
 
 
 def test_pendulum_preset_is_the_zoo_tuning():

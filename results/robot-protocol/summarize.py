@@ -23,7 +23,7 @@ for label, dirs in find_runs(sweep).items():
         ev = [(int(r["rollout"]), float(r["eval_success"]), float(r["wall_time"])) for r in rows if r["eval_success"]]
         first, _ = first_reaching(rows, 0.9)
         stays, _ = consistent_reaching(rows, 0.9)
-        pair = next(((n, w) for (m, s0, _), (n, s, w) in zip(ev, ev[1:]) if s0 >= 0.9 and s >= 0.9), None)
+        pair = next(((n, w) for (_, s0, _), (n, s, w) in zip(ev, ev[1:]) if s0 >= 0.9 and s >= 0.9), None)
         until = pair[0] if pair else int(rows[-1]["rollout"])
         force = [float(r["peak_force"]) for r in rows if int(r["rollout"]) <= until and r["peak_force"]]
         over = sum(f > FORCE_LIMIT for f in force)
