@@ -109,43 +109,53 @@ def test_summarize_exact_ratio_and_consistency_after_a_collapse(tmp_path):
     assert "ratio ddpg / guided-ddpg median rollouts to threshold: 1.00" in table1_markdown(s)
 
 
-def test_safety_columns_count_limit_crossings_before_the_threshold(tmp_path):
-    def safe_rows(evals, last, unsafe_until, force):
+def test_safety_columns_count_force_crossings_and_hard_impacts_before_the_threshold(tmp_path):
+    def safe_rows(evals, last, hard_until, force):
         rows = _rows(evals, last)
-        for r in rows:  # the first ``unsafe_until`` rollouts crossed the speed limit
-            r["protective_stop"] = "speed_limit" if int(r["rollout"]) <= unsafe_until else ""
-            r["peak_force"] = str(force(int(r["rollout"])))
+        for r in rows:  # every rollout crossed the speed limit first; the first ``hard_until`` arrived at 0.1 m/s
+            n = int(r["rollout"])
+            r["protective_stop"] = "speed_limit"
+            r["peak_force"] = str(force(n))
+            r["impact_speed"] = "0.1" if n <= hard_until else ("0.01" if n % 2 else "")  # blank: touched nothing
         return rows
 
-    def write(run, rows):
+    def write(run, rows, columns=("protective_stop", "peak_force", "impact_speed")):
         run.mkdir(parents=True)
         with open(run / "progress.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=[*COLUMNS, "protective_stop", "peak_force"])
+            w = csv.DictWriter(f, fieldnames=[*COLUMNS, *columns], extrasaction="ignore")
             w.writeheader()
             w.writerows(rows)
 
-    # guided-DDPG reaches at 100 after 10 unsafe rollouts; DDPG reaches at 300 after 200, and a second DDPG seed never
-    # reaches in 400 rollouts, all 400 unsafe (a lower bound: it would cross more before reaching)
+    # guided-DDPG reaches at 100, its rollouts 51-100 over 150 N (100 + r); DDPG reaches at 300 after 300 rollouts at
+    # 1000 N, and a second DDPG seed never reaches in 400 rollouts, all 400 at 3000 N (a lower bound)
     write(tmp_path / "guided-ddpg" / "seed0", safe_rows({100: 1.0}, 400, 10, lambda r: 100 + r))
     write(tmp_path / "ddpg" / "seed0", safe_rows({300: 1.0}, 400, 200, lambda r: 1000.0))
     write(tmp_path / "ddpg" / "seed1", safe_rows({100: 0.0}, 400, 400, lambda r: 3000.0))
     s = summarize(find_runs(tmp_path), 0.9, 400)
     g, d = s["guided-ddpg"], s["ddpg"]
-    assert [x.crossings_to_threshold for x in g.seeds] == [10] and [x.crossings_to_threshold for x in d.seeds] == [
-        200,
+    assert [x.over_force_to_threshold for x in g.seeds] == [50] and [x.over_force_to_threshold for x in d.seeds] == [
+        300,
         400,
     ]
+    assert [x.hard_impacts_to_threshold for x in g.seeds] == [10]  # 0.01 m/s is under the honest 15 mm/s
+    assert [x.hard_impacts_to_threshold for x in d.seeds] == [200, 400]
     assert g.seeds[0].median_peak_force == 150.5  # median of 101..200: the rollouts up to the threshold (1..100)
     assert d.median_peak_force == 2000.0  # median over seeds of 1000 and 3000
-    assert str(d.crossings_to_threshold) == "> 300 [200–> 400]"
+    assert str(d.over_force_to_threshold) == "> 350 [300–> 400]"
     md = table1_markdown(s)
-    assert "| 1/1 | 10 [10–10] | 150 |" in md and "| 1/2 | > 300 [200–> 400] | 2000 |" in md
-    assert "ratio ddpg / guided-ddpg median rollouts over a safety limit before the threshold: >= 30.00" in md
+    assert (
+        "| 1/1 | 50 [50–50] | 10 [10–10] | 150 |" in md
+        and "| 1/2 | > 350 [300–> 400] | > 300 [200–> 400] | 2000 |" in md
+    )
+    assert "ratio ddpg / guided-ddpg median rollouts over 150 N before the threshold: >= 7.00" in md
+    # a log without impact_speed: its count is n/a, the force count stays
+    write(tmp_path / "older" / "ddpg" / "seed0", safe_rows({300: 1.0}, 400, 0, lambda r: 1000.0), ("peak_force",))
+    older = summarize(find_runs(tmp_path / "older"), 0.9, 400)["ddpg"]
+    assert older.over_force_to_threshold.median == 300 and older.hard_impacts_to_threshold is None
+    assert "| 1/1 | 300 [300–300] | n/a | 1000 |" in table1_markdown({"ddpg": older})
     # logs from before the safety columns: n/a, no ratio line
     old = summarize(_sweep(tmp_path / "old", {"ddpg": [100], "guided-ddpg": [100]}), 0.9, 600)
-    assert old["ddpg"].crossings_to_threshold is None and "median rollouts over a safety limit" not in table1_markdown(
-        old
-    )
+    assert old["ddpg"].over_force_to_threshold is None and "median rollouts over 150 N" not in table1_markdown(old)
     assert "| ddpg | 1 | 100 [100–100] | 10 [10–10] | 100 [100–100] | 10 [10–10] | 1/1 |\n" in table1_markdown(
         old
     )  # and no safety columns

@@ -491,3 +491,30 @@ def test_final_rows_log_q_to_beside_the_samples_own_return():
     assert len(final) == 1 and final[0]["q_to"] == final[0]["q_mc"] and final[0]["q_mc"] < 0
     quadratic = [r for r in tiny_trainer(rollouts=6).train() if r.get("q_to") is not None]
     assert len(quadratic) == 1 and np.isfinite(quadratic[0]["q_mc"]) and quadratic[0]["q_to"] != quadratic[0]["q_mc"]
+
+
+def test_with_the_stop_on_the_supervisor_meets_a_soft_stop():
+    # the supervisor's noise (1 % of the torque limits) passes the 15 mm/s speed limit within its first steps
+    from gddpg import make_env
+    from gddpg.rl.episodes import episode_seed
+
+    env = {**ENV, "protective_stop": True}
+    train = TrainConfig(rollouts=8, eval_every=0, eval_episodes=1, progress=False, seed=3)
+    trainer = make_trainer("guided-ddpg", "lego-2x2", GuidedDDPGConfig(**TINY), train, env, None)
+    rows = trainer.train()
+    supervisor = rows[:6]
+    assert [r["phase"] for r in supervisor] == ["trajopt0"] * 2 + ["trajopt1"] * 2 + ["final"] * 2
+    assert all(r["protective_stop"] == "speed_limit" and r["length"] < ENV["horizon"] for r in supervisor)
+    # the optimizer's samples ran the whole horizon (its final ones are R_1's); R_2 kept each to its stop, terminal
+    assert len(trainer.r1) == 2 * ENV["horizon"]
+    ends = np.cumsum([r["length"] for r in rows])
+    assert len(trainer.buffer) == ends[-1] == trainer.env_steps
+    done = trainer.buffer.done[: ends[-1]].numpy()
+    assert done[ends[:6] - 1].tolist() == [1.0] * 6 and done.sum() == 6 + sum(
+        r["protective_stop"] is not None for r in rows[6:]
+    )
+    # each stop charged as the env charges one: the rest of the horizon at no less than the start's cost
+    probe = make_env("lego-2x2", **env)
+    for k, r in enumerate(supervisor):
+        probe.reset(seed=episode_seed(3, 0, k))
+        assert r["return"] < -(ENV["horizon"] - r["length"]) * probe.unwrapped._start_cost

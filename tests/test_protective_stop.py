@@ -5,12 +5,14 @@ else does; full joint torques cross the speed limit within one control step;
 a stopped episode's return is at most that of holding still at its start.
 """
 
+import mujoco
 import numpy as np
 import pytest
 
 from gddpg import make_env
 from gddpg.benchmarks import contact
 from gddpg.rl.episodes import episode_stats
+from gddpg.sim.control import site_jacobian
 
 
 def _press_until_done(env, force: float, steps: int = 15):
@@ -85,3 +87,44 @@ def test_a_stop_never_pays(seed):
     # holding still crosses no limit: the same return as with the stop off
     no_stop = make_env("lego-2x2")
     assert _episode_return(no_stop, lambda: np.zeros(6), seed) == pytest.approx(hover)
+
+
+def _falling(env, speed: float, reset: bool = True):
+    """The part above the rim (3 mm off the opening), falling at ``speed`` (m/s): 6 ms from it, so that the first
+    low-level sample (4 ms) sees it still free and the second sees it arrive."""
+    pos = env.true_hole + [3e-3, 0.0, 0.006 * speed]
+    if reset:
+        contact._place(env, pos, np.array([0.0, 0.0, -speed]))
+        return
+    d = env.data
+    d.qpos[:] = env._solve_ik(d.qpos.copy(), pos)
+    mujoco.mj_forward(env.model, d)
+    d.qvel[:] = np.linalg.solve(site_jacobian(env.model, d, env.part_site), [0.0, 0.0, -speed, 0.0, 0.0, 0.0])
+    mujoco.mj_forward(env.model, d)
+
+
+@pytest.mark.parametrize("speed", [0.01, 0.1, 0.3])
+def test_impact_speed_is_the_speed_the_part_arrives_at(speed):
+    # the arm holds no torque (gravity compensated): the part coasts onto the rim, its joints' damping (48 N m s/rad
+    # at the shoulder and elbow) taking a few % of its speed per ms: it arrives at 0.75-1.1 of ``speed`` (the coupled
+    # joints add a little lateral speed)
+    env = make_env("lego-2x2", start_radius=0.0, start_height=0.0)
+    env.reset(seed=0)
+    assert env.step(np.zeros(6))[4]["impact_speed"] is None  # hovering above the hole touches nothing
+    _falling(env, speed)
+    info = env.step(np.zeros(6))[4]
+    assert 0.75 * speed < info["impact_speed"] < 1.1 * speed
+    assert episode_stats(info)["impact_speed"] == info["impact_speed"]
+
+
+def test_impact_speed_keeps_the_fastest_arrival_and_resets_with_the_episode():
+    env = make_env("lego-2x2", start_radius=0.0, start_height=0.0)
+    _falling(env, 0.1)
+    first = env.step(np.zeros(6))[4]["impact_speed"]
+    assert 0.075 < first < 0.11
+    _falling(env, 0.01, reset=False)  # lifted off and put down slowly: still the faster arrival
+    assert env.step(np.zeros(6))[4]["impact_speed"] == first
+    _falling(env, 0.3, reset=False)  # a faster arrival
+    assert 0.225 < env.step(np.zeros(6))[4]["impact_speed"] < 0.33
+    _, info = env.reset(seed=1)
+    assert info["impact_speed"] is None

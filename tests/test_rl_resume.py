@@ -292,3 +292,29 @@ def test_a_warm_started_run_fills_its_buffer_with_the_loaded_policy_before_learn
     obs, act = nxt.buffer.obs[:200], nxt.buffer.act[:200]
     expected = torch.stack([torch.as_tensor(nxt.agent.act(o.numpy(), deterministic=True)) for o in obs]).float()
     assert nxt.agent.updates == updates and torch.equal(act, expected)
+
+
+def test_a_log_begun_without_a_later_column_keeps_its_columns_on_resume(tmp_path):
+    # a run begun by a gddpg whose log had no impact_speed column: its checkpoint records that log; the resumed
+    # run appends rows in the log's own columns, so every row stays aligned with the header
+    import hashlib
+
+    tc = TrainConfig(rollouts=2, seed=1, checkpoint_every=1, keep_checkpoints=True, progress=False)
+    make_trainer("ddpg", "Pendulum-v1", _cfg("ddpg"), tc, out_dir=tmp_path / "run").train()
+    log, ckpt = tmp_path / "run" / "progress.csv", tmp_path / "run" / "checkpoint_000001.pt"
+    state = torch.load(ckpt, weights_only=False)
+    header, *lines = state["log"]["text"].splitlines(keepends=True)
+    drop = header.rstrip("\r\n").split(",").index("impact_speed")
+    old = "".join(
+        ",".join(v for i, v in enumerate(line.rstrip("\r\n").split(",")) if i != drop) + "\r\n"
+        for line in [header, *lines]
+    )
+    state["log"].update(text=old, sha256=hashlib.sha256(old.encode()).hexdigest())
+    torch.save(state, ckpt)
+    log.write_bytes(old.encode())
+    resumed = resume(ckpt)
+    resumed.train()
+    rows = _rows(log)
+    assert [r["rollout"] for r in rows] == ["1", "2"] and "impact_speed" not in rows[0]
+    assert all(None not in r and None not in r.values() for r in rows)  # no row longer or shorter than the header
+    assert rows[1]["updates"] == str(resumed.agent.updates)

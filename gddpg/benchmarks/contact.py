@@ -28,6 +28,7 @@ from gddpg.options import int_arg
 from gddpg.sim.control import orientation_error, site_jacobian
 from gddpg.sim.env import FORCE_LIMIT, SPEED_LIMIT, AssemblyEnv
 from gddpg.sim.scripted import ScriptedInsertion
+from gddpg.sim.tasks import ContactParams
 
 KP, KD = 3000.0, 100.0  # N/m, N s/m: the held directions of the wrench controller
 KO, DO = 30.0, 1.0  # N m/rad, N m s/rad: orientation hold
@@ -134,6 +135,33 @@ def impact(
     return _drive(env, np.array([0.0, 0.0, -press_force]), np.array([False, False, True]), 0.4, approach=speed)
 
 
+# arrival distances (m): the arrival's phase within the 1 ms step moves the deepest penetration by up to 2x
+IMPACT_GAPS = (3e-4, 3.37e-4, 3.71e-4, 4.13e-4)
+CURVE_SPEEDS = (0.015, 0.025, 0.05, 0.1, 0.15, 0.2, 0.3)  # m/s
+# (name, env options): the default contact, then the levers a finer contact would need. MuJoCo keeps solref's time
+# constant >= 2 timesteps (its refsafe rule; below that the step diverges), so a stiffer contact costs a finer step.
+CONTACT_LEVERS: tuple[tuple[str, dict], ...] = (
+    ("1 ms step, time constant 2 ms (default)", {}),
+    ("0.25 ms step, time constant 2 ms", {"timestep": 2.5e-4}),
+    ("0.5 ms step, time constant 1 ms", {"timestep": 5e-4, "contact": ContactParams(solref=(1e-3, 1.0))}),
+    ("0.25 ms step, time constant 0.5 ms", {"timestep": 2.5e-4, "contact": ContactParams(solref=(5e-4, 1.0))}),
+)
+
+
+def worst_impact(speed: float, gaps: tuple[float, ...] = IMPACT_GAPS, **options) -> float:
+    """The deepest penetration (m) over arrivals at ``speed`` (m/s) on the rim (3 mm off) and on the hole's floor, each
+    from every distance in ``gaps`` (m), then pressing at 75 N; ``options`` go to the env (timestep, contact)."""
+    worst = 0.0
+    for gap in gaps:
+        for offset in (3e-3, 0.0):
+            env = _env("lego-2x2", 1e-4, **options)
+            floor = -env.geometry.depth if offset == 0.0 else 0.0
+            _place(env, env.true_hole + [offset, 0.0, floor + gap], np.array([0.0, 0.0, -speed]))
+            r = _drive(env, np.array([0.0, 0.0, -FORCE_LIMIT / 2]), np.array([False, False, True]), 0.4, approach=speed)
+            worst = max(worst, r.max_penetration)
+    return worst
+
+
 def table(force: float = 0.0, speed: float = 0.0) -> ContactResult:
     """Press (``force``, N) or hit (``speed``, m/s) the table plane 15 cm from the fixture."""
     env = _env("lego-2x2", 1e-4)
@@ -178,6 +206,11 @@ def random_episodes(
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
+        "--impact-curve",
+        action="store_true",
+        help="print penetration against arrival speed for the default contact and finer ones, then stop",
+    )
+    parser.add_argument(
         "--random-episodes",
         type=int_arg,
         default=20,
@@ -191,7 +224,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def print_impact_curve() -> None:
+    """Deepest penetration against arrival speed for the default contact and each lever (:data:`CONTACT_LEVERS`)."""
+    print(f"deepest penetration (um) over {2 * len(IMPACT_GAPS)} arrivals per speed (m/s):")
+    print(f"{'contact':40s} " + " ".join(f"{v:>6g}" for v in CURVE_SPEEDS))
+    for name, options in CONTACT_LEVERS:
+        row = [worst_impact(v, **options) * 1e6 for v in CURVE_SPEEDS]
+        print(f"{name:40s} " + " ".join(f"{p:6.0f}" for p in row), flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.impact_curve:
+        print_impact_curve()
+        return 0
     for name in ("random_episodes", "unstopped_episodes"):
         if getattr(args, name) < 0:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 0; got {getattr(args, name)}")

@@ -92,4 +92,8 @@ def run(args: argparse.Namespace) -> int:
             f"{'n/a' if result.mean_time_to_seat_s is None else f'{result.mean_time_to_seat_s:.2f}'}"
         )
         print(f"median_peak_force_n {result.median_peak_force:.1f}")
+    if result.hard_impacts is not None:
+        speed = "n/a" if result.median_impact_speed is None else f"{result.median_impact_speed:.4f}"
+        print(f"median_impact_speed_m_s {speed}")
+        print(f"episodes_impact_above_honest_speed {result.hard_impacts}")
     return 0

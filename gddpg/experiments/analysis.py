@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gddpg.experiments.runs import read_rows
+from gddpg.sim.options import FORCE_LIMIT, HONEST_IMPACT_SPEED
 
 # Paper, Table I (Fan, Luo, Tomizuka, ICRA 2019): rollouts and minutes until 90 % success on Lego 2x2, GTX 1070 desktop
 PAPER_TABLE1: dict[str, tuple[int, float]] = {"guided-DDPG": (1500, 37.3), "DDPG": (7000, 83.0)}
@@ -63,20 +64,45 @@ def consistent_reaching(
     return hit
 
 
-def limit_crossings(rows: list[dict[str, str]], until: int | None = None) -> tuple[int, int, float | None] | None:
-    """The safety of a run's rollouts up to rollout ``until`` (all when None): None for a log without the columns.
+@dataclass
+class Safety:
+    """A run's safety up to a rollout (:func:`safety_counts`).
 
-    Returns (rollouts that crossed a protective-stop limit, rollouts counted,
-    median peak wrist force per rollout, N). A crossing is a non-empty
-    ``protective_stop`` column: the env names the first limit crossed
-    (``force_limit`` or ``speed_limit``, :mod:`gddpg.sim.env`) whether or not the
-    stop is switched on. Every rollout counts, the supervisor's included.
+    Args:
+        counted: rollouts counted.
+        over_force: rollouts whose peak wrist force passed :data:`~gddpg.sim.options.FORCE_LIMIT` (150 N).
+        hard_impacts: rollouts that arrived at the fixture or table faster than
+            :data:`~gddpg.sim.options.HONEST_IMPACT_SPEED`, where the contact model's penetration passes 25 um
+            (None: a log without the ``impact_speed`` column).
+        median_peak_force: median peak wrist force per rollout, N (None: no force logged).
     """
-    if not rows or "protective_stop" not in rows[0]:
+
+    counted: int
+    over_force: int
+    hard_impacts: int | None
+    median_peak_force: float | None
+
+
+def safety_counts(rows: list[dict[str, str]], until: int | None = None) -> Safety | None:
+    """The safety of a run's rollouts up to rollout ``until`` (all when None): None for a log without ``peak_force``.
+
+    The force count reads each rollout's ``peak_force`` against the 150 N stop whether or not the stop was on (the
+    ``protective_stop`` column names only the first limit crossed, and free-space speed passes its 15 mm/s limit in
+    every rollout at full torques, hiding the force). Every rollout counts, the supervisor's included.
+    """
+    if not rows or "peak_force" not in rows[0]:
         return None
     counted = [r for r in rows if until is None or int(r["rollout"]) <= until]
     forces = [float(r["peak_force"]) for r in counted if r.get("peak_force")]
-    return sum(bool(r["protective_stop"]) for r in counted), len(counted), statistics.median(forces) if forces else None
+    impacts = None
+    if "impact_speed" in rows[0]:
+        impacts = sum(float(r["impact_speed"]) > HONEST_IMPACT_SPEED for r in counted if r.get("impact_speed"))
+    return Safety(
+        len(counted),
+        sum(f > FORCE_LIMIT for f in forces),
+        impacts,
+        statistics.median(forces) if forces else None,
+    )
 
 
 @dataclass
@@ -141,9 +167,10 @@ class SeedStats:
         best: its best evaluation (NaN if none).
         rollouts_to_threshold / minutes_to_threshold: first evaluation >= threshold (None: never).
         rollouts_to_consistent / minutes_to_consistent: first evaluation from which all stay >= threshold (None: never).
-        crossings_to_threshold: rollouts that crossed a protective-stop limit up to the first evaluation >= threshold,
-            or up to the end of the run when never reached (then a lower bound); None when the log has no safety
-            columns.
+        over_force_to_threshold: rollouts over the 150 N force limit up to the first evaluation >= threshold, or up
+            to the end of the run when never reached (then a lower bound); None when the log has no safety columns.
+        hard_impacts_to_threshold: rollouts that arrived at the fixture or table faster than the contact model's
+            honest speed (:func:`safety_counts`) over the same rollouts; None when the log has no ``impact_speed``.
         median_peak_force: median peak wrist force per rollout over the same rollouts, N (None: no safety columns).
     """
 
@@ -155,7 +182,8 @@ class SeedStats:
     minutes_to_threshold: float | None
     rollouts_to_consistent: int | None
     minutes_to_consistent: float | None
-    crossings_to_threshold: int | None = None
+    over_force_to_threshold: int | None = None
+    hard_impacts_to_threshold: int | None = None
     median_peak_force: float | None = None
 
 
@@ -169,8 +197,10 @@ class LabelSummary:
         threshold / budget / metric: what was measured against.
         rollouts_to_threshold / minutes_to_threshold / rollouts_to_consistent / minutes_to_consistent:
             spreads over seeds.
-        crossings_to_threshold: spread over seeds of the rollouts over a protective-stop limit before the
+        over_force_to_threshold: spread over seeds of the rollouts over the 150 N force limit before the
             threshold (an unreached seed counts at its crossings so far, a lower bound); None without safety columns.
+        hard_impacts_to_threshold: the same for arrivals faster than the honest impact speed; None where a seed's log
+            has no ``impact_speed``.
     """
 
     label: str
@@ -182,7 +212,8 @@ class LabelSummary:
     minutes_to_threshold: Spread
     rollouts_to_consistent: Spread
     minutes_to_consistent: Spread
-    crossings_to_threshold: Spread | None = None
+    over_force_to_threshold: Spread | None = None
+    hard_impacts_to_threshold: Spread | None = None
 
     @property
     def median_peak_force(self) -> float | None:
@@ -242,8 +273,7 @@ def summarize(
             evals = [v for _, _, v in _evaluations(rows, metric)]
             last_rollout = int(rows[-1]["rollout"]) if rows else 0
             minutes = float(rows[-1]["wall_time"]) / 60 if rows else 0.0
-            safety = limit_crossings(rows, r1)
-            crossings, force = (None, None) if safety is None else (safety[0], safety[2])
+            safety = safety_counts(rows, r1)
             seeds.append(
                 SeedStats(
                     Path(d),
@@ -254,19 +284,11 @@ def summarize(
                     None if w1 is None else w1 / 60,
                     r2,
                     None if w2 is None else w2 / 60,
-                    crossings,
-                    force,
+                    None if safety is None else safety.over_force,
+                    None if safety is None else safety.hard_impacts,
+                    None if safety is None else safety.median_peak_force,
                 )
             )
-        safe = all(s.crossings_to_threshold is not None for s in seeds) and bool(seeds)
-        crossings_spread = (
-            Spread(
-                [s.crossings_to_threshold if s.rollouts_to_threshold is not None else None for s in seeds],
-                [s.crossings_to_threshold for s in seeds],
-            )
-            if safe
-            else None
-        )
 
         out[label] = LabelSummary(
             label,
@@ -278,9 +300,18 @@ def summarize(
             _spread(seeds, "minutes_to_threshold", "minutes_run"),
             _spread(seeds, "rollouts_to_consistent", "rollouts_run"),
             _spread(seeds, "minutes_to_consistent", "minutes_run"),
-            crossings_spread,
+            _count_spread(seeds, "over_force_to_threshold"),
+            _count_spread(seeds, "hard_impacts_to_threshold"),
         )
     return out
+
+
+def _count_spread(seeds: list[SeedStats], attr: str) -> Spread | None:
+    """A safety count over seeds (an unreached seed's count so far is a lower bound); None unless every seed has it."""
+    if not seeds or any(getattr(s, attr) is None for s in seeds):
+        return None
+    counts = [getattr(s, attr) for s in seeds]
+    return Spread([c if s.rollouts_to_threshold is not None else None for c, s in zip(counts, seeds)], counts)
 
 
 def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str = "guided-ddpg") -> str | None:
@@ -309,8 +340,8 @@ def ratio_line(summary: dict[str, LabelSummary], slow: str = "ddpg", fast: str =
 
 
 def safety_ratio_line(summary: dict[str, LabelSummary], unsafe: str = "ddpg", safe: str = "guided-ddpg") -> str | None:
-    """``ratio of median rollouts over a safety limit before the threshold``, ``unsafe`` over ``safe`` (the paper's
-    safety claim).
+    """``ratio of median rollouts over the 150 N force limit before the threshold``, ``unsafe`` over ``safe`` (the
+    paper's safety claim).
 
     A lower bound (``>=``) when ``unsafe``'s median counts seeds that never
     reached the threshold; n/a when ``safe``'s does (its count would grow) or
@@ -318,10 +349,10 @@ def safety_ratio_line(summary: dict[str, LabelSummary], unsafe: str = "ddpg", sa
     """
     if unsafe not in summary or safe not in summary:
         return None
-    a, b = summary[unsafe].crossings_to_threshold, summary[safe].crossings_to_threshold
+    a, b = summary[unsafe].over_force_to_threshold, summary[safe].over_force_to_threshold
     if a is None or b is None:
         return None
-    head = f"ratio {unsafe} / {safe} median rollouts over a safety limit before the threshold"
+    head = f"ratio {unsafe} / {safe} median rollouts over {FORCE_LIMIT:g} N before the threshold"
     if b.median_beyond or b.median == 0:
         why = f"{safe} did not reach the threshold in the median" if b.median_beyond else f"{safe} crossed none"
         return f"{head}: n/a ({why}; {unsafe} {a}, {safe} {b})"
@@ -339,9 +370,9 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
     if not summary:
         raise ValueError("table1_markdown: no runs to summarize")
     first = next(iter(summary.values()))
-    # logs from before the safety columns (peak_force, protective_stop) have none to show
+    # logs from before the safety columns (peak_force, impact_speed) have none to show
     safety_columns = any(
-        s.crossings_to_threshold is not None or s.median_peak_force is not None for s in summary.values()
+        s.over_force_to_threshold is not None or s.median_peak_force is not None for s in summary.values()
     )
     header = [
         "algorithm",
@@ -353,7 +384,11 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
         "reached",
     ]
     header += (
-        ["rollouts over a safety limit before threshold", "median peak force per rollout before threshold (N)"]
+        [
+            f"rollouts over {FORCE_LIMIT:g} N before threshold",
+            f"rollouts arriving faster than {HONEST_IMPACT_SPEED * 1e3:g} mm/s before threshold",
+            "median peak force per rollout before threshold (N)",
+        ]
         if safety_columns
         else []
     )
@@ -377,7 +412,8 @@ def table1_markdown(summary: dict[str, LabelSummary], paper: bool = True) -> str
         ]
         if safety_columns:
             cells += [
-                "n/a" if s.crossings_to_threshold is None else str(s.crossings_to_threshold),
+                "n/a" if s.over_force_to_threshold is None else str(s.over_force_to_threshold),
+                "n/a" if s.hard_impacts_to_threshold is None else str(s.hard_impacts_to_threshold),
                 "n/a" if s.median_peak_force is None else f"{s.median_peak_force:.0f}",
             ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from gddpg.sim.options import HONEST_IMPACT_SPEED
 from gddpg.validation import check_count
 
 BASELINES = ("spiral",)  # controllers that `evaluate` and `adapt` run in place of a checkpoint
@@ -33,6 +34,8 @@ class Evaluation:
     final_infos: list[dict] = field(default_factory=list, repr=False)  # each episode's last info
     mean_time_to_seat_s: float | None = None  # over the episodes that seated (None: none did, or not reported)
     median_peak_force: float | None = None  # median over episodes of each one's peak wrist force, N
+    median_impact_speed: float | None = None  # median over the episodes that touched of their fastest arrival, m/s
+    hard_impacts: int | None = None  # episodes that arrived faster than the contact model's honest speed
 
 
 def summarize(episodes: int, mean_return: float, success: float | None, finals: list[dict]) -> Evaluation:
@@ -41,7 +44,19 @@ def summarize(episodes: int, mean_return: float, success: float | None, finals: 
     depth = 1e3 * sum(f["insertion_depth"] for f in finals) / len(finals) if "insertion_depth" in first else None
     seated = [f["time_to_seat"] for f in finals if f.get("time_to_seat") is not None]
     force = float(np.median([f["peak_force"] for f in finals])) if "peak_force" in first else None
-    return Evaluation(episodes, mean_return, success, depth, finals, float(np.mean(seated)) if seated else None, force)
+    impacts = [f["impact_speed"] for f in finals if f.get("impact_speed") is not None]
+    hard = sum(v > HONEST_IMPACT_SPEED for v in impacts) if "impact_speed" in first else None
+    return Evaluation(
+        episodes,
+        mean_return,
+        success,
+        depth,
+        finals,
+        float(np.mean(seated)) if seated else None,
+        force,
+        float(np.median(impacts)) if impacts else None,
+        hard,
+    )
 
 
 def check_episodes(episodes: Any) -> int:

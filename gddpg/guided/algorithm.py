@@ -8,6 +8,11 @@ samples the final distribution into R_1 with Q^to targets (line 11). The
 actor then explores for N_ddpg rollouts (lines 12-22), updated by eqs.
 (15)-(16) (:meth:`GuidedDDPG.update`) at every step, and N_ddpg grows by
 N_inc (line 23). Every rollout, the supervisor's included, is one CSV row.
+With the env's protective stop on, the supervisor's rollouts meet a soft
+stop: the trajectory optimizer needs fixed-length samples, so each runs its
+whole horizon with the limits only monitored, and R_2 keeps it up to the
+crossing, charged there as a stop would be (``info["protective_stop"]["charge"]``)
+and terminal; its row counts the stop and the charged return.
 :meth:`~GuidedTrainer.epoch` holds the loops' bounds and moves the
 :class:`Schedule` on past each one; the rollouts count themselves in it.
 """
@@ -217,18 +222,33 @@ class GuidedTrainer(Trainer):
         bound = (
             self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
         )
-        S = sample_data(
-            self.env,
-            controller,
-            1,
-            self.gps_rng,
-            reset_seed=episode_seed(self.train_config.seed, 0, self.rollout),
-            state_fn=self.state_fn,
-            action_bound=bound,
-        )
-        T = S.U.shape[1]
-        for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation, never termination
-            self.buffer.add(sc.obs(S.obs[0, t]), S.U[0, t], S.R[0, t], sc.obs(S.obs[0, t + 1]), False, t == T - 1)
+        env = self.env.unwrapped
+        stop_on = bool(getattr(env, "protective_stop", False))
+        if stop_on:
+            env.protective_stop = False  # a soft stop: the optimizer needs the whole horizon (module docstring)
+        try:
+            S = sample_data(
+                self.env,
+                controller,
+                1,
+                self.gps_rng,
+                reset_seed=episode_seed(self.train_config.seed, 0, self.rollout),
+                state_fn=self.state_fn,
+                action_bound=bound,
+            )
+        finally:
+            if stop_on:
+                env.protective_stop = True
+        stop = S.finals[0].get("protective_stop") if stop_on else None
+        T = S.U.shape[1] if stop is None else int(stop["step"])  # with the stop on, R_2 keeps the sample to its stop
+        rewards = S.R[0, :T].astype(float)
+        if stop is not None:
+            rewards[-1] -= stop["charge"]
+        for t in range(T):  # R_2 <- R_2 u S (lines 6 and 11); fixed horizon: truncation; a stop: termination
+            last = t == T - 1
+            self.buffer.add(
+                sc.obs(S.obs[0, t]), S.U[0, t], rewards[t], sc.obs(S.obs[0, t + 1]), last and stop is not None, last
+            )
         self.env_steps += T
         self.supervisor_steps += T
         row: dict[str, Any] = {
@@ -236,8 +256,8 @@ class GuidedTrainer(Trainer):
             "env_steps": self.env_steps,
             "updates": self.agent.updates,
             "length": T,
-            "success": bool(S.success[0]),
-            "return": float(S.R[0].sum()),
+            "success": bool(S.success[0]) and stop is None,
+            "return": float(rewards.sum()),
         }
         row.update(
             episode_stats(S.finals[0])

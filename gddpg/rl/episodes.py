@@ -58,11 +58,12 @@ def evaluate_policy(
 
 
 def episode_stats(info: dict[str, Any]) -> dict[str, Any]:
-    """A rollout's peak tool force (N), peak TCP speed (m/s) and the protective-stop limit it crossed first (blank:
-    none), from its last ``info``."""
+    """A rollout's peak tool force (N), peak TCP speed (m/s), fastest arrival at the fixture or table (m/s; blank: it
+    touched nothing) and the protective-stop limit it crossed first (blank: none), from its last ``info``."""
     stop = info.get("protective_stop")
     return {
         "peak_force": info.get("peak_force"),
         "peak_speed": info.get("peak_speed"),
+        "impact_speed": info.get("impact_speed"),
         "protective_stop": stop["limit"] if stop else None,
     }

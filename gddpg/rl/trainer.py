@@ -42,7 +42,7 @@ from gddpg.rundir import hold
 from gddpg.runlog import LOG_NAME, RunLog, format_value, resume_log
 from gddpg.sim.env import make_task_env
 
-# the last three: per-rollout safety statistics of envs that report them (the assembly env's info, see
+# the last four: per-rollout safety statistics of envs that report them (the assembly env's info, see
 # gddpg.rl.episodes.episode_stats)
 BASE_COLUMNS = (
     "rollout",
@@ -57,6 +57,7 @@ BASE_COLUMNS = (
     "peak_force",
     "peak_speed",
     "protective_stop",
+    "impact_speed",
 )
 
 
@@ -423,6 +424,8 @@ class Trainer:
             )
             trainer.load_state_dict(state)
             trainer.log.load(table)
+            if table is not None:  # a log begun by an older gddpg keeps its columns (it may lack later ones)
+                trainer.columns = list(table[0])
             trainer.log_repaired = aside
         return trainer
 

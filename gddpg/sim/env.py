@@ -53,6 +53,7 @@ from gddpg.sim.layout import (  # noqa: F401
 from gddpg.sim.options import (  # noqa: F401
     ACTION_MODES,
     FORCE_LIMIT,
+    HONEST_IMPACT_SPEED,
     SPEED_LIMIT,
     EnvOptions,
     check_option_names,
@@ -123,6 +124,7 @@ class AssemblyEnv(gym.Env):
         self.ft_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ft_site")
         self.part_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "part")
         self._part_bodies = (self.part_body, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool"))
+        self._is_part_geom = np.isin(m.geom_bodyid, self._part_bodies)
         self.nominal_hole = np.array(NOMINAL_HOLE_POS)
         self.true_hole = self.nominal_hole.copy()
         self.hole_estimate = self.nominal_hole.copy()  # where the policy believes the hole is (its observation's frame)
@@ -139,6 +141,7 @@ class AssemblyEnv(gym.Env):
         self._last_action = np.zeros(n_act)
         self._velocity = np.zeros(6)
         self._peak_force, self._peak_speed, self._stop, self._start_cost, self._seated_at = 0.0, 0.0, None, 0.0, None
+        self._impact_speed, self._touching, self._last_speed = None, False, 0.0
         self._step_force = 0.0  # the current step's peak wrist force (N)
         self._has_reset, self._closed = False, False  # Gymnasium's order: reset before step, nothing after close
 
@@ -210,6 +213,7 @@ class AssemblyEnv(gym.Env):
         self._t = 0
         self._last_action = np.zeros(self.action_space.shape)
         self._peak_force, self._peak_speed, self._stop, self._seated_at, self._step_force = 0.0, 0.0, None, None, 0.0
+        self._impact_speed, self._touching, self._last_speed = None, self._part_touches(), 0.0
         self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
         self._has_reset = True
         return self._observation(), self._info(0.0)
@@ -258,21 +262,33 @@ class AssemblyEnv(gym.Env):
         reward = -assembly_cost(errors, action)
         info = self._info(max(max_pen, self._penetration()))
         reward -= self.force_penalty * info["force_excess"]
+        if self._stop is not None and "charge" not in self._stop:
+            # A stop must never pay: it is charged the rest of the horizon at the worse of the final state's and the
+            # initial state's cost, so ending early beats neither staying put nor going on. Computed at the crossing
+            # with the stop off too, for a learner that keeps a monitored episode but charges it (the supervisor's).
+            self._stop["charge"] = (self.horizon - self._t) * max(
+                assembly_cost(errors, np.zeros_like(action)), self._start_cost
+            )
+            info["protective_stop"] = dict(self._stop)
         stopped = self.protective_stop and self._stop is not None
         if stopped:
-            # A stop must never pay: charge the rest of the horizon at the worse of the final
-            # state's and the initial state's cost, so ending early beats neither staying put nor going on.
-            reward -= (self.horizon - self._t) * max(assembly_cost(errors, np.zeros_like(action)), self._start_cost)
+            reward -= self._stop["charge"]
         terminated = bool(stopped or (self.terminate_on_success and info["success"]))
         truncated = self._t >= self.horizon and not terminated
         return self._observation(), float(reward), terminated, truncated, info
 
     def _monitor_limits(self) -> bool:
-        """Track the episode's peak tool force and TCP speed; True once a limit has been crossed."""
+        """Track the episode's peak tool force, TCP speed and impact speed; True once a limit has been crossed."""
         d, vel = self.data, self._velocity
         force = math.hypot(*d.sensordata[:3].tolist())
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
         speed = math.hypot(*vel[3:].tolist())
+        touching = self._part_touches()
+        if touching and not self._touching:
+            # an arrival: the speed before it (the last sample without contact) or at it, whichever is larger
+            arrival = max(self._last_speed, speed)
+            self._impact_speed = arrival if self._impact_speed is None else max(self._impact_speed, arrival)
+        self._touching, self._last_speed = touching, speed
         self._peak_force, self._peak_speed, self._step_force = (
             max(self._peak_force, force),
             max(self._peak_speed, speed),
@@ -291,6 +307,15 @@ class AssemblyEnv(gym.Env):
     # ----- readouts -----------------------------------------------------------
     def _point_errors(self) -> np.ndarray:
         return self.data.site_xpos[self.point_sites] - self.targets()
+
+    def _part_touches(self) -> bool:
+        """Whether the part or its tool touches anything else (the fixture, the table): a contact at distance <= 0."""
+        n = self.data.ncon
+        if not n:
+            return False
+        c = self.data.contact
+        part = self._is_part_geom[c.geom[:n]]
+        return bool(np.any((part[:, 0] != part[:, 1]) & (c.dist[:n] <= 0.0)))
 
     def _penetration(self) -> float:
         ncon = self.data.ncon
@@ -367,6 +392,7 @@ class AssemblyEnv(gym.Env):
             "warnings": int(self.data.warning.number.sum()),
             "peak_force": self._peak_force,
             "peak_speed": self._peak_speed,
+            "impact_speed": self._impact_speed,
             "protective_stop": dict(self._stop) if self._stop else None,
             "time_to_seat": self._seated_at,
             "force_excess": max(0.0, self._step_force - self.force_limit) if self.force_limit is not None else 0.0,

@@ -24,7 +24,10 @@ ACTION_MODES = ("torque", "cartesian")
 # speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
 # (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
 FORCE_LIMIT = 150.0  # N
-SPEED_LIMIT = 0.015  # m/s
+# The fastest arrival at the fixture or table whose penetration stays under 25 um (a quarter of the 0.1 mm clearance)
+# at the default contact (`gddpg bench contact --impact-curve`); each rollout's arrival speed is info["impact_speed"].
+HONEST_IMPACT_SPEED = 0.015  # m/s
+SPEED_LIMIT = HONEST_IMPACT_SPEED  # m/s
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,7 @@ class EnvOptions:
             charging it the remaining horizon at the worse of the final and the
             initial state's cost, so that a stop never pays. False (default):
             the limits are only monitored (``info["peak_force"]``,
-            ``info["peak_speed"]``, ``info["protective_stop"]``); trajectory
+            ``info["peak_speed"]``, ``info["impact_speed"]``, ``info["protective_stop"]``); trajectory
             optimization needs fixed-length episodes.
         clearance_range: (low, high) m, each in [0, 2e-3], low <= high: each episode draws its clearance
             uniformly in this range (the fixture's boxes are moved and resized in place). None: fixed ``clearance``.
