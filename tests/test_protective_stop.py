@@ -13,6 +13,7 @@ from gddpg import make_env
 from gddpg.benchmarks import contact
 from gddpg.rl.episodes import episode_stats
 from gddpg.sim.control import site_jacobian
+from gddpg.sim.options import HONEST_IMPACT_SPEED
 
 
 def _press_until_done(env, force: float, steps: int = 15):
@@ -128,3 +129,27 @@ def test_impact_speed_keeps_the_fastest_arrival_and_resets_with_the_episode():
     assert 0.225 < env.step(np.zeros(6))[4]["impact_speed"] < 0.33
     _, info = env.reset(seed=1)
     assert info["impact_speed"] is None
+
+
+def test_the_slow_zone_caps_the_arrival_and_still_seats():
+    # straight down at 50 mm/s from 10 mm above the hole: without a zone the part arrives at the command's speed;
+    # with a 4 mm zone the controller slows it to the honest 15 mm/s before it arrives, and it still seats
+    arrivals = {}
+    for zone in (None, 0.004):
+        env = make_env(
+            "lego-2x2", action_mode="cartesian", max_velocity=0.05, start_radius=0.0, start_height=0.01, slow_zone=zone
+        )
+        env.reset(seed=0)
+        for _ in range(60):
+            info = env.step(np.array([0.0, 0.0, -1.0]))[4]
+        assert info["success"]
+        arrivals[zone] = info["impact_speed"]
+    assert arrivals[None] == pytest.approx(0.05, rel=0.05)
+    assert arrivals[0.004] <= HONEST_IMPACT_SPEED * 1.01
+
+
+def test_the_slow_zone_is_cartesian_only_and_checked():
+    with pytest.raises(ValueError, match="slow_zone caps the cartesian controller"):
+        make_env("lego-2x2", slow_zone=0.004)
+    with pytest.raises(ValueError, match=r"slow_zone .*\[0, 0.05\]"):
+        make_env("lego-2x2", action_mode="cartesian", slow_zone=0.1)

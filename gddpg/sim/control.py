@@ -86,18 +86,51 @@ class CartesianController:
     def reset(self, data: mujoco.MjData) -> None:
         self.reference = data.site_xpos[self.site_id].copy()
 
-    def twist(self, data: mujoco.MjData, velocity: np.ndarray, dt: float) -> np.ndarray:
-        """Advance the reference by ``velocity * dt``; the part twist [v; w] that tracks it."""
+    def twist(
+        self,
+        data: mujoco.MjData,
+        velocity: np.ndarray,
+        dt: float,
+        max_speed: float | None = None,
+        free: bool = False,
+    ) -> np.ndarray:
+        """Advance the reference by ``velocity * dt``; the part twist [v; w] that tracks it.
+
+        ``max_speed`` (m/s; None: none) caps the commanded velocity, so the reference moves no faster (a reduced-speed
+        zone), and with ``free`` (the part touches nothing) the whole linear twist, so it arrives no faster; in
+        contact the pull toward a reference the part lags behind is not capped, so a blocked part still presses.
+        """
         g = self.gains
         pos = data.site_xpos[self.site_id]
+        velocity = _capped(velocity, max_speed)
         self.reference = self.reference + velocity * dt
         lag = self.reference - pos
         norm = np.linalg.norm(lag)
         if norm > g.max_lag:
             self.reference = pos + lag * (g.max_lag / norm)
             lag = self.reference - pos
-        return np.concatenate([velocity + g.kp * lag, -g.ko * orientation_error(data, self.site_id, self.target_quat)])
+        linear = velocity + g.kp * lag
+        if free:
+            linear = _capped(linear, max_speed)
+        return np.concatenate([linear, -g.ko * orientation_error(data, self.site_id, self.target_quat)])
 
-    def ctrl(self, data: mujoco.MjData, velocity: np.ndarray, dt: float) -> np.ndarray:
-        """Normalized motor commands that track ``velocity`` over the next ``dt`` seconds."""
-        return twist_to_ctrl(self.model, data, self.site_id, self.twist(data, velocity, dt), self.gains.kv)
+    def ctrl(
+        self,
+        data: mujoco.MjData,
+        velocity: np.ndarray,
+        dt: float,
+        max_speed: float | None = None,
+        free: bool = False,
+    ) -> np.ndarray:
+        """Normalized motor commands that track ``velocity`` over the next ``dt`` seconds (``max_speed``, ``free``: as
+        :meth:`twist`)."""
+        twist = self.twist(data, velocity, dt, max_speed, free)
+        return twist_to_ctrl(self.model, data, self.site_id, twist, self.gains.kv)
+
+
+def _capped(v: np.ndarray, max_speed: float | None) -> np.ndarray:
+    """``v`` scaled down to length ``max_speed`` where it is longer (None: unchanged)."""
+    if max_speed is None:
+        return v
+    n = float(np.linalg.norm(v))
+    return v * (max_speed / n) if n > max_speed else v

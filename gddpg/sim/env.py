@@ -108,7 +108,7 @@ class AssemblyEnv(gym.Env):
         self.hole_estimate_noise, self.torque_scale = o.hole_estimate_noise, o.torque_scale
         self.terminate_on_success, self.substep_diagnostics = o.terminate_on_success, o.substep_diagnostics
         self.force_limit, self.speed_limit, self.protective_stop = o.force_limit, o.speed_limit, o.protective_stop
-        self.force_penalty = o.force_penalty
+        self.force_penalty, self.slow_zone = o.force_penalty, o.slow_zone
         self.geometry = task_geometry(o.task, o.clearance)
 
         self.model = build_model(self.geometry, self.timestep, o.contact or ContactParams())
@@ -141,7 +141,7 @@ class AssemblyEnv(gym.Env):
         self._last_action = np.zeros(n_act)
         self._velocity = np.zeros(6)
         self._peak_force, self._peak_speed, self._stop, self._start_cost, self._seated_at = 0.0, 0.0, None, 0.0, None
-        self._impact_speed, self._touching, self._last_speed = None, False, 0.0
+        self._impact_speed, self._touching, self._last_vel = None, False, np.zeros(3)
         self._step_force = 0.0  # the current step's peak wrist force (N)
         self._has_reset, self._closed = False, False  # Gymnasium's order: reset before step, nothing after close
 
@@ -213,7 +213,7 @@ class AssemblyEnv(gym.Env):
         self._t = 0
         self._last_action = np.zeros(self.action_space.shape)
         self._peak_force, self._peak_speed, self._stop, self._seated_at, self._step_force = 0.0, 0.0, None, None, 0.0
-        self._impact_speed, self._touching, self._last_speed = None, self._part_touches(), 0.0
+        self._impact_speed, self._touching, self._last_vel = None, len(self._part_contact_normals()) > 0, np.zeros(3)
         self._start_cost = assembly_cost(self._point_errors(), np.zeros(self.action_space.shape))
         self._has_reset = True
         return self._observation(), self._info(0.0)
@@ -248,7 +248,10 @@ class AssemblyEnv(gym.Env):
         # protective-stop limits are sampled after each, as a UR controller samples its own.
         for _ in range(self.n_substeps // self.lowlevel_substeps):
             if self.action_mode == "cartesian":
-                d.ctrl[:] = self.controller.ctrl(d, velocity, self.lowlevel_dt)
+                zone = self._zone_speed()
+                d.ctrl[:] = self.controller.ctrl(
+                    d, velocity, self.lowlevel_dt, zone, zone is not None and not self._touching
+                )
             if self.substep_diagnostics:
                 for _ in range(self.lowlevel_substeps):
                     mujoco.mj_step(m, d)
@@ -283,12 +286,15 @@ class AssemblyEnv(gym.Env):
         force = math.hypot(*d.sensordata[:3].tolist())
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self.part_site, vel, 0)
         speed = math.hypot(*vel[3:].tolist())
-        touching = self._part_touches()
+        normals = self._part_contact_normals()
+        touching = len(normals) > 0
         if touching and not self._touching:
-            # an arrival: the speed before it (the last sample without contact) or at it, whichever is larger
-            arrival = max(self._last_speed, speed)
+            # an arrival: the speed along the contacts' normals before it (the last sample without contact) or at
+            # it, whichever is larger; sliding along a surface does not press into it
+            arrival = float(np.max(np.abs(normals @ np.stack([self._last_vel, vel[3:]], axis=1))))
             self._impact_speed = arrival if self._impact_speed is None else max(self._impact_speed, arrival)
-        self._touching, self._last_speed = touching, speed
+        self._touching = touching
+        self._last_vel[:] = vel[3:]
         self._peak_force, self._peak_speed, self._step_force = (
             max(self._peak_force, force),
             max(self._peak_speed, speed),
@@ -308,14 +314,22 @@ class AssemblyEnv(gym.Env):
     def _point_errors(self) -> np.ndarray:
         return self.data.site_xpos[self.point_sites] - self.targets()
 
-    def _part_touches(self) -> bool:
-        """Whether the part or its tool touches anything else (the fixture, the table): a contact at distance <= 0."""
+    def _zone_speed(self) -> float | None:
+        """The speed cap of the reduced-speed zone (``slow_zone``) where the part is in it, else None."""
+        if self.slow_zone is None or -self.insertion_depth() >= self.slow_zone:
+            return None
+        return HONEST_IMPACT_SPEED
+
+    def _part_contact_normals(self) -> np.ndarray:
+        """The normals (k, 3) of the contacts at distance <= 0 between the part or its tool and anything else (the
+        fixture, the table); (0, 3) when it touches nothing."""
         n = self.data.ncon
         if not n:
-            return False
+            return np.empty((0, 3))
         c = self.data.contact
         part = self._is_part_geom[c.geom[:n]]
-        return bool(np.any((part[:, 0] != part[:, 1]) & (c.dist[:n] <= 0.0)))
+        touching = (part[:, 0] != part[:, 1]) & (c.dist[:n] <= 0.0)
+        return c.frame[:n][touching, :3]
 
     def _penetration(self) -> float:
         ncon = self.data.ncon

@@ -84,6 +84,9 @@ class EnvOptions:
             force exceeds ``force_limit`` (N^-1, in [0, 1]; 0: the paper's cost
             alone). A soft protective stop that keeps episodes fixed-length;
             the step's excess is ``info["force_excess"]``.
+        slow_zone: cartesian mode: height (m, in [0, 0.05]) above the hole's opening below which the low-level
+            controller caps the part's speed at :data:`HONEST_IMPACT_SPEED`, as a robot's reduced-speed zone near a
+            fixture does, so that no arrival outruns the contact model. None (default): no zone.
     """
 
     task: str = "lego-2x2"
@@ -109,6 +112,7 @@ class EnvOptions:
     hole_estimate_noise: float | None = None
     clearance_choices: tuple[float, ...] | None = None
     force_penalty: float = 0.0
+    slow_zone: float | None = None
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:  # frozen: the checked value replaces the given one
@@ -187,6 +191,13 @@ class EnvOptions:
                 "force_penalty charges the force above force_limit: give a force_limit (N), or force_penalty=0"
             )
         put("torque_scale", check_number("torque_scale", self.torque_scale, 1e-4, 1.0))
+        if self.slow_zone is not None:
+            put("slow_zone", check_number("slow_zone", self.slow_zone, 0.0, 0.05, unit=" m (None: no zone)"))
+            if self.action_mode != "cartesian":
+                raise ValueError(
+                    "slow_zone caps the cartesian controller's speed: it needs action_mode='cartesian' (torque mode "
+                    "has no controller to cap); got action_mode='torque'"
+                )
 
     @property
     def n_substeps(self) -> int:
