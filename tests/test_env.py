@@ -216,7 +216,7 @@ def test_env_options_are_the_envs_settings_with_their_defaults():
             assert getattr(env, f.name) == f.default, f.name
     assert env.n_substeps == 40 and env.lowlevel_substeps == 4  # 0.04 s / 1 ms, 4 ms / 1 ms
     assert list(inspect.signature(AssemblyEnv).parameters) == option_names() == ["task", *env_option_names("lego-2x2")]
-    assert option_names()[:3] == ["task", "clearance", "hole_offset"] and len(option_names()) == 23
+    assert option_names()[:3] == ["task", "clearance", "hole_offset"] and len(option_names()) == 24
     positional = AssemblyEnv("ujoint", 5e-5, horizon=7)  # by position in EnvOptions' order, as the env always took them
     assert (positional.task, positional.clearance, positional.horizon) == ("ujoint", 5e-5, 7)
     assert make_env("lego-2x2", horizon=12, action_mode="cartesian").unwrapped.options == EnvOptions(
