@@ -24,8 +24,9 @@ ACTION_MODES = ("torque", "cartesian")
 # speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
 # (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
 FORCE_LIMIT = 150.0  # N
-# The fastest arrival at the fixture or table whose penetration stays under 25 um (a quarter of the 0.1 mm clearance)
-# at the default contact (`gddpg bench contact --impact-curve`); each rollout's arrival speed is info["impact_speed"].
+# The arrival speed at the fixture or table up to which penetration was measured under 25 um (a quarter of the 0.1 mm
+# clearance) at the default contact, 16 um at worst (`gddpg bench contact --impact-curve`); from 20 mm/s single arrivals
+# passed it. Each rollout's fastest arrival is info["impact_speed"].
 HONEST_IMPACT_SPEED = 0.015  # m/s
 SPEED_LIMIT = HONEST_IMPACT_SPEED  # m/s
 
