@@ -126,12 +126,19 @@ def push(force: float, clearance: float, depth: float = 0.003, task: str = "lego
 
 
 def impact(
-    speed: float, offset: float, clearance: float = 1e-4, task: str = "lego-2x2", press_force: float = FORCE_LIMIT / 2
+    speed: float,
+    offset: float,
+    clearance: float = 1e-4,
+    task: str = "lego-2x2",
+    press_force: float = FORCE_LIMIT / 2,
+    gap: float = 3e-4,
+    **options,
 ) -> ContactResult:
-    """Arrive at ``speed`` (m/s) straight down, ``offset`` (m) off-centre (0: on the hole's floor), then press."""
-    env = _env(task, clearance)
+    """Arrive at ``speed`` (m/s) straight down from ``gap`` (m) above, ``offset`` (m) off-centre (0: on the hole's
+    floor), then press; ``options`` go to the env (timestep, contact)."""
+    env = _env(task, clearance, **options)
     floor = -env.geometry.depth if offset == 0.0 else 0.0
-    _place(env, env.true_hole + [offset, 0.0, floor + 3e-4], np.array([0.0, 0.0, -speed]))
+    _place(env, env.true_hole + [offset, 0.0, floor + gap], np.array([0.0, 0.0, -speed]))
     return _drive(env, np.array([0.0, 0.0, -press_force]), np.array([False, False, True]), 0.4, approach=speed)
 
 
@@ -151,15 +158,7 @@ CONTACT_LEVERS: tuple[tuple[str, dict], ...] = (
 def worst_impact(speed: float, gaps: tuple[float, ...] = IMPACT_GAPS, **options) -> float:
     """The deepest penetration (m) over arrivals at ``speed`` (m/s) on the rim (3 mm off) and on the hole's floor, each
     from every distance in ``gaps`` (m), then pressing at 75 N; ``options`` go to the env (timestep, contact)."""
-    worst = 0.0
-    for gap in gaps:
-        for offset in (3e-3, 0.0):
-            env = _env("lego-2x2", 1e-4, **options)
-            floor = -env.geometry.depth if offset == 0.0 else 0.0
-            _place(env, env.true_hole + [offset, 0.0, floor + gap], np.array([0.0, 0.0, -speed]))
-            r = _drive(env, np.array([0.0, 0.0, -FORCE_LIMIT / 2]), np.array([False, False, True]), 0.4, approach=speed)
-            worst = max(worst, r.max_penetration)
-    return worst
+    return max(impact(speed, offset, gap=gap, **options).max_penetration for gap in gaps for offset in (3e-3, 0.0))
 
 
 def table(force: float = 0.0, speed: float = 0.0) -> ContactResult:

@@ -20,9 +20,9 @@ from gddpg.validation import check_choice, check_count, check_number
 ACTION_MODES = ("torque", "cartesian")
 # Protective-stop limits (as a UR controller's "general limits" on tool force and TCP speed; the
 # documentation's physics page). 150 N is UR's factory tool-force limit and ISO 10218-1:2006's static force bound for
-# power and force limiting. The speed limit is not UR's factory 1.5 m/s: an impact overshoots by about
-# speed x timestep before the contact is detected, so at the 1 ms timestep contact is proven honest
-# (penetration < 25 % of a 0.1 mm clearance) only up to about 15 mm/s, a reduced-mode speed near a fixture.
+# power and force limiting. The speed limit is not UR's factory 1.5 m/s but the honest impact speed below, a
+# reduced-mode speed near a fixture: an arrival penetrates in proportion to its speed, the soft contact yielding for
+# about its time constant (2 ms, the smallest MuJoCo allows at the 1 ms step) before it holds.
 FORCE_LIMIT = 150.0  # N
 # The arrival speed at the fixture or table up to which penetration was measured under 25 um (a quarter of the 0.1 mm
 # clearance) at the default contact, 16 um at worst (`gddpg bench contact --impact-curve`); from 20 mm/s single arrivals
