@@ -192,13 +192,16 @@ def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, va
         assert all(r["phase"] == "ddpg" for r in logged) and len(trainer.r1) == 0
 
 
-@pytest.mark.parametrize(("execution", "split"), [("linear", 9), ("actor-residual", 11)])
-def test_resume_continues_identically(tmp_path, execution, split):
+@pytest.mark.parametrize(
+    ("execution", "split", "start"), [("linear", 9, "actor"), ("actor-residual", 11, "actor"), ("linear", 9, "supervisor")]
+)
+def test_resume_continues_identically(tmp_path, execution, split, start):
     """Stopped inside a supervisor stage (9: epoch 1's first sub-iteration; 11: its second, which executes p_hat's
     change), the run resumes exactly.
     """
-    full = tiny_trainer(tmp_path / "full", rollouts=16, supervisor_execution=execution).train()
-    first = tiny_trainer(tmp_path / "split", rollouts=split, supervisor_execution=execution)
+    options = {"supervisor_execution": execution, "supervisor_start": start}
+    full = tiny_trainer(tmp_path / "full", rollouts=16, **options).train()
+    first = tiny_trainer(tmp_path / "split", rollouts=split, **options)
     first.train()
     assert first.pending  # a half-collected batch of supervisor samples is in the checkpoint
     assert first.p_hat is not None  # the linearized actor that the residual execution needs is in the checkpoint
@@ -518,3 +521,39 @@ def test_with_the_stop_on_the_supervisor_meets_a_soft_stop():
     for k, r in enumerate(supervisor):
         probe.reset(seed=episode_seed(3, 0, k))
         assert r["return"] < -(ENV["horizon"] - r["length"]) * probe.unwrapped._start_cost
+
+
+@pytest.mark.parametrize("start", ["actor", "supervisor"])
+def test_supervisor_start_picks_what_each_epochs_first_samples_execute(start):
+    """Alg. 1 line 4 starts every epoch from the actor; ``supervisor_start="supervisor"`` starts epoch 1 on from the
+    last final p, so its first update goes on from p (the trust region adapts) instead of from the linearized actor."""
+    from gddpg.gps.policy import ActorController
+
+    trainer = tiny_trainer(rollouts=17, supervisor_start=start)
+    executed = []
+    rollout = trainer.supervisor_rollout
+
+    def spy(controller):
+        executed.append((trainer.schedule.epoch, trainer.schedule.phase, controller, trainer.gps.policy))
+        return rollout(controller)
+
+    trainer.supervisor_rollout = spy
+    trainer.train()
+    first = [(e, c, p) for e, phase, c, p in executed if phase == "trajopt0"]
+    assert len(first) == 4  # 2 epochs x N = 2
+    assert all(isinstance(c, ActorController) for e, c, p in first if e == 0)  # epoch 0: the actor either way
+    later = [(c, p) for e, c, p in first if e == 1]
+    if start == "actor":
+        assert all(isinstance(c, ActorController) for c, p in later)
+    else:
+        assert all(c is p for c, p in later)  # the final p of epoch 0, which its final samples ran
+    history = trainer.gps.history  # one update per sub-iteration: epoch 1's first is the third
+    assert history[0].predicted_improvement is None
+    assert (history[2].predicted_improvement is not None) == (start == "supervisor")
+
+
+def test_supervisor_start_from_p_needs_the_linear_execution():
+    with pytest.raises(ValueError, match="supervisor_start='supervisor'.*supervisor_execution='linear'"):
+        GuidedDDPGConfig(supervisor_start="supervisor", supervisor_execution="actor-residual").validate()
+    with pytest.raises(ValueError, match="supervisor_start"):
+        GuidedDDPGConfig(supervisor_start="p").validate()

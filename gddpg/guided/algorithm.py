@@ -165,15 +165,16 @@ class GuidedTrainer(Trainer):
         """
         c, s = self.config, self.schedule
         while s.stage == "trajopt":  # line 5: for i = 1..N_trajopt (s.iteration = i - 1)
+            from_actor = self.from_actor()
             p_prev = (
-                self.actor_controller() if s.iteration == 0 else self.supervisor_controller()
+                self.actor_controller() if from_actor else self.supervisor_controller()
             )  # line 4: p_prev <- u_theta; later p_prev <- p
             S, row = yield from self.collect_samples(
                 p_prev
             )  # line 6: S <- sample_data(p_prev); line 10: R_2 <- R_2 u S
             model = self.fit_dynamics(S)  # line 7: fit_dynamics(S)
             p_hat = (
-                self.linearize_actor(S) if s.iteration == 0 else None
+                self.linearize_actor(S) if from_actor else None
             )  # line 8: p_hat <- linearize_policy(u_theta, S); later p_prev itself
             row.update(self.update_trajectory(S, p_hat, model))  # line 9: p <- the KL-bounded update from p_hat
             s.next_iteration(c.n_trajopt)
@@ -284,6 +285,12 @@ class GuidedTrainer(Trainer):
             )
         return self.gps.policy
 
+    def from_actor(self) -> bool:
+        """Whether this sub-iteration samples the actor: line 4's start of each epoch (i = 1), unless
+        ``supervisor_start="supervisor"`` goes on from the last epoch's final p (from epoch 1 on)."""
+        s = self.schedule
+        return s.iteration == 0 and (self.config.supervisor_start == "actor" or s.epoch == 0)
+
     def linearize_actor(self, S: Samples) -> LinearGaussianPolicy:
         """Line 8, p_hat <- linearize_policy(u_theta, S): the actor's mean actions on S fitted as a linear-Gaussian
         controller.
@@ -305,9 +312,10 @@ class GuidedTrainer(Trainer):
         """Line 7: the dynamics fitted to S (the GMM prior updated with it) and the cost expanded around it.
 
         None when the trajectory optimizer rejects S (:meth:`TrajectoryOptimizer.rejects`: samples
-        of the last update's p that cost far more than those it came from stay out of the model).
+        of the last update's p that cost far more than those it came from stay out of the model; the actor's
+        samples are never rejected).
         """
-        if self.schedule.iteration > 0 and self.gps.rejects(S):  # i = 1's samples are the actor's, never rejected
+        if not self.from_actor() and self.gps.rejects(S):
             return None
         return self.gps.fit(S)
 
@@ -317,10 +325,10 @@ class GuidedTrainer(Trainer):
         """Line 9: p <- the KL-bounded update of eqs. (13)-(14) from p_hat (None: the last p), under the fitted
         ``model``.
 
-        The trust region adapts only from samples of the controller the last update returned (not at i = 1, whose
-        samples are the actor's).
+        The trust region adapts only from samples of the controller the last update returned, not from the actor's
+        (:meth:`from_actor`).
         """
-        entry = self.gps.update(S, reference=p_hat, adapt=self.schedule.iteration > 0, model=model)
+        entry = self.gps.update(S, reference=p_hat, adapt=not self.from_actor(), model=model)
         return {
             "trajopt_cost": entry.sample_cost,
             "trajopt_success": entry.success_rate,

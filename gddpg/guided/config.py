@@ -13,6 +13,7 @@ from gddpg.sim.supervisor import STATE_FUNCTIONS
 from gddpg.validation import check_choice, check_number
 
 SUPERVISOR_EXECUTIONS = ("linear", "actor-residual")  # what the supervisor's rollouts of p execute (GuidedDDPGConfig)
+SUPERVISOR_STARTS = ("actor", "supervisor")  # where each epoch's trajectory optimization starts (GuidedDDPGConfig)
 
 # What a checkpoint that predates an option ran with: an option whose default is not its earlier behaviour
 # must not change a resumed run (the bounded actor, then the normalized critic, were added later).
@@ -100,6 +101,16 @@ class GuidedDDPGConfig(DDPGConfig):
             "range" (divided by the actor's range b per joint, so that a
             deviation of the whole range costs 1 whatever b is; with b of a
             few hundredths the "env" term is some 1e-3 of that).
+        supervisor_start: where each epoch's trajectory optimization starts
+            (Alg. 1 line 4): "actor" (default, the paper: p_prev <- u_theta,
+            its samples linearized into p_hat, line 8) or "supervisor" (from
+            epoch 1 on, p_prev <- the last epoch's final p, whose samples the
+            KL bound then holds the update to: the supervisor's iterations
+            accumulate across epochs as they do when it runs alone, and the
+            actor is supervised by the controller the optimizer has been
+            refining, no longer by a local improvement of itself). Epoch 0
+            starts from the actor either way. "supervisor" runs p itself
+            (``supervisor_execution="linear"``).
     A checkpoint written before an option existed resumes with that option's
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
@@ -129,6 +140,7 @@ class GuidedDDPGConfig(DDPGConfig):
     normalize_critic_action: bool = True
     supervisor_execution: str = "linear"
     actor_guidance_units: str = "env"
+    supervisor_start: str = "actor"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
@@ -157,6 +169,12 @@ class GuidedDDPGConfig(DDPGConfig):
         check_choice("q_method", self.q_method, METHODS)
         check_choice("supervisor_execution", self.supervisor_execution, SUPERVISOR_EXECUTIONS)
         check_choice("actor_guidance_units", self.actor_guidance_units, ("env", "range"))
+        check_choice("supervisor_start", self.supervisor_start, SUPERVISOR_STARTS)
+        if self.supervisor_start == "supervisor" and self.supervisor_execution != "linear":
+            raise ValueError(
+                f"supervisor_start='supervisor' continues p itself and needs supervisor_execution='linear'; "
+                f"got supervisor_execution={self.supervisor_execution!r}"
+            )
 
 
 # Fig. 5's supervision variants: config overrides of guided-DDPG.
