@@ -557,3 +557,19 @@ def test_supervisor_start_from_p_needs_the_linear_execution():
         GuidedDDPGConfig(supervisor_start="supervisor", supervisor_execution="actor-residual").validate()
     with pytest.raises(ValueError, match="supervisor_start"):
         GuidedDDPGConfig(supervisor_start="p").validate()
+
+
+def test_supervisor_check_measures_the_final_controller_and_leaves_the_run_as_it_is():
+    """``supervisor_check`` rolls the final p out afresh: the run's own rows are the same without it, and the logged
+    value is those rollouts' discounted return at t = 0 (every reward of the task is <= 0)."""
+    rows_plain = tiny_trainer(rollouts=9).train()
+    checked = tiny_trainer(rollouts=9, supervisor_check=2)  # made after the first run: each seeds torch when made
+    rows_checked = checked.train()
+    for a, b in zip(rows_plain, rows_checked, strict=True):
+        a, b = copy.copy(a), copy.copy(b)
+        a.pop("wall_time"), b.pop("wall_time")
+        fresh = b.pop("q_fresh", None)
+        assert a == b
+        if b["phase"] == "final" and b.get("q_to") is not None:
+            assert fresh is not None and math.isfinite(fresh) and fresh <= 0
+    assert sum("q_fresh" in r for r in rows_checked) == 1  # one final sampling in 9 rollouts

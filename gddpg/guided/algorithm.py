@@ -116,6 +116,7 @@ class GuidedTrainer(Trainer):
         "supervision_error",
         "q_to",
         "q_mc",
+        "q_fresh",
     )
 
     def __init__(self, *args: Any, **kwargs: Any):
@@ -217,29 +218,8 @@ class GuidedTrainer(Trainer):
             controller: what the rollout executes (:meth:`actor_controller` or :meth:`supervisor_controller`).
         """
         sc, s = self.scaling, self.schedule
-        # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
-        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that
-        # throws the arm
-        bound = (
-            self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
-        )
-        env = self.env.unwrapped
-        stop_on = bool(getattr(env, "protective_stop", False))
-        if stop_on:
-            env.protective_stop = False  # a soft stop: the optimizer needs the whole horizon (module docstring)
-        try:
-            S = sample_data(
-                self.env,
-                controller,
-                1,
-                self.gps_rng,
-                reset_seed=episode_seed(self.train_config.seed, 0, self.rollout),
-                state_fn=self.state_fn,
-                action_bound=bound,
-            )
-        finally:
-            if stop_on:
-                env.protective_stop = True
+        S = self.sample_supervisor(controller, self.gps_rng, episode_seed(self.train_config.seed, 0, self.rollout))
+        stop_on = bool(getattr(self.env.unwrapped, "protective_stop", False))
         stop = S.finals[0].get("protective_stop") if stop_on else None
         T = S.U.shape[1] if stop is None else int(stop["step"])  # with the stop on, R_2 keeps the sample to its stop
         rewards = S.R[0, :T].astype(float)
@@ -266,6 +246,49 @@ class GuidedTrainer(Trainer):
         row.update(phase=s.phase, epoch=s.epoch)
         s.done_in_stage += 1
         return S, row
+
+    def sample_supervisor(self, controller: Controller, rng: np.random.Generator, reset_seed: int) -> Samples:
+        """One rollout of ``controller`` as the supervisor's rollouts run: inside the actor's range once it is set,
+        with the protective stop soft (monitored, the whole horizon run).
+
+        Args:
+            controller: what the rollout executes.
+            rng: the controller's noise.
+            reset_seed: the env's reset seed.
+        """
+        # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
+        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that
+        # throws the arm
+        bound = (
+            self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
+        )
+        env = self.env.unwrapped
+        stop_on = bool(getattr(env, "protective_stop", False))
+        if stop_on:
+            env.protective_stop = False  # a soft stop: the optimizer needs the whole horizon (module docstring)
+        try:
+            return sample_data(self.env, controller, 1, rng, reset_seed, self.state_fn, action_bound=bound)
+        finally:
+            if stop_on:
+                env.protective_stop = True
+
+    def fresh_value(self, n: int) -> float:
+        """The mean discounted return at t = 0 of ``n`` fresh rollouts of the final controller (line 11's p), with
+        the stationary tail Q^to has: what Q^to(s_0) estimates, measured.
+
+        A check only: its rollouts go into no buffer, and their noise and reset seeds are a stream of their own
+        (evaluation's is 1, training's 0), so the run's own rollouts are the same with and without it.
+
+        Args:
+            n: rollouts (``supervisor_check``).
+        """
+        seed, epoch = self.train_config.seed, self.schedule.epoch
+        rng, controller = np.random.default_rng([seed, 12, epoch]), self.supervisor_controller()
+        R = np.concatenate(
+            [self.sample_supervisor(controller, rng, episode_seed(seed, 2, epoch * n + k)).R for k in range(n)]
+        )
+        gamma = self.config.gamma
+        return float(monte_carlo_q_values(R, gamma, stationary_tail=gamma < 1.0)[:, 0].mean())
 
     def actor_range_set(self) -> bool:
         """Whether the bounded actor's range is set: by R_1's first samples, or loaded with the agent
@@ -352,6 +375,8 @@ class GuidedTrainer(Trainer):
             "q_to": float(np.mean(q[:, 0])),
             "q_mc": float(mc[:, 0].mean()),
         }
+        if c.supervisor_check:
+            row["q_fresh"] = self.fresh_value(c.supervisor_check)
         if error is not None:
             # a failure of this epoch's supervision, not of the run: R_1 keeps its earlier targets
             message = f"epoch {self.schedule.epoch}: supervision skipped, R_1 not updated: {error}"

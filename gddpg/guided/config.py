@@ -111,6 +111,12 @@ class GuidedDDPGConfig(DDPGConfig):
             refining, no longer by a local improvement of itself). Epoch 0
             starts from the actor either way. "supervisor" runs p itself
             (``supervisor_execution="linear"``).
+        supervisor_check: rollouts of each epoch's final controller, beyond
+            Alg. 1's, whose mean discounted return at t = 0 is logged as
+            ``q_fresh`` beside ``q_to`` (the value eq. (15) uses) and ``q_mc``
+            (its own samples' return): how far Q^to is from the value of
+            the controller it describes. They go into no buffer and leave
+            the run's own rollouts unchanged; 0 (default) runs none.
     A checkpoint written before an option existed resumes with that option's
     value of then (:data:`OPTIONS_BEFORE_THEY_EXISTED`), not today's default.
     """
@@ -141,6 +147,7 @@ class GuidedDDPGConfig(DDPGConfig):
     supervisor_execution: str = "linear"
     actor_guidance_units: str = "env"
     supervisor_start: str = "actor"
+    supervisor_check: int = 0
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
@@ -170,6 +177,7 @@ class GuidedDDPGConfig(DDPGConfig):
         check_choice("supervisor_execution", self.supervisor_execution, SUPERVISOR_EXECUTIONS)
         check_choice("actor_guidance_units", self.actor_guidance_units, ("env", "range"))
         check_choice("supervisor_start", self.supervisor_start, SUPERVISOR_STARTS)
+        check_number("supervisor_check", self.supervisor_check, 0, 10000, integer=True)
         if self.supervisor_start == "supervisor" and self.supervisor_execution != "linear":
             raise ValueError(
                 f"supervisor_start='supervisor' continues p itself and needs supervisor_execution='linear'; "
