@@ -5,14 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.optimize
 from _gps_lq import lq_problem, random_pd, random_policy, random_system
 
 from gddpg.gps import (
+    ActionLimits,
     LinearGaussianDynamics,
     LinearGaussianPolicy,
     QuadraticCost,
     QuuNotPositiveDefinite,
     TrustRegion,
+    box_qp,
     constrained_update,
     expected_cost,
     kl_divergence,
@@ -181,3 +184,83 @@ def test_trust_region_adaptation():
     assert tr.adapt(1.0, -1e9) == pytest.approx(0.01)  # clipped to [0.1, 5] then to min_mult
     with pytest.raises(ValueError, match="step_mult must be"):
         TrustRegion(step_mult=20.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_box_qp_matches_scipys_bounded_minimizer(seed):
+    rng = np.random.default_rng(seed)
+    n = 6
+    H, g = random_pd(rng, n, 0.2), 3.0 * rng.standard_normal(n)
+    lo, hi = -rng.uniform(0.1, 1.0, n), rng.uniform(0.1, 1.0, n)
+    u, free = box_qp(H, g, lo, hi)
+    ref = scipy.optimize.minimize(
+        lambda v: 0.5 * v @ H @ v + g @ v,
+        np.zeros(n),
+        jac=lambda v: H @ v + g,
+        bounds=list(zip(lo, hi)),
+        method="L-BFGS-B",
+        options={"ftol": 1e-15, "gtol": 1e-12},
+    )
+    np.testing.assert_allclose(u, ref.x, atol=1e-6)
+    assert not free.all()  # the box binds in these problems
+    assert np.all((u[~free] == lo[~free]) | (u[~free] == hi[~free]))
+
+
+def test_control_limited_lqr_with_a_box_that_never_binds_is_lqr():
+    rng = np.random.default_rng(0)
+    dyn, cost = lq_problem(rng, T=15)
+    plain, _ = lqr(dyn, cost)
+    wide = ActionLimits(np.full(2, -1e6), np.full(2, 1e6), rng.standard_normal((15, 4)))
+    limited, _ = lqr(dyn, cost, limits=wide)
+    np.testing.assert_allclose(limited.K, plain.K, atol=1e-9)
+    np.testing.assert_allclose(limited.k, plain.k, atol=1e-9)
+
+
+def test_control_limited_passes_converge_to_the_box_constrained_optimum():
+    """On a deterministic linear system the trajectory problem with a box on the actions is a convex QP: passes of
+    control-limited DDP, each from the last pass's trajectory, reach its solution (scipy's bounded minimizer)."""
+    rng = np.random.default_rng(3)
+    T, dX, dU = 10, 3, 2
+    A, B = random_system(rng, dX, dU, radius=1.05)
+    c = 0.1 * rng.standard_normal(dX)
+    x0 = 2.0 * rng.standard_normal(dX)
+    dyn = LinearGaussianDynamics.time_invariant(A, B, T, c=c, cov=1e-12 * np.eye(dX), x0_mean=x0)
+    Q, R = random_pd(rng, dX), random_pd(rng, dU, 0.2)
+    cost = QuadraticCost.time_invariant(Q, R, T, Q_final=random_pd(rng, dX))
+    lo, hi = np.full(dU, -0.4), np.full(dU, 0.4)
+
+    def rollout(actions):
+        xs = [x0]
+        for t in range(T):
+            xs.append(A @ xs[-1] + B @ actions[t] + c)
+        return np.array(xs)
+
+    def total_cost(flat):
+        u = flat.reshape(T, dU)
+        xs = rollout(u)
+        z = np.concatenate([xs[:-1], u], axis=1)
+        running = sum(0.5 * z[t] @ cost.C[t] @ z[t] + cost.c[t] @ z[t] for t in range(T))
+        return running + 0.5 * xs[-1] @ cost.C_final @ xs[-1] + cost.c_final @ xs[-1]
+
+    actions = np.zeros((T, dU))
+    for _ in range(30):
+        xs = rollout(actions)
+        policy, _ = lqr(dyn, cost, limits=ActionLimits(lo, hi, xs[:-1]))
+        new = np.empty_like(actions)
+        x = x0
+        for t in range(T):
+            new[t] = np.clip(policy.K[t] @ x + policy.k[t], lo, hi)
+            x = A @ x + B @ new[t] + c
+        if np.max(np.abs(new - actions)) < 1e-10:
+            break
+        actions = new
+    ref = scipy.optimize.minimize(
+        total_cost,
+        np.zeros(T * dU),
+        bounds=[(-0.4, 0.4)] * (T * dU),
+        method="L-BFGS-B",
+        options={"ftol": 1e-15, "gtol": 1e-10},
+    )
+    assert np.any(np.isclose(np.abs(ref.x), 0.4))  # the box binds at the optimum
+    np.testing.assert_allclose(actions.reshape(-1), ref.x, atol=1e-4)
+    assert total_cost(actions.reshape(-1)) <= ref.fun + 1e-8

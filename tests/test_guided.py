@@ -193,13 +193,18 @@ def test_each_variant_runs_end_to_end_and_writes_log_and_checkpoint(tmp_path, va
 
 
 @pytest.mark.parametrize(
-    ("execution", "split", "start"), [("linear", 9, "actor"), ("actor-residual", 11, "actor"), ("linear", 9, "supervisor")]
+    ("split", "options"),
+    [
+        (9, {}),
+        (11, {"supervisor_execution": "actor-residual"}),
+        (9, {"supervisor_start": "supervisor"}),
+        (11, {"control_limited": True}),
+    ],
 )
-def test_resume_continues_identically(tmp_path, execution, split, start):
+def test_resume_continues_identically(tmp_path, split, options):
     """Stopped inside a supervisor stage (9: epoch 1's first sub-iteration; 11: its second, which executes p_hat's
     change), the run resumes exactly.
     """
-    options = {"supervisor_execution": execution, "supervisor_start": start}
     full = tiny_trainer(tmp_path / "full", rollouts=16, **options).train()
     first = tiny_trainer(tmp_path / "split", rollouts=split, **options)
     first.train()
@@ -573,3 +578,18 @@ def test_supervisor_check_measures_the_final_controller_and_leaves_the_run_as_it
         if b["phase"] == "final" and b.get("q_to") is not None:
             assert fresh is not None and math.isfinite(fresh) and fresh <= 0
     assert sum("q_fresh" in r for r in rows_checked) == 1  # one final sampling in 9 rollouts
+
+
+def test_a_control_limited_supervisor_plans_inside_the_actors_range():
+    """With ``control_limited``, once the actor's range b is set every update's mean command at the samples' mean
+    states is inside +-b (the env's actions are in [-1, 1]); the unconstrained update's is not (b is a third of the
+    final samples' largest actions here)."""
+    for limited in (True, False):
+        trainer = tiny_trainer(rollouts=13, control_limited=limited, supervisor_action_bound=0.3)
+        trainer.train()
+        b = trainer.agent.action_range()
+        gps = trainer.gps
+        nominal = gps.samples.X[:, :-1].mean(axis=0)
+        mean = np.einsum("tux,tx->tu", gps.policy.K, nominal) + gps.policy.k
+        inside = bool(np.all(np.abs(mean) <= b + 1e-9))
+        assert inside == limited, (limited, float(np.max(np.abs(mean) / b)))

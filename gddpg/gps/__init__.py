@@ -15,7 +15,8 @@ where the cost points sit in it and the action weight (:class:`AssemblyCost`'
 * :mod:`~gddpg.gps.cost`: :class:`QuadraticCost`, :class:`AssemblyCost` (second-order expansion of the env cost),
   :func:`smooth_cost`.
 * :mod:`~gddpg.gps.lqr`: :func:`lqr` (backward pass), :func:`forward`, :func:`kl_divergence`,
-  :func:`constrained_update` (dual on eta), :func:`expected_cost`, :class:`TrustRegion`, :func:`improvement`.
+  :func:`constrained_update` (dual on eta; control-limited with :class:`ActionLimits`, :func:`box_qp`),
+  :func:`expected_cost`, :class:`TrustRegion`, :func:`improvement`.
 * :mod:`~gddpg.gps.trajopt`: :func:`sample_data`, :class:`Samples`, :class:`TrajectoryOptimizer` (the iLQG loop).
 * :mod:`~gddpg.gps.supervision`: Q-values for the critic (eq. (15)).
 * :mod:`~gddpg.gps.gmm`, :mod:`~gddpg.gps.gaussian`: the Gaussian-mixture prior and the NIW fit.
@@ -29,11 +30,13 @@ from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynami
 from gddpg.gps.gaussian import NIWPrior
 from gddpg.gps.gmm import GaussianMixture
 from gddpg.gps.lqr import (
+    ActionLimits,
     ConstrainedUpdate,
     LQRInfo,
     Marginals,
     QuuNotPositiveDefinite,
     TrustRegion,
+    box_qp,
     constrained_update,
     expected_cost,
     forward,
@@ -46,6 +49,7 @@ from gddpg.gps.supervision import monte_carlo_q_values, quadratic_q_values, rewa
 from gddpg.gps.trajopt import IterationLog, Samples, TrajectoryOptimizer, sample_data
 
 __all__ = [
+    "ActionLimits",
     "ActorController",
     "AssemblyCost",
     "ConstrainedUpdate",
@@ -63,6 +67,7 @@ __all__ = [
     "Samples",
     "TrajectoryOptimizer",
     "TrustRegion",
+    "box_qp",
     "constrained_update",
     "expected_cost",
     "fit_dynamics",

@@ -75,6 +75,29 @@ class Marginals:
     x_final_cov: np.ndarray
 
 
+@dataclass
+class ActionLimits:
+    """The box a controller's actions are clipped to when it runs, for a control-limited backward pass.
+
+    Attributes:
+        low, high: (dU,) the box (the env's action units).
+        nominal: (T, dX) the states where the box is imposed on the mean action, the samples' mean states (the
+            nominal trajectory of control-limited DDP).
+    """
+
+    low: np.ndarray
+    high: np.ndarray
+    nominal: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.low, self.high = np.asarray(self.low, float), np.asarray(self.high, float)
+        self.nominal = np.asarray(self.nominal, float)
+        if self.low.shape != self.high.shape or self.low.ndim != 1 or np.any(self.low > self.high):
+            raise ValueError(f"action limits need low <= high, both (dU,); got {self.low} and {self.high}")
+        if self.nominal.ndim != 2:
+            raise ValueError(f"nominal must be (T, dX); got shape {self.nominal.shape}")
+
+
 def _check_compatible(
     dynamics: LinearGaussianDynamics, cost: QuadraticCost | None = None, *policies: LinearGaussianPolicy | None
 ) -> None:
@@ -106,8 +129,65 @@ def _augmented_step(
     return Ct, ct
 
 
-def _backward(dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev: LinearGaussianPolicy | None, eta: float):
-    """One backward pass at a fixed eta; returns None at the first non-PD Q_uu (with t)."""
+def box_qp(
+    H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iterations: int = 100, tolerance: float = 1e-10
+) -> tuple[np.ndarray, np.ndarray]:
+    """min_u 0.5 u^T H u + g^T u subject to lo <= u <= hi, for a positive-definite H: projected Newton
+    (Bertsekas 1982; the box QP of control-limited DDP, Tassa, Mansard and Todorov, ICRA 2014).
+
+    Each iteration clamps the dimensions that sit on a bound with the gradient pushing out, takes the Newton step
+    on the free ones and projects it back into the box, halving it until the objective decreases.
+
+    Args:
+        H: (n, n) positive-definite Hessian.
+        g: (n,) gradient at u = 0.
+        lo, hi: (n,) the box, lo <= hi.
+        max_iterations: Newton iterations at most.
+        tolerance: stop when a step moves u by less than this (infinity norm).
+
+    Returns:
+        (u, free): the minimizer and the mask of the dimensions not on a bound.
+    """
+
+    def objective(u: np.ndarray) -> float:
+        return float(0.5 * u @ H @ u + g @ u)
+
+    u = np.clip(-np.linalg.solve(H, g), lo, hi)
+    free = np.ones(g.shape, bool)
+    for _ in range(max_iterations):
+        grad = H @ u + g
+        free = ~(((u <= lo) & (grad > 0)) | ((u >= hi) & (grad < 0)))
+        target = u.copy()
+        if free.any():
+            target[free] = -np.linalg.solve(H[np.ix_(free, free)], g[free] + H[np.ix_(free, ~free)] @ u[~free])
+        step, f0 = 1.0, objective(u)
+        while True:
+            candidate = np.clip(u + step * (target - u), lo, hi)
+            if objective(candidate) <= f0 or step < 1e-12:
+                break
+            step *= 0.5
+        moved = float(np.max(np.abs(candidate - u)))
+        u = candidate
+        if moved < tolerance:
+            break
+    grad = H @ u + g
+    free = ~(((u <= lo) & (grad > 0)) | ((u >= hi) & (grad < 0)))
+    return u, free
+
+
+def _backward(
+    dynamics: LinearGaussianDynamics,
+    cost: QuadraticCost,
+    prev: LinearGaussianPolicy | None,
+    eta: float,
+    limits: ActionLimits | None = None,
+):
+    """One backward pass at a fixed eta; returns None at the first non-PD Q_uu (with t).
+
+    With ``limits``, the mean action at the nominal state x_bar_t minimizes Q_t inside the box (:func:`box_qp`) and
+    the dimensions it leaves on a bound get no feedback (control-limited DDP): K_t's rows of the free ones are
+    -Q_uu,ff^-1 Q_ux,f, k_t = u*_t - K_t x_bar_t, and V_t, v_t take that (K_t, k_t) into the general form.
+    """
     T, dX, dU = dynamics.T, dynamics.dX, dynamics.dU
     dZ = dX + dU
     Qs, qs = np.empty((T, dZ, dZ)), np.empty((T, dZ))
@@ -127,12 +207,23 @@ def _backward(dynamics: LinearGaussianDynamics, cost: QuadraticCost, prev: Linea
             return None, t, float(np.min(np.linalg.eigvalsh(Quu)))
         inv_L = np.linalg.solve(L, np.eye(dU))
         Quu_inv = inv_L.T @ inv_L
-        K[t] = -Quu_inv @ Qux
-        k[t] = -Quu_inv @ qu
         cov[t] = symmetrize(Quu_inv)
         Qs[t], qs[t] = Q, q
-        Vs[t] = symmetrize(Q[:dX, :dX] + Q[:dX, dX:] @ K[t])
-        vs[t] = q[:dX] + Q[:dX, dX:] @ k[t]
+        if limits is None:
+            K[t] = -Quu_inv @ Qux
+            k[t] = -Quu_inv @ qu
+            Vs[t] = symmetrize(Q[:dX, :dX] + Q[:dX, dX:] @ K[t])
+            vs[t] = q[:dX] + Q[:dX, dX:] @ k[t]
+            continue
+        x_bar = limits.nominal[t]
+        u_star, free = box_qp(Quu, Qux @ x_bar + qu, limits.low, limits.high)
+        K[t] = 0.0
+        if free.any():
+            K[t][free] = -np.linalg.solve(Quu[np.ix_(free, free)], Qux[free])
+        k[t] = u_star - K[t] @ x_bar
+        Kt, kt = K[t], k[t]
+        Vs[t] = symmetrize(Q[:dX, :dX] + Kt.T @ Quu @ Kt + Kt.T @ Qux + Qux.T @ Kt)
+        vs[t] = q[:dX] + Kt.T @ (Quu @ kt) + Kt.T @ qu + Qux.T @ kt
     return (LinearGaussianPolicy(K, k, cov), Qs, qs, Vs, vs), None, None
 
 
@@ -142,6 +233,7 @@ def lqr(
     prev_policy: LinearGaussianPolicy | None = None,
     eta: float | None = None,
     eta_bound: float = ETA_MAX,
+    limits: ActionLimits | None = None,
 ) -> tuple[LinearGaussianPolicy, LQRInfo]:
     """The LQG backward pass (paper eq. (14) at fixed eta; cbfinn/gps ``traj_opt_lqr_python.py``, ``backward``).
 
@@ -158,6 +250,8 @@ def lqr(
             Defaults to 1. With ``prev_policy``, a Q_uu that is not positive
             definite raises eta by 1e-4, 2e-4, 4e-4, ... (reference) until it is.
         eta_bound: give up (raise :class:`QuuNotPositiveDefinite`) past this eta.
+        limits: the box the actions run in; the mean action at the nominal states is kept inside it
+            (control-limited DDP, :func:`box_qp`). None: unconstrained, the reference's pass.
 
     Returns:
         (policy, info): the new :class:`LinearGaussianPolicy` and an :class:`LQRInfo`.
@@ -167,7 +261,7 @@ def lqr(
     eta_bound = check_positive("eta_bound", eta_bound, 0.0)
     eta_used, delta = eta0, ETA_DELTA0
     while True:
-        out, t_fail, min_eig = _backward(dynamics, cost, prev_policy, eta_used)
+        out, t_fail, min_eig = _backward(dynamics, cost, prev_policy, eta_used, limits)
         if out is not None:
             break
         if prev_policy is None:
@@ -311,6 +405,7 @@ def constrained_update(
     max_eta: float = ETA_MAX,
     max_iterations: int = 50,
     tolerance: float = 0.1,
+    limits: ActionLimits | None = None,
 ) -> ConstrainedUpdate:
     """The dual search on eta of eq. (14) (paper Alg. 1 line 9, ``update_trajectory``).
 
@@ -333,6 +428,7 @@ def constrained_update(
         min_eta, max_eta: the dual bracket (reference: [1e-8, 1e16]).
         max_iterations: dual iterations at most (reference: 50).
         tolerance: relative KL tolerance (reference: 0.1).
+        limits: passed to :func:`lqr` (the control-limited backward pass).
     """
     _check_compatible(dynamics, cost, prev_policy)
     kl_target = check_positive("kl_target", kl_target, 0.0)
@@ -346,7 +442,7 @@ def constrained_update(
     eta_floor = min_eta
     it = 0
     for it in range(1, max_iterations + 1):
-        policy, info = lqr(dynamics, cost, prev_policy, eta, eta_bound=ETA_MAX)
+        policy, info = lqr(dynamics, cost, prev_policy, eta, eta_bound=ETA_MAX, limits=limits)
         eta = info.eta
         kl = kl_divergence(policy, prev_policy, dynamics)
         history.append((eta, kl))

@@ -24,6 +24,7 @@ import numpy as np
 from gddpg.gps.cost import AssemblyCost, QuadraticCost, stationary_tail
 from gddpg.gps.dynamics import DynamicsPrior, LinearGaussianDynamics, fit_dynamics
 from gddpg.gps.lqr import (
+    ActionLimits,
     ConstrainedUpdate,
     QuuNotPositiveDefinite,
     TrustRegion,
@@ -75,6 +76,17 @@ def _default_state(env: Any) -> np.ndarray:
     return env.unwrapped.get_state()
 
 
+def action_box(env: Any, action_bound: np.ndarray | float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The box a controller's actions are clipped to: the env's action box, or its middle ``action_bound`` (b in
+    (0, 1], one or one per action dimension; see :func:`sample_data`)."""
+    low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
+    if action_bound is not None:
+        b = check_fractions("action_bound", action_bound, low.shape)
+        mid, half = (low + high) / 2, (high - low) / 2
+        low, high = np.maximum(low, mid - b * half), np.minimum(high, mid + b * half)
+    return low, high
+
+
 def sample_data(
     env: Any,
     controller: Controller,
@@ -107,11 +119,7 @@ def sample_data(
     """
     n = check_int("n", n, 1)
     X, U, OBS, R, S, finals = [], [], [], [], [], []
-    low, high = env.action_space.low.astype(float), env.action_space.high.astype(float)
-    if action_bound is not None:
-        b = check_fractions("action_bound", action_bound, low.shape)
-        mid, half = (low + high) / 2, (high - low) / 2
-        low, high = np.maximum(low, mid - b * half), np.minimum(high, mid + b * half)
+    low, high = action_box(env, action_bound)
     for _ in range(n):
         seed = int(rng.integers(2**31 - 1)) if reset_seed is None else int(reset_seed)
         obs, _ = env.reset(seed=seed)
@@ -224,6 +232,12 @@ class TrajectoryOptimizer:
         state_fn: reads the state from the env (see :func:`sample_data`);
             default ``env.unwrapped.get_state()``, the assembly env's full 27-dim state (the paper
             keeps the wrench in it); :func:`gddpg.sim.supervisor.state_without_wrench` works better on contact.
+        control_limited: each update keeps the mean action at the samples' mean states inside the box the actions
+            run in (:class:`~gddpg.gps.lqr.ActionLimits`, control-limited DDP), with no feedback on the dimensions
+            it leaves on a bound; False (default) is the reference's unconstrained LQG, whose commands past the box
+            are clipped where they run, a saturation the linear model does not see.
+        action_bound: the middle of the env's action box that the controller's rollouts run in (what
+            :func:`sample_data` is given, :func:`action_box`); None: the whole box. Read by the control-limited update.
     """
 
     env: Any
@@ -240,6 +254,8 @@ class TrajectoryOptimizer:
     seed: int = 0
     eta: float = 1.0
     state_fn: Callable[[Any], np.ndarray] = _default_state
+    control_limited: bool = False
+    action_bound: np.ndarray | float | None = None
     history: list[IterationLog] = field(default_factory=list, init=False)  # one entry per iteration
     samples: Samples | None = field(default=None, init=False)  # the last iteration's samples
 
@@ -258,6 +274,7 @@ class TrajectoryOptimizer:
             self.prior = DynamicsPrior()
         self._prev: tuple[LinearGaussianPolicy, LinearGaussianDynamics, QuadraticCost] | None = None
         self._prev_sample_cost = float("inf")  # mean cost of the samples _prev was fitted to
+        self._prev_limits: ActionLimits | None = None  # the box _prev's update had
         if self.reject_factor is not None:
             check_positive("reject_factor", self.reject_factor, 1.0)
         self.dynamics: LinearGaussianDynamics | None = None  # fitted to the last samples
@@ -307,8 +324,9 @@ class TrajectoryOptimizer:
             self.trust_region.adapt(predicted, actual)
         kl_target = self.trust_region.kl_target(self.T)
         error = None
+        limits = self.action_limits(samples)
         try:
-            res = constrained_update(dyn, cost, sampled, kl_target, eta=self.eta)
+            res = constrained_update(dyn, cost, sampled, kl_target, eta=self.eta, limits=limits)
         except QuuNotPositiveDefinite as e:
             # diagnosable, not fatal: keep the controller, shrink the trust region to its minimum
             error = str(e)
@@ -340,12 +358,20 @@ class TrajectoryOptimizer:
             error=error,
         )
         self._prev = (sampled, dyn, cost)
+        self._prev_limits = limits
         self._prev_sample_cost = sample_cost
         self.dynamics, self.cost, self.samples, self.sampled_policy = dyn, cost, samples, sampled
         self.policy, self.eta = res.policy, res.eta
         self.history.append(entry)
         log.info("%s", entry)
         return entry
+
+    def action_limits(self, samples: Samples) -> ActionLimits | None:
+        """The control-limited update's box at ``samples``' mean states (None unless :attr:`control_limited`)."""
+        if not self.control_limited:
+            return None
+        low, high = action_box(self.env, self.action_bound)
+        return ActionLimits(low, high, samples.X[:, :-1].mean(axis=0))
 
     def rejects(self, samples: Samples, adapt: bool = True) -> bool:
         """Whether :meth:`update` rejects ``samples`` of :attr:`policy`: they cost more than ``reject_factor`` times
@@ -417,6 +443,7 @@ class TrajectoryOptimizer:
         "sampled_policy",
         "_prev",
         "_prev_sample_cost",
+        "_prev_limits",
     )
 
     def state_dict(self) -> dict[str, Any]:
@@ -427,7 +454,7 @@ class TrajectoryOptimizer:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`state_dict` (also reads the attribute dump of checkpoints written before it existed)."""
         for k in self.STATE:
-            setattr(self, k, state[k])
+            setattr(self, k, state.get(k) if k == "_prev_limits" else state[k])  # None in checkpoints before it
         rng = state["rng"]
         self.rng.bit_generator.state = rng.bit_generator.state if isinstance(rng, np.random.Generator) else rng
 
@@ -451,7 +478,9 @@ class TrajectoryOptimizer:
             f"{self._prev_sample_cost:.3g}; update redone with step_mult {tr.step_mult:.3g}"
         )
         try:
-            res = constrained_update(prev_dyn, prev_cost, prev_policy, kl_target, eta=self.eta)
+            res = constrained_update(
+                prev_dyn, prev_cost, prev_policy, kl_target, eta=self.eta, limits=self._prev_limits
+            )
             self.policy, self.eta = res.policy, res.eta
             kl, converged = res.kl, res.converged
         except QuuNotPositiveDefinite as e:

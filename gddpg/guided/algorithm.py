@@ -135,6 +135,7 @@ class GuidedTrainer(Trainer):
                 trust_region=TrustRegion(base_kl_step=c.base_kl_step),
                 seed=seed,
                 state_fn=self.state_fn,
+                control_limited=c.control_limited,
             )
             if c.trajopt
             else None
@@ -256,12 +257,7 @@ class GuidedTrainer(Trainer):
             rng: the controller's noise.
             reset_seed: the env's reset seed.
         """
-        # with supervisor_action_bound, the supervisor runs inside the actor's range too: a linear-Gaussian controller
-        # fitted to a bounded actor (line 8) extrapolates past that range off its samples, and at full torques that
-        # throws the arm
-        bound = (
-            self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
-        )
+        bound = self.supervisor_bound()
         env = self.env.unwrapped
         stop_on = bool(getattr(env, "protective_stop", False))
         if stop_on:
@@ -271,6 +267,15 @@ class GuidedTrainer(Trainer):
         finally:
             if stop_on:
                 env.protective_stop = True
+
+    def supervisor_bound(self) -> np.ndarray | None:
+        """The range the supervisor's rollouts run in: the actor's, once set, with ``supervisor_action_bound``; else
+        None (the env's whole box).
+
+        A linear-Gaussian controller fitted to a bounded actor (line 8) extrapolates past that range off its
+        samples, and at full torques that throws the arm.
+        """
+        return self.agent.action_range() if self.config.supervisor_action_bound > 0 and self.actor_range_set() else None
 
     def fresh_value(self, n: int) -> float:
         """The mean discounted return at t = 0 of ``n`` fresh rollouts of the final controller (line 11's p), with
@@ -351,6 +356,7 @@ class GuidedTrainer(Trainer):
         The trust region adapts only from samples of the controller the last update returned, not from the actor's
         (:meth:`from_actor`).
         """
+        self.gps.action_bound = self.supervisor_bound()  # the box of a control-limited update
         entry = self.gps.update(S, reference=p_hat, adapt=not self.from_actor(), model=model)
         return {
             "trajopt_cost": entry.sample_cost,

@@ -111,6 +111,14 @@ class GuidedDDPGConfig(DDPGConfig):
             refining, no longer by a local improvement of itself). Epoch 0
             starts from the actor either way. "supervisor" runs p itself
             (``supervisor_execution="linear"``).
+        control_limited: the trajectory update sees the range the
+            supervisor's rollouts run in (the actor's, with
+            ``supervisor_action_bound``): the mean command at the samples'
+            mean states is kept inside it and a joint left on its bound gets
+            no feedback (control-limited DDP, Tassa, Mansard and Todorov,
+            ICRA 2014; :func:`gddpg.gps.box_qp`). False (default): the
+            paper's unconstrained LQG, whose commands past the range are
+            clipped where they run, unseen by the linear model.
         supervisor_check: rollouts of each epoch's final controller, beyond
             Alg. 1's, whose mean discounted return at t = 0 is logged as
             ``q_fresh`` beside ``q_to`` (the value eq. (15) uses) and ``q_mc``
@@ -148,6 +156,7 @@ class GuidedDDPGConfig(DDPGConfig):
     actor_guidance_units: str = "env"
     supervisor_start: str = "actor"
     supervisor_check: int = 0
+    control_limited: bool = False
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> GuidedDDPGConfig:
