@@ -341,3 +341,10 @@ def test_an_optional_config_flag_names_its_values_and_takes_none(capsys, tmp_pat
         )
         == 0
     )
+
+
+def test_bench_epoch_names_a_bad_mode_before_loading_anything(tmp_path):
+    rc, out, err = gddpg("bench", "epoch", tmp_path / "none.pt", "--modes", "linear,control_limited=maybe")
+    assert rc == 2 and "Traceback" not in err and "control_limited" in err and "bool" in err, err
+    rc, out, err = gddpg("bench", "epoch", tmp_path / "none.pt", "--modes", "fast")
+    assert rc == 2 and "--modes entry 'fast'" in err, err

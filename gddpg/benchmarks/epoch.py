@@ -6,7 +6,9 @@ epoch 4 at the defaults) and runs that epoch's supervisor stage again
 ``--repeats`` times per execution mode (``supervisor_execution``: "linear", p
 itself as Alg. 1 prints it; "actor-residual", the actor plus p's change to the
 linearized actor p_hat), each repeat with its own noise and start states and
-the same ones for every mode. Per repeat it prints the seated fraction and
+the same ones for every mode; a mode may also be config overrides, as a sweep's
+``--algos`` entry writes them after the algorithm (``control_limited=true``,
+``supervisor_start=supervisor:q_method=monte_carlo``). Per repeat it prints the seated fraction and
 sample cost of each sub-iteration and of the final samples (R_1's), whether
 their Q^to was used or skipped, Q^to at t = 0 against the samples' own Monte
 Carlo return, and the Monte Carlo return of ``--fresh`` new rollouts of the
@@ -34,12 +36,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--modes",
         default=",".join(MODES),
-        help=f"comma-separated supervisor_execution values (default {','.join(MODES)})",
+        help=f"comma-separated supervisor_execution values, or config overrides key=value:key=value "
+        f"(default {','.join(MODES)})",
     )
 
 
+def mode_overrides(mode: str) -> dict:
+    """A ``--modes`` entry as guided-DDPG config overrides: a ``supervisor_execution`` value, or ``key=value:...``."""
+    from gddpg.experiments.sweep import parse_entry
+
+    if mode in MODES:
+        return {"supervisor_execution": mode}
+    if "=" not in mode:
+        raise ValueError(
+            f"--modes entry {mode!r}: a supervisor_execution value ({', '.join(MODES)}) or key=value overrides"
+        )
+    return parse_entry(f"guided-ddpg:{mode}")[1]
+
+
 def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
-    """Run the supervisor stage of the checkpoint's epoch once in ``mode``; what it did."""
+    """Run the supervisor stage of the checkpoint's epoch once in ``mode`` (:func:`mode_overrides`); what it did."""
     import dataclasses
     import tempfile
 
@@ -56,7 +72,8 @@ def stage(checkpoint: str, mode: str, repeat: int, fresh: int) -> dict:
             f"{checkpoint} is not at the start of an epoch (stage {s.stage}, sub-iteration {s.iteration}, "
             f"{s.done_in_stage} rollouts in): use the checkpoint of a run that stopped at an epoch's end"
         )
-    trainer.config = dataclasses.replace(trainer.config, supervisor_execution=mode)
+    trainer.config = dataclasses.replace(trainer.config, **mode_overrides(mode))
+    trainer.config.validate()
     trainer.gps_rng = np.random.default_rng([repeat, 101])  # this repeat's noise, the same for every mode
     trainer.rollout += 1000 * repeat  # and its start states (episode seeds follow the rollout count)
     final = {}
@@ -97,9 +114,10 @@ def run(args: argparse.Namespace) -> int:
     if args.repeats < 1 or args.fresh < 1:
         raise ValueError(f"--repeats and --fresh must be integers >= 1; got {args.repeats} and {args.fresh}")
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
-    bad = sorted(set(modes) - set(MODES))
-    if bad or not modes:
-        raise ValueError(f"--modes must be a comma-separated subset of {', '.join(MODES)}; got {args.modes!r}")
+    if not modes:
+        raise ValueError(f"--modes must name at least one mode; got {args.modes!r}")
+    for mode in modes:
+        mode_overrides(mode)  # every entry checked before any runs
     seated: dict[str, list[float]] = {m: [] for m in modes}
     for repeat in range(args.repeats):
         for mode in modes:

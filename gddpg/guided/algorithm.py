@@ -135,7 +135,6 @@ class GuidedTrainer(Trainer):
                 trust_region=TrustRegion(base_kl_step=c.base_kl_step),
                 seed=seed,
                 state_fn=self.state_fn,
-                control_limited=c.control_limited,
             )
             if c.trajopt
             else None
@@ -356,7 +355,7 @@ class GuidedTrainer(Trainer):
         The trust region adapts only from samples of the controller the last update returned, not from the actor's
         (:meth:`from_actor`).
         """
-        self.gps.action_bound = self.supervisor_bound()  # the box of a control-limited update
+        self.gps.control_limited, self.gps.action_bound = self.config.control_limited, self.supervisor_bound()
         entry = self.gps.update(S, reference=p_hat, adapt=not self.from_actor(), model=model)
         return {
             "trajopt_cost": entry.sample_cost,
