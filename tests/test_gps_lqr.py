@@ -16,8 +16,10 @@ from gddpg.gps import (
     QuuNotPositiveDefinite,
     TrustRegion,
     box_qp,
+    clip_policy,
     constrained_update,
     expected_cost,
+    forward,
     kl_divergence,
     lqr,
 )
@@ -264,3 +266,33 @@ def test_control_limited_passes_converge_to_the_box_constrained_optimum():
     assert np.any(np.isclose(np.abs(ref.x), 0.4))  # the box binds at the optimum
     np.testing.assert_allclose(actions.reshape(-1), ref.x, atol=1e-4)
     assert total_cost(actions.reshape(-1)) <= ref.fun + 1e-8
+
+
+def test_clip_policy_holds_a_mean_past_the_box_at_its_bound_without_feedback():
+    rng = np.random.default_rng(0)
+    T, dX, dU = 5, 4, 2
+    policy = random_policy(rng, T, dX, dU, scale=1.0)
+    limits = ActionLimits(np.full(dU, -1.0), np.full(dU, 1.0), rng.standard_normal((T, dX)))
+    clipped = clip_policy(policy, limits)
+    mean = np.einsum("tux,tx->tu", policy.K, limits.nominal) + policy.k
+    new_mean = np.einsum("tux,tx->tu", clipped.K, limits.nominal) + clipped.k
+    outside = np.abs(mean) > 1.0
+    assert outside.any() and (~outside).any()
+    np.testing.assert_allclose(new_mean, np.clip(mean, -1.0, 1.0), atol=1e-12)
+    assert np.all(clipped.K[outside] == 0.0)
+    np.testing.assert_array_equal(clipped.K[~outside], policy.K[~outside])
+    np.testing.assert_array_equal(clipped.cov, policy.cov)
+
+
+def test_a_control_limited_update_comes_near_the_kl_target_from_a_reference_outside_the_box():
+    """The KL to the reference as it runs in the box can be closed (at a large eta the update is that reference);
+    the clamped set changes with eta, so the KL jumps and the dual search may stop within a factor of the target."""
+    rng = np.random.default_rng(1)
+    dyn, cost = lq_problem(rng, T=20)
+    prev = random_policy(rng, 20, 4, 2, scale=1.0)  # means up to about 3, the box is +-0.5
+    nominal = forward(prev, dyn).mu[:, :4]
+    limits = ActionLimits(np.full(2, -0.5), np.full(2, 0.5), nominal)
+    res = constrained_update(dyn, cost, prev, kl_target=2.0, limits=limits)
+    assert 1.0 <= res.kl <= 4.0
+    mean = np.einsum("tux,tx->tu", res.policy.K, nominal) + res.policy.k
+    assert np.all(np.abs(mean) <= 0.5 + 1e-9)

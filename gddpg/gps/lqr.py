@@ -98,6 +98,21 @@ class ActionLimits:
             raise ValueError(f"nominal must be (T, dX); got shape {self.nominal.shape}")
 
 
+def clip_policy(policy: LinearGaussianPolicy, limits: ActionLimits) -> LinearGaussianPolicy:
+    """``policy`` as it runs in ``limits``' box, to first order at the nominal states: a mean action past a bound is
+    held at it (k_t moved there) and its joint gets no feedback, as a clipped joint has none.
+
+    The reference of a control-limited update (:func:`constrained_update`): the KL to a mean outside the box could
+    not be closed by any controller inside it.
+    """
+    K, k = policy.K.copy(), policy.k.copy()
+    mean = np.einsum("tux,tx->tu", K, limits.nominal) + k
+    outside = (mean < limits.low) | (mean > limits.high)
+    K[outside] = 0.0
+    k = np.clip(mean, limits.low, limits.high) - np.einsum("tux,tx->tu", K, limits.nominal)
+    return LinearGaussianPolicy(K, k, policy.cov.copy())
+
+
 def _check_compatible(
     dynamics: LinearGaussianDynamics, cost: QuadraticCost | None = None, *policies: LinearGaussianPolicy | None
 ) -> None:
@@ -428,9 +443,12 @@ def constrained_update(
         min_eta, max_eta: the dual bracket (reference: [1e-8, 1e16]).
         max_iterations: dual iterations at most (reference: 50).
         tolerance: relative KL tolerance (reference: 0.1).
-        limits: passed to :func:`lqr` (the control-limited backward pass).
+        limits: passed to :func:`lqr` (the control-limited backward pass); the KL is then measured to
+            ``prev_policy`` as it runs in the box (:func:`clip_policy`).
     """
     _check_compatible(dynamics, cost, prev_policy)
+    if limits is not None:
+        prev_policy = clip_policy(prev_policy, limits)
     kl_target = check_positive("kl_target", kl_target, 0.0)
     min_eta = check_positive("min_eta", min_eta, 0.0)
     max_eta = check_positive("max_eta", max_eta, min_eta)
