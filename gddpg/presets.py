@@ -75,8 +75,11 @@ _PENDULUM = dict(
 
 # Guided-DDPG set for cartesian velocity commands (in units of max_velocity): DDPG's exploration noise, the
 # supervisor's exploration at the full velocity (at 1 %, 0.2 mm/s, trajectory optimization alone seated nothing),
-# its cost as printed, and no bound on the actor (velocity commands cannot throw the arm).
-_CARTESIAN_SUPERVISOR = dict(noise_sigma=0.2, trajopt_noise=1.0, trajopt_l2=0.0, supervisor_action_bound=0.0)
+# its cost as printed, no bound on the actor (velocity commands cannot throw the arm) and the paper's quadratic Q^to
+# (what the demo and the robot protocol were measured with).
+_CARTESIAN_SUPERVISOR = dict(
+    noise_sigma=0.2, trajopt_noise=1.0, trajopt_l2=0.0, supervisor_action_bound=0.0, q_method="quadratic"
+)
 
 PRESETS: dict[str, Preset] = {
     p.name: p
@@ -97,6 +100,7 @@ PRESETS: dict[str, Preset] = {
                     "trajopt_l2": 0.0,
                     "supervisor_state": "no-wrench",
                     "supervisor_action_bound": 0.0,
+                    "q_method": "quadratic",
                 },
             },
         ),

@@ -309,7 +309,7 @@ def test_absurd_supervision_is_a_logged_failure_of_the_epoch_not_a_crash(tmp_pat
     import gddpg.gps.trajopt as guided
 
     monkeypatch.setattr(guided, "supervision_q_values", lambda *a, **k: np.full((2, ENV["horizon"]), -7e147))
-    trainer = tiny_trainer(tmp_path, rollouts=17)
+    trainer = tiny_trainer(tmp_path, rollouts=17, q_method="quadratic")
     with caplog.at_level("WARNING", logger="gddpg.guided"):
         rows = trainer.train()
     assert len(rows) == 17 and len(trainer.r1) == 0  # both epochs ran; R_1 got nothing
@@ -497,7 +497,7 @@ def test_final_rows_log_q_to_beside_the_samples_own_return():
     ).train()  # epoch 0: 4 trajopt rollouts, then the 2 final ones
     final = [r for r in rows if r["phase"] == "final" and r.get("q_to") is not None]
     assert len(final) == 1 and final[0]["q_to"] == final[0]["q_mc"] and final[0]["q_mc"] < 0
-    quadratic = [r for r in tiny_trainer(rollouts=6).train() if r.get("q_to") is not None]
+    quadratic = [r for r in tiny_trainer(rollouts=6, q_method="quadratic").train() if r.get("q_to") is not None]
     assert len(quadratic) == 1 and np.isfinite(quadratic[0]["q_mc"]) and quadratic[0]["q_to"] != quadratic[0]["q_mc"]
 
 

@@ -12,8 +12,10 @@ from gddpg.presets import DEFAULT_PRESET, PRESETS, get_preset
 from gddpg.rl.checkpoint import load_checkpoint
 from gddpg.rl.config import TrainConfig
 
-GENTLE_STRING = "guided-ddpg:noise_sigma=0.2:trajopt_l2=0:supervisor_state=no-wrench:supervisor_action_bound=0"
-DEMO_STRING = "guided-ddpg:noise_sigma=0.2:trajopt_noise=1.0:trajopt_l2=0:supervisor_action_bound=0"
+GENTLE_STRING = (
+    "guided-ddpg:noise_sigma=0.2:trajopt_l2=0:supervisor_state=no-wrench:supervisor_action_bound=0:q_method=quadratic"
+)
+DEMO_STRING = "guided-ddpg:noise_sigma=0.2:trajopt_noise=1.0:trajopt_l2=0:supervisor_action_bound=0:q_method=quadratic"
 TINY = ["--hidden-sizes", "16x16", "--eval-every", "0", "--eval-episodes", "1", "--no-progress"]
 
 
@@ -278,7 +280,13 @@ class _Built(Exception):
         (
             "cartesian",
             "demo-cartesian",
-            {"noise_sigma": 0.2, "trajopt_noise": 1.0, "trajopt_l2": 0.0, "supervisor_action_bound": 0.0},
+            {
+                "noise_sigma": 0.2,
+                "trajopt_noise": 1.0,
+                "trajopt_l2": 0.0,
+                "supervisor_action_bound": 0.0,
+                "q_method": "quadratic",
+            },
         ),
         ("torque", "paper", {}),
     ],

@@ -46,7 +46,13 @@ class GuidedDDPGConfig(DDPGConfig):
             :func:`gddpg.guided.losses.critic_supervision_loss`.
         actor_guidance: eq. (16)'s supervision term (False: "w/o policy guidance").
         trajopt: run the semi-supervisor at all (False: pure DDPG on the same schedule).
-        q_method: Q^to of eq. (15): "quadratic" (the supervisor's fitted Q) or "monte_carlo".
+        q_method: Q^to of eq. (15): "monte_carlo" (default: the final
+            samples' own discounted return, the value of a controller that
+            ran, which cannot diverge) or "quadratic" (the paper's: the
+            quadratic Q of the model fitted to those samples; at full torques
+            the final controller's closed loop under that model is unstable in
+            most epochs and the value grows geometrically, so the epoch's
+            supervision is skipped).
         trajopt_noise: std of the exploration noise added to the actor when the
             supervisor samples it, as a fraction of the actuator limits
             (:func:`gddpg.gps.trajopt.action_std`), whatever the env's
@@ -145,7 +151,7 @@ class GuidedDDPGConfig(DDPGConfig):
     critic_target: str = "lower_bound"
     actor_guidance: bool = True
     trajopt: bool = True
-    q_method: str = "quadratic"
+    q_method: str = "monte_carlo"
     trajopt_noise: float = 0.01
     trajopt_l2: float = SUPERVISOR_L2
     base_kl_step: float = 0.2
