@@ -167,11 +167,13 @@ def box_qp(
     def objective(u: np.ndarray) -> float:
         return float(0.5 * u @ H @ u + g @ u)
 
-    u = np.clip(-np.linalg.solve(H, g), lo, hi)
-    free = np.ones(g.shape, bool)
-    for _ in range(max_iterations):
+    def free_at(u: np.ndarray) -> np.ndarray:  # not on a bound with the gradient pushing out
         grad = H @ u + g
-        free = ~(((u <= lo) & (grad > 0)) | ((u >= hi) & (grad < 0)))
+        return ~(((u <= lo) & (grad > 0)) | ((u >= hi) & (grad < 0)))
+
+    u = np.clip(-np.linalg.solve(H, g), lo, hi)
+    for _ in range(max_iterations):
+        free = free_at(u)
         target = u.copy()
         if free.any():
             target[free] = -np.linalg.solve(H[np.ix_(free, free)], g[free] + H[np.ix_(free, ~free)] @ u[~free])
@@ -185,9 +187,7 @@ def box_qp(
         u = candidate
         if moved < tolerance:
             break
-    grad = H @ u + g
-    free = ~(((u <= lo) & (grad > 0)) | ((u >= hi) & (grad < 0)))
-    return u, free
+    return u, free_at(u)
 
 
 def _backward(
